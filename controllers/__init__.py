@@ -1,0 +1,41 @@
+"""Control laws for smcpin, looked up by name.
+
+Adding a controller is one module with a :class:`~controllers.base.Controller` subclass
+and one line in :data:`REGISTRY`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from controllers.base import Controller, Params
+from controllers.computed_torque import ComputedTorque, ComputedTorqueParams
+from smcpin.errors import UnknownNameError
+
+#: name -> controller class; the command line and the contract tests read this.
+REGISTRY: dict[str, type[Controller]] = {
+    ComputedTorque.name: ComputedTorque,
+}
+
+
+def list_controllers() -> dict[str, str]:
+    """Registered controllers, name -> one-line description."""
+    return {name: cls.description for name, cls in REGISTRY.items()}
+
+
+def make_controller(name: str, **params: Any) -> Controller:
+    """A controller by registry name, with keyword gains (validated)."""
+    if name not in REGISTRY:
+        raise UnknownNameError("controller", name, sorted(REGISTRY))
+    return REGISTRY[name](**params)
+
+
+__all__ = [
+    "REGISTRY",
+    "ComputedTorque",
+    "ComputedTorqueParams",
+    "Controller",
+    "Params",
+    "list_controllers",
+    "make_controller",
+]

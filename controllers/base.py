@@ -1,0 +1,121 @@
+"""The controller interface: gains in, ``reset``, then one ``compute`` per sample.
+
+A controller sees only what it is entitled to: the :class:`~smcpin.nominal.NominalModel`
+(a model with the designer's errors and without the payload), the measured ``q`` and
+``v``, the reference, the time and its own past commands. It never imports the plant.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smcpin.errors import InputError
+from smcpin.nominal import NominalModel
+from smcpin.references import ReferenceSamples
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class Params:
+    """Base of every controller's parameter dataclass (frozen, validated in ``__post_init__``)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self)}
+
+
+class Controller(ABC):
+    """Base of all control laws.
+
+    Subclasses set ``name`` (the registry name), ``Params`` (a frozen dataclass of gains)
+    and implement :meth:`setup` and :meth:`compute`. Internal signals to be logged (a
+    sliding variable, a disturbance estimate) are declared in :meth:`setup` with
+    :meth:`add_signal`; ``compute`` updates those arrays in place and the simulator copies
+    them into preallocated logs after each sample.
+
+    Attributes:
+        params: the validated parameters.
+        nominal: the nominal model (after :meth:`reset`).
+        dt: the control period [s] (after :meth:`reset`).
+        signals: name -> current value of each logged signal.
+        signal_units: name -> unit string, for tables and figures.
+    """
+
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+    Params: ClassVar[type[Params]] = Params
+    #: unit of the command (the simulator's ``command`` log)
+    command_unit: ClassVar[str] = "N m"
+
+    def __init__(self, params: Params | None = None, **overrides: Any) -> None:
+        if params is not None and overrides:
+            raise InputError("give either a Params object or keyword gains, not both")
+        if params is None:
+            names = {f.name for f in dataclasses.fields(self.Params)}
+            unknown = sorted(set(overrides) - names)
+            if unknown:
+                raise InputError(
+                    f"controller {self.name!r} has no parameter {', '.join(unknown)}; "
+                    f"expected: {', '.join(sorted(names))}"
+                )
+            params = self.Params(**overrides)
+        elif not isinstance(params, self.Params):
+            raise InputError(f"controller {self.name!r} takes {self.Params.__name__}, got {type(params).__name__}")
+        self.params = params
+        self.signals: dict[str, FloatArray] = {}
+        self.signal_units: dict[str, str] = {}
+        self.nominal: NominalModel | None = None
+        self.dt = 0.0
+
+    # -- lifecycle ------------------------------------------------------------------------
+    def reset(
+        self,
+        nominal: NominalModel,
+        dt: float,
+        q0: FloatArray,
+        v0: FloatArray,
+        reference: ReferenceSamples,
+    ) -> None:
+        """Prepare for a run: take the nominal model, the control period, the initial
+        measurement and the tabulated reference, and clear the internal state."""
+        self.nominal = nominal
+        self.dt = float(dt)
+        self.signals = {}
+        self.signal_units = {}
+        self.setup(nominal, q0, v0, reference)
+
+    @abstractmethod
+    def setup(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
+        """Validate the gains against the model's dimensions and build the internal state."""
+
+    @abstractmethod
+    def compute(
+        self, t: float, q: FloatArray, v: FloatArray, r: FloatArray, rd: FloatArray, rdd: FloatArray
+    ) -> FloatArray:
+        """The command for the measured ``q, v`` at time ``t`` and the reference sample
+        (position, velocity, acceleration) in the controller's output space."""
+
+    # -- helpers --------------------------------------------------------------------------
+    @property
+    def output_dim(self) -> int:
+        """Dimension of the reference the controller tracks (joints by default)."""
+        return 0 if self.nominal is None else self.nominal.nv
+
+    @property
+    def command_dim(self) -> int:
+        return 0 if self.nominal is None else self.nominal.nv
+
+    def add_signal(self, name: str, size: int, unit: str) -> FloatArray:
+        """Declare a logged signal of ``size`` channels and return its (zeroed) buffer."""
+        buf = np.zeros(size)
+        self.signals[name] = buf
+        self.signal_units[name] = unit
+        return buf
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.params!r})"

@@ -1,0 +1,73 @@
+"""smcpin: robust tracking control of robot manipulators on Pinocchio.
+
+Load an arm (:func:`load_robot`), pick a controller from :mod:`controllers`, and
+:func:`simulate` it against the true plant, with payloads and model errors the controller
+does not know about.
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from smcpin.errors import (
+    GainError,
+    InputError,
+    ShapeError,
+    SimulationDiverged,
+    SimulationError,
+    SmcpinError,
+    UnknownNameError,
+    URDFError,
+)
+from smcpin.nominal import NominalModel
+from smcpin.plant import Plant, PlantOptions
+from smcpin.references import (
+    Constant,
+    CosineRiseHold,
+    CriticallyDampedExponential,
+    Cycloidal,
+    Quintic,
+    Reference,
+    Sinusoid,
+    parse_reference,
+)
+from smcpin.result import Result, load_result
+from smcpin.robots import Robot, list_robots, load_robot, load_urdf, make_chain
+from smcpin.simulate import simulate
+from smcpin.uncertainty import ModelError, Payload, Uncertainty, nominal_model, true_model
+
+__all__ = [
+    "Constant",
+    "CosineRiseHold",
+    "CriticallyDampedExponential",
+    "Cycloidal",
+    "GainError",
+    "InputError",
+    "ModelError",
+    "NominalModel",
+    "Payload",
+    "Plant",
+    "PlantOptions",
+    "Quintic",
+    "Reference",
+    "Result",
+    "Robot",
+    "ShapeError",
+    "SimulationDiverged",
+    "SimulationError",
+    "Sinusoid",
+    "SmcpinError",
+    "URDFError",
+    "Uncertainty",
+    "UnknownNameError",
+    "__version__",
+    "list_robots",
+    "load_result",
+    "load_robot",
+    "load_urdf",
+    "make_chain",
+    "nominal_model",
+    "parse_reference",
+    "simulate",
+    "true_model",
+]

@@ -1,0 +1,101 @@
+"""Validation of user input: explicit checks that name the problem and what was expected."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from smcpin.errors import GainError, InputError, ShapeError
+
+FloatArray = NDArray[np.float64]
+
+
+def finite_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """Return ``value`` as a float, refusing non-numbers, non-finite and (optionally) signs."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{name} must be a number, got {value!r}") from err
+    if not math.isfinite(x):
+        raise InputError(f"{name} must be finite, got {x!r}")
+    if positive and not x > 0:
+        raise InputError(f"{name} must be positive, got {x!r}")
+    if nonnegative and x < 0:
+        raise InputError(f"{name} must be non-negative, got {x!r}")
+    return x
+
+
+def vector(name: str, value: ArrayLike, n: int, *, broadcast: bool = True) -> FloatArray:
+    """Return a finite float vector of length ``n`` (a scalar is broadcast when allowed)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{name} must be numeric, got {value!r}") from err
+    if arr.ndim == 0 and broadcast:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        expected = f"({n},)" + (" or a scalar" if broadcast else "")
+        raise ShapeError(name, expected, arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be finite, got {arr.tolist()}")
+    return arr.copy()
+
+
+def gain_matrix(name: str, value: ArrayLike, n: int) -> FloatArray:
+    """Return a gain as an ``n x n`` matrix.
+
+    Accepts a scalar (times identity), a vector of ``n`` diagonal entries or an ``n x n``
+    matrix. The matrix must be finite and positive definite (its symmetric part), which for
+    diagonal gains means every entry positive.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise GainError(f"gain {name} must be numeric, got {value!r}") from err
+    if arr.ndim == 0:
+        arr = float(arr) * np.eye(n)
+    elif arr.shape == (n,):
+        arr = np.diag(arr)
+    elif arr.shape != (n, n):
+        raise GainError(f"gain {name} has shape {arr.shape}, expected a scalar, ({n},) or ({n}, {n})")
+    if not np.all(np.isfinite(arr)):
+        raise GainError(f"gain {name} must be finite, got {arr.tolist()}")
+    sym = 0.5 * (arr + arr.T)
+    if np.linalg.eigvalsh(sym).min() <= 0.0:
+        raise GainError(f"gain {name} must be positive (definite), got {_short(arr)}")
+    return np.array(arr, dtype=float)
+
+
+def positive_gain(name: str, value: Any) -> float:
+    """A scalar gain that must be finite and positive."""
+    try:
+        return finite_float(name, value, positive=True)
+    except InputError as err:
+        raise GainError(f"gain {err}") from None
+
+
+def nonnegative_gain(name: str, value: Any) -> float:
+    """A scalar gain that must be finite and non-negative."""
+    try:
+        return finite_float(name, value, nonnegative=True)
+    except InputError as err:
+        raise GainError(f"gain {err}") from None
+
+
+def names_in(kind: str, names: Sequence[str], known: Sequence[str]) -> None:
+    """Refuse names that are not among ``known``."""
+    from smcpin.errors import UnknownNameError
+
+    for name in names:
+        if name not in known:
+            raise UnknownNameError(kind, name, list(known))
+
+
+def _short(arr: FloatArray) -> str:
+    if arr.ndim == 2 and np.count_nonzero(arr - np.diag(np.diag(arr))) == 0:
+        return f"diag{np.diag(arr).tolist()}"
+    return str(arr.tolist())

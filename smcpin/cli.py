@@ -1,0 +1,281 @@
+"""The ``smcpin`` command line.
+
+Bad input exits with status 2 and one line on stderr; a diverged simulation exits with
+status 1 (after saving the partial result when ``--save`` was given).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Sequence
+from typing import Any, NoReturn
+
+import numpy as np
+
+from smcpin.errors import InputError, SimulationDiverged, SimulationError, SmcpinError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports errors as one line (and exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _numbers(text: str) -> float | list[float]:
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise InputError(f"{text!r} is not a number or comma-separated list of numbers") from None
+    return values[0] if len(values) == 1 else values
+
+
+def _key_values(items: Sequence[str], what: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise InputError(f"{what} {item!r} is not of the form NAME=VALUE")
+        out[key] = _numbers(value)
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="smcpin", description="Robust tracking control of robot arms on Pinocchio.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    sub.add_parser("robots", help="list bundled robots and example-robot-data arms")
+    sub.add_parser("controllers", help="list registered controllers")
+
+    sim = sub.add_parser("simulate", help="run one closed-loop simulation and print its metrics")
+    sim.add_argument(
+        "--robot", default="lee1991", help="bundled name, example-robot-data name, chain-N or a .urdf path"
+    )
+    sim.add_argument("--controller", default="ctm", help="registered controller name (see 'smcpin controllers')")
+    sim.add_argument(
+        "--gain",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="controller parameter, repeatable; vectors comma-separated (e.g. Kp=400 or Kv=40,30)",
+    )
+    sim.add_argument(
+        "--payload",
+        action="append",
+        default=[],
+        metavar="KG[@FRAME]",
+        help="unknown point-mass payload on the true arm (default frame: the end effector)",
+    )
+    sim.add_argument(
+        "--mass-error",
+        type=_numbers,
+        default=0.0,
+        metavar="X",
+        help="relative mass error of the nominal model, nominal = (1 - X) true; per body comma-separated",
+    )
+    sim.add_argument(
+        "--length-error",
+        type=_numbers,
+        default=0.0,
+        metavar="X",
+        help="relative length error of the nominal model, nominal = (1 - X) true",
+    )
+    sim.add_argument(
+        "--random-error",
+        type=float,
+        default=None,
+        metavar="X",
+        help="draw mass and length errors per body uniformly in [-X, X] (seeded by --seed)",
+    )
+    sim.add_argument(
+        "--reference",
+        default=None,
+        metavar="'KIND key=value ...'",
+        help="reference, e.g. 'cycloidal start=0,0 end=1,-1 duration=2' "
+        "(kinds: cycloidal, exponential, cosine, quintic, sinusoid, constant); default: the robot's",
+    )
+    sim.add_argument(
+        "--q0", type=_numbers, default=None, metavar="Q", help="initial configuration (default: the reference's)"
+    )
+    sim.add_argument("--duration", type=float, default=2.0, metavar="S", help="simulated time [s] (default 2)")
+    sim.add_argument("--control-dt", type=float, default=1e-3, metavar="S", help="control period [s] (default 0.001)")
+    sim.add_argument("--integrator", default="rk4", choices=["euler", "rk4"], help="plant integrator (default rk4)")
+    sim.add_argument(
+        "--sim-dt", type=float, default=None, metavar="S", help="integration step [s], divides the control period"
+    )
+    sim.add_argument(
+        "--delay", type=float, default=0.0, metavar="S", help="input delay [s], a multiple of the control period"
+    )
+    sim.add_argument("--no-saturation", action="store_true", help="do not clip torques at the URDF effort limits")
+    sim.add_argument("--noise-q", type=float, default=0.0, metavar="STD", help="position measurement noise [rad]")
+    sim.add_argument("--noise-v", type=float, default=0.0, metavar="STD", help="velocity measurement noise [rad/s]")
+    sim.add_argument("--seed", type=int, default=0, help="seed of noise and random model errors")
+    sim.add_argument(
+        "--lock-joints",
+        default=None,
+        metavar="J1,J2",
+        help="joints to lock ('none' for none; default: the robot's, e.g. the Panda's fingers)",
+    )
+    sim.add_argument("--package-dir", action="append", default=[], metavar="DIR", help="folder for package:// meshes")
+    sim.add_argument(
+        "--json", default=None, metavar="PATH", help="write the run's metrics, settings and timing as JSON"
+    )
+    sim.add_argument("--save", default=None, metavar="PATH", help="save the full result (.npz) for play/plot")
+    bar = sim.add_mutually_exclusive_group()
+    bar.add_argument("--progress", dest="progress", action="store_true", default=None, help="show a progress bar")
+    bar.add_argument("--no-progress", dest="progress", action="store_false", help="never show a progress bar")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "robots":
+            return _robots()
+        if args.command == "controllers":
+            return _controllers()
+        if args.command == "simulate":
+            return _simulate(args)
+    except SimulationDiverged as err:
+        print(f"smcpin: {err}", file=sys.stderr)
+        return 1
+    except SimulationError as err:
+        print(f"smcpin: {err}", file=sys.stderr)
+        return 1
+    except SmcpinError as err:
+        print(f"smcpin {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("smcpin: interrupted", file=sys.stderr)
+        return 130
+    parser.error(f"unknown command {args.command!r}")  # pragma: no cover
+
+
+def _robots() -> int:
+    from smcpin.robots import list_robots
+
+    robots = list_robots()
+    width = max(map(len, robots))
+    for name, description in robots.items():
+        print(f"{name:<{width}}  {description}")
+    return 0
+
+
+def _controllers() -> int:
+    from controllers import list_controllers
+
+    ctrls = list_controllers()
+    width = max(map(len, ctrls))
+    for name, description in ctrls.items():
+        print(f"{name:<{width}}  {description}")
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from controllers import make_controller
+    from smcpin.plant import PlantOptions
+    from smcpin.references import parse_reference
+    from smcpin.result import write_json
+    from smcpin.robots import load_robot
+    from smcpin.simulate import simulate
+    from smcpin.uncertainty import ModelError, Uncertainty, parse_payload
+
+    locks = None
+    if args.lock_joints is not None:
+        locks = [] if args.lock_joints.strip().lower() == "none" else [j for j in args.lock_joints.split(",") if j]
+    robot = load_robot(args.robot, lock_joints=locks, package_dirs=args.package_dir)
+    controller = make_controller(args.controller, **_key_values(args.gain, "gain"))
+    if args.random_error is not None:
+        error = ModelError.random(args.random_error, robot.model.njoints - 1, seed=args.seed)
+    else:
+        error = ModelError(mass=args.mass_error, length=args.length_error)
+    uncertainty = Uncertainty(payloads=tuple(parse_payload(p) for p in args.payload), model_error=error)
+    options = PlantOptions(
+        integrator=args.integrator,
+        sim_dt=args.sim_dt,
+        saturate=not args.no_saturation,
+        noise_q=args.noise_q,
+        noise_v=args.noise_v,
+        seed=args.seed,
+    )
+    reference = None
+    if args.reference is not None:
+        reference = parse_reference(args.reference)
+    n_steps = args.duration / args.control_dt if args.control_dt > 0 else 0
+    progress = args.progress if args.progress is not None else (sys.stderr.isatty() and n_steps >= 20000)
+    try:
+        result = simulate(
+            robot,
+            controller,
+            reference,
+            duration=args.duration,
+            control_dt=args.control_dt,
+            uncertainty=uncertainty,
+            plant=options,
+            delay=args.delay,
+            q0=args.q0,
+            progress=progress,
+        )
+    except (SimulationDiverged, SimulationError) as err:
+        partial = getattr(err, "result", None)
+        if args.save and partial is not None:
+            partial.save(args.save)
+            print(f"partial result ({len(partial.time)} samples) saved to {args.save}", file=sys.stderr)
+        raise
+    _print_table(result)
+    if args.json:
+        size = write_json(args.json, [result.to_json_run(result.controller)])
+        print(f"wrote {args.json} ({size} bytes)")
+    if args.save:
+        path = result.save(args.save)
+        print(f"saved {path} ({path.stat().st_size} bytes)")
+    return 0
+
+
+def _print_table(result: Any) -> None:
+    settings = result.settings
+    metrics = result.metrics()
+    names = (
+        settings["robot"]["joints"]
+        if result.reference.shape[1] == settings["robot"]["nv"]
+        else [f"z{i + 1}" for i in range(result.reference.shape[1])]
+    )
+    unit = settings["controller"]["command_unit"]
+    print(
+        f"robot {result.robot}  controller {result.controller}  duration {result.duration:g} s  "
+        f"steps {result.timing['steps']}  loop {result.timing['loop_s']:.3f} s "
+        f"({1e6 * result.timing['loop_s'] / max(result.timing['steps'], 1):.1f} us/step)"
+    )
+    rows = [(key, values) for key, values in metrics.items()]
+    width = max(len(k) for k, _ in rows) + 8
+    col = max(12, *(len(n) + 2 for n in names))
+    print(f"{'metric':<{width}}" + "".join(f"{n:>{col}}" for n in names))
+    for key, values in rows:
+        label = f"{key} [{_unit(key, unit, result.signal_units)}]"
+        cells = "".join(f"{v:>{col}.4g}" if math.isfinite(v) else f"{'nan':>{col}}" for v in values)
+        if len(values) != len(names):
+            cells = "  ".join(f"{v:.4g}" for v in values)
+        print(f"{label:<{width}}{cells}")
+    if result.reference.shape[1] == settings["robot"]["nv"]:
+        deg = np.degrees(metrics["error_max"])
+        print("error_max [deg]".ljust(width) + "".join(f"{v:>{col}.4g}" for v in deg))
+
+
+def _unit(key: str, command_unit: str, signal_units: dict[str, str]) -> str:
+    base, _, stat = key.rpartition("_")
+    if base.endswith("_tail"):
+        base, stat = base[:-5], "tail_max"
+    if base == "error":
+        unit = "rad"
+    elif base == "control":
+        unit = command_unit
+    else:
+        unit = signal_units.get(base, "")
+    return f"{unit}/s" if stat == "tv" else unit
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

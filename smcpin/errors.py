@@ -1,0 +1,99 @@
+"""One exception root for smcpin, with argument errors that also subclass the built-ins.
+
+Every error a user can trigger with bad input is an :class:`SmcpinError`; the command
+line turns these into one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from smcpin.result import Result
+
+
+class SmcpinError(Exception):
+    """Root of every error raised by smcpin."""
+
+
+class InputError(SmcpinError, ValueError):
+    """An argument has a value that cannot be used (wrong sign, not finite, unknown option)."""
+
+
+class ShapeError(InputError):
+    """An array argument has the wrong shape.
+
+    Attributes:
+        name: the argument's name.
+        expected: the shape that was expected, as text.
+        got: the shape that was given.
+    """
+
+    def __init__(self, name: str, expected: str, got: Any) -> None:
+        self.name = name
+        self.expected = expected
+        self.got = got
+        super().__init__(f"{name} has shape {got}, expected {expected}")
+
+
+class GainError(InputError):
+    """A controller gain is not finite, not positive, or has the wrong shape."""
+
+
+class UnknownNameError(SmcpinError, LookupError):
+    """A robot, controller, frame, joint or reference name that does not exist.
+
+    Attributes:
+        kind: what was looked up ("robot", "controller", "frame", ...).
+        name: the name that was asked for.
+        choices: the names that exist.
+    """
+
+    def __init__(self, kind: str, name: str, choices: list[str] | tuple[str, ...]) -> None:
+        self.kind = kind
+        self.name = name
+        self.choices = list(choices)
+        shown = ", ".join(self.choices[:40]) + (" ..." if len(self.choices) > 40 else "")
+        super().__init__(f"unknown {kind} {name!r}; expected one of: {shown}")
+
+    def __str__(self) -> str:  # LookupError would quote the message like a KeyError
+        return str(self.args[0])
+
+
+class URDFError(SmcpinError, ValueError):
+    """A URDF file is missing, unreadable or malformed, or describes an unsupported robot."""
+
+
+class SimulationError(SmcpinError, RuntimeError):
+    """A simulation could not be carried out."""
+
+
+class SimulationDiverged(SimulationError):
+    """The simulated state became non-finite or left its bound.
+
+    The run stops at the first bad sample; what was computed before it is kept.
+
+    Attributes:
+        time: simulation time [s] of the first bad sample.
+        joint: name of the joint (or command channel) where it happened.
+        quantity: ``"q"``, ``"v"`` or ``"command"``.
+        value: the offending value.
+        result: the partial :class:`~smcpin.result.Result` up to (not including) that sample.
+    """
+
+    def __init__(self, time: float, joint: str, quantity: str, value: float, bound: float, result: Result) -> None:
+        self.time = time
+        self.joint = joint
+        self.quantity = quantity
+        self.value = value
+        self.bound = bound
+        self.result = result
+        what = "is not finite" if not _finite(value) else f"exceeds its bound {bound:g}"
+        super().__init__(
+            f"simulation diverged at t = {time:.6g} s: {quantity} of {joint} = {value:.6g} {what}"
+            f" (the partial result of {len(result.time)} samples is kept in .result)"
+        )
+
+
+def _finite(x: float) -> bool:
+    return x == x and abs(x) != float("inf")

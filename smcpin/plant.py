@@ -1,0 +1,196 @@
+"""The true plant: the arm as it really is, advanced under a held command.
+
+The plant owns the true Pinocchio model (URDF plus payloads) and its integration. It
+applies what Pinocchio's ``aba`` leaves out: the URDF's ``<dynamics damping friction>``,
+extra friction, external disturbance torques and torque saturation at the URDF effort
+limits. Controllers never see this module.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from smcpin._validate import finite_float, vector
+from smcpin.errors import InputError
+from smcpin.friction import friction_torque
+
+FloatArray = NDArray[np.float64]
+
+#: ``tau_ext(t, q, v) -> (nv,)`` [N m]: external torques acting on the joints.
+Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
+
+INTEGRATORS = ("euler", "rk4")
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """How the true plant is simulated.
+
+    Attributes:
+        integrator: ``"rk4"`` (classical Runge-Kutta on the configuration manifold, the
+            default: converged at 1 ms for the papers' arms) or ``"euler"`` (semi-implicit
+            Euler: ``v += dt a``, then ``q = integrate(q, v dt)``).
+        sim_dt: integration step [s]; must divide the control period. None: one step per
+            control period.
+        saturate: clip the joint torque at the URDF effort limits (joints without a
+            positive finite limit are not clipped).
+        damping: extra viscous friction [N m s/rad] beyond the URDF's (scalar or per joint).
+        coulomb: extra Coulomb friction [N m] beyond the URDF's.
+        noise_q, noise_v: standard deviation of Gaussian measurement noise on q [rad] and
+            v [rad/s] (seeded by ``seed``).
+        seed: seed of the measurement noise.
+        max_position, max_velocity: bounds on |q| and |v|; a run that leaves them stops.
+    """
+
+    integrator: str = "rk4"
+    sim_dt: float | None = None
+    saturate: bool = True
+    damping: Any = 0.0
+    coulomb: Any = 0.0
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    seed: int = 0
+    max_position: float = 1e3
+    max_velocity: float = 1e3
+
+    def __post_init__(self) -> None:
+        if self.integrator not in INTEGRATORS:
+            raise InputError(f"unknown integrator {self.integrator!r}; expected one of {', '.join(INTEGRATORS)}")
+        if self.sim_dt is not None:
+            object.__setattr__(self, "sim_dt", finite_float("sim_dt", self.sim_dt, positive=True))
+        for name in ("noise_q", "noise_v"):
+            object.__setattr__(self, name, finite_float(name, getattr(self, name), nonnegative=True))
+        for name in ("max_position", "max_velocity"):
+            object.__setattr__(self, name, finite_float(name, getattr(self, name), positive=True))
+        for name in ("damping", "coulomb"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if not np.all(np.isfinite(value)) or np.any(value < 0):
+                raise InputError(f"extra {name} must be finite and >= 0, got {value.tolist()}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "integrator": self.integrator,
+            "sim_dt": self.sim_dt,
+            "saturate": self.saturate,
+            "damping": np.asarray(self.damping).tolist(),
+            "coulomb": np.asarray(self.coulomb).tolist(),
+            "noise_q": self.noise_q,
+            "noise_v": self.noise_v,
+            "seed": self.seed,
+            "max_position": self.max_position,
+            "max_velocity": self.max_velocity,
+        }
+
+
+class Plant:
+    """The true arm, advanced one control period at a time under a zero-order hold.
+
+    Args:
+        model: the true Pinocchio model (use :func:`smcpin.uncertainty.true_model`).
+        control_dt: control period [s].
+        options: integrator, friction, saturation, noise.
+        disturbance: external joint torques ``tau_ext(t, q, v)``.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        control_dt: float,
+        options: PlantOptions | None = None,
+        disturbance: Disturbance | None = None,
+    ) -> None:
+        self.options = options or PlantOptions()
+        self.model = model
+        self.data = model.createData()
+        self.nq, self.nv = int(model.nq), int(model.nv)
+        self.control_dt = finite_float("control_dt", control_dt, positive=True)
+        sim_dt = self.options.sim_dt or self.control_dt
+        substeps = round(self.control_dt / sim_dt)
+        if substeps < 1 or abs(substeps * sim_dt - self.control_dt) > 1e-9 * self.control_dt:
+            raise InputError(
+                f"the integration step sim_dt = {sim_dt:g} s must divide the control period "
+                f"{self.control_dt:g} s (e.g. {self.control_dt:g}/2 = {self.control_dt / 2:g} s)"
+            )
+        self.substeps = int(substeps)
+        self.dt = self.control_dt / self.substeps
+        self.damping = np.array(model.damping, dtype=float) + vector("extra damping", self.options.damping, self.nv)
+        self.coulomb = np.array(model.friction, dtype=float) + vector("extra coulomb", self.options.coulomb, self.nv)
+        self._friction = bool(self.damping.any() or self.coulomb.any())
+        limits = np.array(model.effortLimit, dtype=float)
+        self.effort_limit = np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
+        self._saturate = bool(self.options.saturate and np.isfinite(self.effort_limit).any())
+        self.disturbance = disturbance
+        # Pinocchio's aba does not handle mimic joints (rotors): use M^-1 (tau - h) there.
+        self._mimic = any(model.joints[j].shortname() == "JointModelMimic" for j in range(1, model.njoints))
+        self._rng = np.random.default_rng(self.options.seed)
+        self._noisy = self.options.noise_q > 0 or self.options.noise_v > 0
+        self._advance = self._rk4 if self.options.integrator == "rk4" else self._euler
+
+    # -- dynamics -------------------------------------------------------------------------
+    def joint_torque(self, command: FloatArray) -> FloatArray:
+        """The torque the joints receive for a command: saturated at the effort limits."""
+        if self._saturate:
+            return np.clip(command, -self.effort_limit, self.effort_limit)
+        return command
+
+    def acceleration(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """Forward dynamics of the true arm with friction and disturbances."""
+        if self._friction:
+            tau = tau - friction_torque(v, self.damping, self.coulomb)
+        if self.disturbance is not None:
+            tau = tau + self.disturbance(t, q, v)
+        if self._mimic:
+            M = pin.crba(self.model, self.data, q)
+            h = pin.nonLinearEffects(self.model, self.data, q, v)
+            return np.linalg.solve(np.triu(M) + np.triu(M, 1).T, tau - h)  # type: ignore[no-any-return]
+        return pin.aba(self.model, self.data, q, v, tau)  # type: ignore[no-any-return]
+
+    def energy(self, q: FloatArray, v: FloatArray) -> float:
+        """Kinetic plus potential energy [J] (Pinocchio)."""
+        kinetic = pin.computeKineticEnergy(self.model, self.data, q, v)
+        potential = pin.computePotentialEnergy(self.model, self.data, q)
+        return float(kinetic + potential)
+
+    # -- integration ----------------------------------------------------------------------
+    def step(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Advance one control period from ``(q, v)`` at time ``t`` under joint torque ``tau``."""
+        advance, dt = self._advance, self.dt
+        for i in range(self.substeps):
+            q, v = advance(t + i * dt, q, v, tau, dt)
+        return q, v
+
+    def _euler(
+        self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, dt: float
+    ) -> tuple[FloatArray, FloatArray]:
+        # semi-implicit (symplectic) Euler: velocity first, then position with the new velocity
+        v = v + dt * self.acceleration(t, q, v, tau)
+        return pin.integrate(self.model, q, v * dt), v
+
+    def _rk4(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+        # classical RK4 in the tangent space at q; stage configurations by pin.integrate
+        model, f, h = self.model, self.acceleration, 0.5 * dt
+        a1 = f(t, q, v, tau)
+        v2 = v + h * a1
+        a2 = f(t + h, pin.integrate(model, q, v * h), v2, tau)
+        v3 = v + h * a2
+        a3 = f(t + h, pin.integrate(model, q, v2 * h), v3, tau)
+        v4 = v + dt * a3
+        a4 = f(t + dt, pin.integrate(model, q, v3 * dt), v4, tau)
+        dq = (dt / 6.0) * (v + 2.0 * (v2 + v3) + v4)
+        return pin.integrate(model, q, dq), v + (dt / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+
+    # -- sensing --------------------------------------------------------------------------
+    def measure(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """What the sensors report: the state, plus seeded Gaussian noise if configured."""
+        if not self._noisy:
+            return q, v
+        o = self.options
+        qm = pin.integrate(self.model, q, o.noise_q * self._rng.standard_normal(self.nv)) if o.noise_q else q
+        vm = v + o.noise_v * self._rng.standard_normal(self.nv) if o.noise_v else v
+        return qm, vm

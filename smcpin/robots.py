@@ -1,0 +1,461 @@
+"""Robots: bundled URDFs, example-robot-data arms, generated chains and URDF files.
+
+Everything goes through one path, :func:`load_urdf`: the URDF is checked with yourdfpy
+(so a malformed file gets a clear message), then Pinocchio builds the model and the
+visual and collision geometry.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from smcpin import chain as _chain
+from smcpin.errors import InputError, UnknownNameError, URDFError
+from smcpin.references import CriticallyDampedExponential, Cycloidal, Quintic, Reference
+
+FloatArray = NDArray[np.float64]
+
+
+def robots_dir() -> Path:
+    """Folder holding the bundled URDFs (installed package data, or the source tree)."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "robots_data", here.parent / "robots"):
+        if (candidate / "lee1991.urdf").is_file():
+            return candidate
+    raise URDFError(f"the bundled robots are missing (looked in {here / 'robots_data'})")
+
+
+@dataclass(frozen=True)
+class BundledRobot:
+    """A robot shipped in ``robots/`` with what its URDF cannot say."""
+
+    name: str
+    urdf: str  # file name in robots/
+    description: str
+    gravity: float  # [m/s^2] along -z
+    mimic: bool = False
+    end_effector: str = "tip"
+    q_start: tuple[float, ...] | None = None  # default initial configuration [rad]
+    source: str = ""
+
+
+BUNDLED: dict[str, BundledRobot] = {
+    "lee1991": BundledRobot(
+        "lee1991",
+        "lee1991.urdf",
+        "Lee (1991): 2 links, point masses, vertical plane",
+        gravity=9.8,
+        q_start=(0.0, 0.0),
+        source="Lee (1991) section 5, eq. (46)",
+    ),
+    "ferrara2007": BundledRobot(
+        "ferrara2007",
+        "ferrara2007.urdf",
+        "Ferrara & Magnani (2007): 2 links with geared motors (mimic rotors), vertical plane",
+        gravity=9.81,
+        mimic=True,
+        q_start=(math.pi / 4, -math.pi / 2),
+        source="Ferrara & Magnani (2007) section 5, Table 1",
+    ),
+}
+
+#: example-robot-data arms known to have a fixed base, with the joints locked by default.
+ERD_ARMS: dict[str, dict[str, Any]] = {
+    "panda": {"lock": ("panda_finger_joint1", "panda_finger_joint2"), "end_effector": "panda_hand"},
+    "ur3": {"end_effector": "tool0"},
+    "ur5": {"end_effector": "tool0"},
+    "ur10": {"end_effector": "tool0"},
+    "ur3_limited": {"end_effector": "tool0"},
+    "ur5_limited": {"end_effector": "tool0"},
+    "ur10_limited": {"end_effector": "tool0"},
+    "kinova": {"end_effector": "j2s6s200_end_effector"},
+    "z1": {},
+    "xarm7": {},
+    "double_pendulum": {},
+    "double_pendulum_simple": {},
+    "asr_twodof": {},
+}
+
+
+@dataclass
+class Robot:
+    """A loaded robot: the Pinocchio model of the true arm and its geometry.
+
+    Attributes:
+        name: the name it was loaded by (bundled name, example-robot-data name, chain name
+            or file path).
+        model: the Pinocchio model built from the URDF (gravity set).
+        visual_model, collision_model: the Pinocchio geometry models.
+        urdf_path: the file the model came from.
+        package_dirs: folders searched for ``package://`` meshes.
+        q_start: default initial configuration (SRDF reference posture, or the paper's).
+        end_effector: name of the frame traced and loaded by default.
+        spec: how to load it again (for saved results).
+    """
+
+    name: str
+    model: pin.Model
+    visual_model: pin.GeometryModel
+    collision_model: pin.GeometryModel
+    urdf_path: Path
+    package_dirs: tuple[str, ...] = ()
+    q_start: FloatArray = field(default_factory=lambda: np.zeros(0))
+    end_effector: str = ""
+    spec: dict[str, Any] = field(default_factory=dict)
+    description: str = ""
+
+    @property
+    def nq(self) -> int:
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        return int(self.model.nv)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the joints that own velocity coordinates, in ``v`` order."""
+        return dof_names(self.model)
+
+    def frame_id(self, name: str) -> int:
+        """Index of a frame, or :class:`UnknownNameError` listing the frames."""
+        return frame_id(self.model, name)
+
+    def default_reference(self, duration: float = 2.0) -> Reference:
+        """The reference a run uses when none is given.
+
+        ``lee1991``: eq. (47), 0 -> (60, -60) deg in 2 s. ``ferrara2007``: eq. (22) in joint
+        coordinates (theta1 = Z1, theta2 = Z2 - Z1). Other arms: a quintic of +-0.3 rad on
+        every joint from the start configuration (kept inside the joint limits), over
+        ``duration``.
+        """
+        if self.spec.get("kind") == "bundled" and self.name == "lee1991":
+            return Cycloidal(start=[0.0, 0.0], end=[math.radians(60), math.radians(-60)], duration=2.0)
+        if self.spec.get("kind") == "bundled" and self.name == "ferrara2007":
+            return CriticallyDampedExponential(amplitude=[1.6, 1.6], rate=8.0, offset=[0.0, 0.0])
+        start = joint_coordinates(self.model, self.q_start)
+        signs = np.where(np.arange(self.nv) % 2 == 0, 1.0, -1.0)
+        end = start + 0.3 * signs
+        lo = joint_coordinates_limits(self.model)
+        end = np.where((end > lo[1]) | (end < lo[0]), start - 0.3 * signs, end)
+        return Quintic(start=start, end=end, duration=max(duration / 2, 0.1))
+
+
+def dof_names(model: pin.Model) -> list[str]:
+    """Names of the joints that own velocity coordinates, one entry per velocity coordinate."""
+    names: list[str] = []
+    for j in range(1, model.njoints):
+        names.extend(
+            [model.names[j]]
+            if model.joints[j].nv == 1
+            else [f"{model.names[j]}[{k}]" for k in range(model.joints[j].nv)]
+        )
+    return names
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    if not model.existFrame(name):
+        raise UnknownNameError("frame", name, [f.name for f in model.frames])
+    return int(model.getFrameId(name))
+
+
+def joint_coordinates(model: pin.Model, q: FloatArray) -> FloatArray:
+    """Joint coordinates (one per velocity coordinate) of the configuration ``q``.
+
+    Equal to ``q`` when ``nq == nv``; otherwise ``difference(neutral, q)`` (the angle of a
+    continuous joint in (-pi, pi]).
+    """
+    if model.nq == model.nv:
+        return np.array(q, dtype=float)
+    return np.asarray(pin.difference(model, pin.neutral(model), np.asarray(q, dtype=float)))
+
+
+def configuration(model: pin.Model, x: FloatArray) -> FloatArray:
+    """Inverse of :func:`joint_coordinates`: the configuration with joint coordinates ``x``."""
+    if model.nq == model.nv:
+        return np.array(x, dtype=float)
+    return np.asarray(pin.integrate(model, pin.neutral(model), np.asarray(x, dtype=float)))
+
+
+def joint_coordinates_limits(model: pin.Model) -> FloatArray:
+    """``(2, nv)`` lower and upper joint-coordinate limits (infinite where there are none)."""
+    if model.nq == model.nv:
+        lo, hi = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+    else:
+        lo, hi = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
+        for j in range(1, model.njoints):
+            jm = model.joints[j]
+            if jm.nq == jm.nv and jm.nv > 0:
+                lo[jm.idx_v : jm.idx_v + jm.nv] = model.lowerPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+                hi[jm.idx_v : jm.idx_v + jm.nv] = model.upperPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+    big = np.abs(lo) > 1e6
+    lo[big] = -np.inf
+    hi[np.abs(hi) > 1e6] = np.inf
+    return np.vstack([lo, hi])
+
+
+def list_robots() -> dict[str, str]:
+    """Bundled robots and example-robot-data arms, name -> one-line description."""
+    out = {name: info.description for name, info in BUNDLED.items()}
+    out["chain-N"] = "generated planar N-link chain (e.g. chain-5); chain-N-spatial for 3-D axes"
+    for name in ERD_ARMS:
+        out[name] = "example-robot-data arm"
+    return out
+
+
+def load_urdf(
+    path: str | os.PathLike[str],
+    *,
+    package_dirs: Sequence[str | os.PathLike[str]] = (),
+    mimic: bool = False,
+    gravity: float = 9.81,
+    lock_joints: Sequence[str] = (),
+    q_start: FloatArray | None = None,
+    end_effector: str | None = None,
+    name: str | None = None,
+    spec: dict[str, Any] | None = None,
+    description: str = "",
+) -> Robot:
+    """Load any fixed-base URDF arm.
+
+    Args:
+        path: the ``.urdf`` file.
+        package_dirs: folders searched for ``package://`` mesh paths.
+        mimic: keep ``<mimic>`` joints as mimic joints (needed for rotor models).
+        gravity: magnitude [m/s^2] of gravity along ``-z``.
+        lock_joints: joint names fixed at ``q_start`` (e.g. grippers).
+        q_start: default configuration (full, before locking); neutral if None.
+        end_effector: frame to trace; the frame farthest down the tree if None.
+
+    Raises:
+        URDFError: the file is missing or malformed, or the model has a floating base.
+        UnknownNameError: a joint to lock or the end-effector frame does not exist.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise URDFError(f"URDF file not found: {p}")
+    _check_urdf_syntax(p)
+    dirs = [str(d) for d in package_dirs]
+    try:
+        model = pin.buildModelFromUrdf(str(p), mimic=mimic)
+        visual = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
+        collision = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.COLLISION, package_dirs=dirs)
+    except (RuntimeError, ValueError, OSError) as err:
+        raise URDFError(f"Pinocchio cannot load {p}: {err}") from err
+    if model.nv == 0:
+        raise URDFError(f"{p} has no movable joint")
+    for j in range(1, model.njoints):
+        if model.joints[j].shortname() in ("JointModelFreeFlyer", "JointModelPlanar"):
+            raise URDFError(f"{p}: joint {model.names[j]!r} is a floating base; smcpin simulates fixed-base arms")
+    model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+    q0 = pin.neutral(model) if q_start is None else np.asarray(q_start, dtype=float)
+    if q0.shape != (model.nq,):
+        raise InputError(f"q_start has shape {q0.shape}, expected ({model.nq},) for {p.name}")
+    if lock_joints:
+        ids = []
+        for jname in lock_joints:
+            if not model.existJointName(jname):
+                raise UnknownNameError("joint", jname, list(model.names)[1:])
+            ids.append(model.getJointId(jname))
+        keep = [i for i in range(model.nq)]
+        for jid in ids:
+            jm = model.joints[jid]
+            keep = [i for i in keep if not (jm.idx_q <= i < jm.idx_q + jm.nq)]
+        model_red, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q0)
+        model_red.gravity = model.gravity
+        model, q0 = model_red, q0[keep]
+    ee = end_effector or _deepest_frame(model)
+    frame_id(model, ee)
+    return Robot(
+        name=name or str(p),
+        model=model,
+        visual_model=visual,
+        collision_model=collision,
+        urdf_path=p.resolve(),
+        package_dirs=tuple(dirs),
+        q_start=q0,
+        end_effector=ee,
+        spec=spec
+        or {
+            "kind": "urdf",
+            "path": str(p.resolve()),
+            "package_dirs": dirs,
+            "mimic": mimic,
+            "gravity": gravity,
+            "lock_joints": list(lock_joints),
+        },
+        description=description,
+    )
+
+
+def load_robot(
+    spec: str | os.PathLike[str],
+    *,
+    lock_joints: Sequence[str] | None = None,
+    package_dirs: Sequence[str | os.PathLike[str]] = (),
+    mimic: bool | None = None,
+    gravity: float | None = None,
+) -> Robot:
+    """Load a robot by bundled name, example-robot-data name, chain name or URDF path.
+
+    Args:
+        spec: ``"lee1991"``, ``"ferrara2007"``, ``"chain-7"`` / ``"chain-7-spatial"``, an
+            example-robot-data arm (``"panda"``, ``"ur5"``, ``"kinova"``, ...) or a path to a
+            ``.urdf`` file.
+        lock_joints: joints to fix; None uses the robot's default (the Panda's fingers).
+        package_dirs: extra folders for ``package://`` meshes.
+        mimic: override the robot's mimic setting (bundled robots know theirs).
+        gravity: override gravity magnitude [m/s^2].
+
+    Raises:
+        UnknownNameError: ``spec`` is neither a known name nor an existing file.
+        URDFError: the URDF is malformed or unsupported.
+    """
+    text = os.fspath(spec)
+    locks = tuple(lock_joints) if lock_joints is not None else None
+    if text in BUNDLED:
+        info = BUNDLED[text]
+        q0 = None if info.q_start is None else np.array(info.q_start)
+        return load_urdf(
+            robots_dir() / info.urdf,
+            package_dirs=package_dirs,
+            mimic=info.mimic if mimic is None else mimic,
+            gravity=info.gravity if gravity is None else gravity,
+            lock_joints=locks or (),
+            q_start=q0,
+            end_effector=info.end_effector,
+            name=text,
+            spec={"kind": "bundled", "name": text, "lock_joints": list(locks or ())},
+            description=info.description,
+        )
+    chain_spec = _chain.spec_from_name(text)
+    if chain_spec is not None:
+        return make_chain(chain_spec, name=text)
+    if text in ERD_ARMS:
+        return _load_erd(text, locks, package_dirs, gravity)
+    if text.endswith(".urdf") or os.sep in text or Path(text).exists():
+        return load_urdf(
+            text,
+            package_dirs=package_dirs,
+            mimic=bool(mimic),
+            gravity=9.81 if gravity is None else gravity,
+            lock_joints=locks or (),
+        )
+    choices = [*BUNDLED, "chain-N", "chain-N-spatial", *ERD_ARMS, "<path>.urdf"]
+    raise UnknownNameError("robot", text, choices)
+
+
+def make_chain(spec: _chain.ChainSpec | int, *, name: str | None = None, **params: Any) -> Robot:
+    """Generate an n-link chain (see :class:`smcpin.chain.ChainSpec`), write it and load it."""
+    chain_spec = _chain.ChainSpec(n=spec, **params) if isinstance(spec, int) else spec
+    path = _chain.write_chain(chain_spec)
+    robot = load_urdf(
+        path,
+        gravity=9.81,
+        end_effector="tip",
+        name=name or f"chain-{chain_spec.n}{'' if chain_spec.planar else '-spatial'}",
+        spec={"kind": "chain", "chain": _chain.spec_to_dict(chain_spec)},
+        description=f"generated {'planar' if chain_spec.planar else 'spatial'} {chain_spec.n}-link chain",
+    )
+    # start bent a little so the chain is not at a singular, stretched configuration
+    robot.q_start = (
+        np.where(np.arange(robot.nq) % 2 == 0, 0.3, -0.4)
+        if chain_spec.planar
+        else np.where(np.arange(robot.nq) % 3 == 0, 0.0, 0.4)
+    )
+    return robot
+
+
+def robot_from_spec(spec: dict[str, Any]) -> Robot:
+    """Reload a robot from its :attr:`Robot.spec` (as stored in saved results)."""
+    kind = spec.get("kind")
+    if kind == "bundled":
+        return load_robot(spec["name"], lock_joints=spec.get("lock_joints") or None)
+    if kind == "erd":
+        return load_robot(spec["name"], lock_joints=spec.get("lock_joints"))
+    if kind == "chain":
+        return make_chain(_chain.ChainSpec(**spec["chain"]))
+    if kind == "urdf":
+        return load_urdf(
+            spec["path"],
+            package_dirs=spec.get("package_dirs", ()),
+            mimic=spec.get("mimic", False),
+            gravity=spec.get("gravity", 9.81),
+            lock_joints=spec.get("lock_joints", ()),
+        )
+    raise InputError(f"cannot rebuild a robot from {spec!r}")
+
+
+def _load_erd(
+    name: str,
+    locks: tuple[str, ...] | None,
+    package_dirs: Sequence[str | os.PathLike[str]],
+    gravity: float | None,
+) -> Robot:
+    try:
+        from example_robot_data.robots_loader import ROBOTS, getModelPath, readParamsFromSrdf
+    except ImportError as err:  # pragma: no cover - a dependency
+        raise URDFError("example-robot-data is not installed: pip install example-robot-data-loaders") from err
+    loader = ROBOTS[name]
+    if loader.free_flyer:  # pragma: no cover - ERD_ARMS lists fixed-base arms only
+        raise URDFError(f"example-robot-data robot {name!r} has a floating base")
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    model_path = getModelPath(sub)
+    urdf = os.path.join(model_path, sub)
+    dirs = [os.path.join(model_path, "../.."), *map(str, package_dirs)]
+    info = ERD_ARMS[name]
+    lock = tuple(info.get("lock", ())) if locks is None else locks
+    # the SRDF reference posture, when there is one, is a sensible start configuration
+    full = pin.buildModelFromUrdf(urdf)
+    q0 = pin.neutral(full)
+    if loader.srdf_filename:
+        srdf = os.path.join(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
+        try:
+            q0 = np.asarray(readParamsFromSrdf(full, srdf, False, loader.has_rotor_parameters, loader.ref_posture))
+        except Exception:
+            q0 = pin.neutral(full)
+    return load_urdf(
+        urdf,
+        package_dirs=dirs,
+        gravity=9.81 if gravity is None else gravity,
+        lock_joints=lock,
+        q_start=q0,
+        end_effector=info.get("end_effector"),
+        name=name,
+        spec={"kind": "erd", "name": name, "lock_joints": list(lock)},
+        description="example-robot-data arm",
+    )
+
+
+def _check_urdf_syntax(path: Path) -> None:
+    """Parse with yourdfpy first: its messages name the broken element."""
+    import yourdfpy
+
+    try:
+        yourdfpy.URDF.load(
+            str(path),
+            build_scene_graph=False,
+            load_meshes=False,
+            build_collision_scene_graph=False,
+            load_collision_meshes=False,
+        )
+    except Exception as err:
+        raise URDFError(f"malformed URDF {path}: {type(err).__name__}: {err}") from err
+
+
+def _deepest_frame(model: pin.Model) -> str:
+    """The frame attached to the joint deepest in the tree (last one wins on ties)."""
+    depth = [0] * model.njoints
+    for j in range(1, model.njoints):
+        depth[j] = depth[model.parents[j]] + 1
+    best = max(range(len(model.frames)), key=lambda f: (depth[model.frames[f].parentJoint], f))
+    return str(model.frames[best].name)

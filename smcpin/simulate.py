@@ -1,0 +1,312 @@
+"""The simulator: owns time (control period, integration step, hold, delay) and logging.
+
+One control sample ``k`` at ``t_k = k * control_dt``: measure the true state, compute the
+command from the tabulated reference, log it, and advance the plant over one period
+under the command computed ``delay`` earlier (zero-order hold). The reference is
+tabulated before the loop and every log is preallocated, so a step costs the control law
+and the plant, little else.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as _time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from smcpin import __version__
+from smcpin._validate import finite_float, vector
+from smcpin.errors import InputError, ShapeError, SimulationDiverged, SimulationError
+from smcpin.nominal import NominalModel
+from smcpin.plant import Disturbance, Plant, PlantOptions
+from smcpin.references import Reference
+from smcpin.result import Result
+from smcpin.robots import Robot, configuration, dof_names, joint_coordinates, load_robot
+from smcpin.uncertainty import Uncertainty, nominal_model, true_model
+
+if TYPE_CHECKING:
+    from controllers.base import Controller
+
+FloatArray = NDArray[np.float64]
+
+#: the divergence check runs on the logs every this many samples (and at the end)
+CHECK_EVERY = 64
+
+
+def simulate(
+    robot: Robot | str,
+    controller: Controller | str,
+    reference: Reference | None = None,
+    *,
+    duration: float = 2.0,
+    control_dt: float = 1e-3,
+    uncertainty: Uncertainty | None = None,
+    plant: PlantOptions | None = None,
+    delay: float = 0.0,
+    q0: ArrayLike | None = None,
+    v0: ArrayLike | None = None,
+    disturbance: Disturbance | None = None,
+    progress: bool = False,
+) -> Result:
+    """Simulate ``controller`` tracking ``reference`` on the true ``robot``.
+
+    Args:
+        robot: a :class:`~smcpin.robots.Robot` or a name for :func:`~smcpin.load_robot`.
+        controller: a controller instance or a registered name (default gains).
+        reference: in the controller's output space; None: the robot's default.
+        duration: [s], a multiple of ``control_dt``.
+        control_dt: control period [s]; the command is held over it.
+        uncertainty: payloads on the true arm, errors of the nominal model.
+        plant: integrator, integration step, friction, saturation, noise.
+        delay: input delay [s], a multiple of ``control_dt`` (e.g. a model computation
+            time). Before the first delayed command arrives the plant receives the first
+            command, as if the controller had been holding the arm before ``t = 0``.
+        q0, v0: initial state; default: the reference at ``t = 0`` (joint outputs).
+        disturbance: external joint torques ``tau_ext(t, q, v)`` on the true arm.
+        progress: show a progress bar on stderr.
+
+    Returns:
+        The :class:`~smcpin.result.Result`.
+
+    Raises:
+        SimulationDiverged: the state left its bound or became non-finite; ``.result``
+            holds the samples before that.
+        InputError: inconsistent arguments (shapes, steps that do not divide, ...).
+    """
+    if isinstance(robot, str):
+        robot = load_robot(robot)
+    if isinstance(controller, str):
+        from controllers import make_controller
+
+        controller = make_controller(controller)
+    uncertainty = uncertainty or Uncertainty()
+    options = plant or PlantOptions()
+    control_dt = finite_float("control_dt", control_dt, positive=True)
+    duration = finite_float("duration", duration, positive=True)
+    n_steps = _multiple("duration", duration, control_dt)
+    n_delay = _multiple("delay", finite_float("delay", delay, nonnegative=True), control_dt) if delay else 0
+    N = n_steps + 1
+    if reference is None:
+        reference = robot.default_reference(duration)
+
+    true = true_model(robot.model, uncertainty.payloads, robot.end_effector)
+    the_plant = Plant(true, control_dt, options, disturbance)
+    nominal = NominalModel(
+        nominal_model(robot.model, uncertainty.model_error), q_start=robot.q_start, end_effector=robot.end_effector
+    )
+
+    time = np.arange(N) * control_dt
+    samples = reference.evaluate(time)
+    qi, vi = _initial_state(robot, reference, samples, q0, v0)
+
+    controller.reset(nominal, control_dt, *the_plant.measure(qi, vi), samples)
+    m = controller.output_dim
+    if reference.dim != m:
+        raise ShapeError("reference", f"{m} channels for controller {controller.name!r}", (reference.dim,))
+    nu = controller.command_dim
+    nq, nv = the_plant.nq, the_plant.nv
+
+    Q = np.empty((N, nq))
+    V = np.empty((N, nv))
+    U = np.empty((N, nu))
+    TAU = np.empty((N, nv))
+    logs = {name: np.empty((N, buf.shape[0])) for name, buf in controller.signals.items()}
+    pairs = [(logs[name], buf) for name, buf in controller.signals.items()]
+    R, RD, RDD = samples.position, samples.velocity, samples.acceleration
+
+    settings = _settings(
+        robot, controller, reference, uncertainty, options, duration, control_dt, the_plant, delay, qi, vi
+    )
+    compute, step, measure, torque_of = controller.compute, the_plant.step, the_plant.measure, the_plant.joint_torque
+    noisy = options.noise_q > 0 or options.noise_v > 0
+    bar = _progress_bar(N) if progress else None
+
+    def finish(n: int, status: str, loop_s: float) -> Result:
+        return _result(
+            n, Q, V, U, TAU, logs, controller, samples, robot, settings, {"steps": n, "loop_s": loop_s}, status
+        )
+
+    def check(k0: int, k1: int, loop_s: float) -> None:
+        bad = _first_bad(Q, V, U, k0, k1, options, names)
+        if bad is not None:
+            k, label, channel, value, bound = bad
+            raise SimulationDiverged(float(time[k]), channel, label, value, bound, finish(k, "diverged", loop_s))
+
+    names = dof_names(true)
+    q, v = qi, vi
+    k = checked = 0
+    failure: Exception | None = None
+    start = _time.perf_counter()
+    try:
+        for k in range(N):
+            Q[k] = q
+            V[k] = v
+            t = k * control_dt
+            if noisy:
+                qm, vm = measure(q, v)
+                u = compute(t, qm, vm, R[k], RD[k], RDD[k])
+            else:
+                u = compute(t, q, v, R[k], RD[k], RDD[k])
+            U[k] = u
+            for log, buf in pairs:
+                log[k] = buf
+            tau = TAU[k] = torque_of(U[k - n_delay] if k >= n_delay else U[0])
+            if k - checked >= CHECK_EVERY:
+                check(checked, k, _time.perf_counter() - start)
+                if bar is not None:
+                    bar.update(k - checked)
+                checked = k
+            if k < n_steps:
+                q, v = step(t, q, v, tau)
+    except SimulationDiverged:
+        if bar is not None:
+            bar.close()
+        raise
+    except Exception as err:
+        failure = err
+    loop_s = _time.perf_counter() - start
+    if bar is not None:
+        bar.update(N - checked)
+        bar.close()
+    if failure is not None:
+        # a failing law or plant call usually follows a state that has already gone bad
+        check(checked, k - 1, loop_s)
+        error = SimulationError(f"simulation failed at t = {k * control_dt:.6g} s: {type(failure).__name__}: {failure}")
+        error.result = finish(k, "failed", loop_s)  # type: ignore[attr-defined]
+        raise error from failure
+    check(checked, N - 1, loop_s)
+    return finish(N, "completed", loop_s)
+
+
+def _multiple(name: str, value: float, period: float) -> int:
+    n = round(value / period)
+    if n < 1 or abs(n * period - value) > 1e-9 * max(value, period):
+        raise InputError(f"{name} = {value:g} s must be a positive multiple of the control period {period:g} s")
+    return int(n)
+
+
+def _initial_state(
+    robot: Robot, reference: Reference, samples: Any, q0: ArrayLike | None, v0: ArrayLike | None
+) -> tuple[FloatArray, FloatArray]:
+    model = robot.model
+    joint_reference = reference.dim == model.nv
+    if q0 is None:
+        q = configuration(model, samples.position[0]) if joint_reference else robot.q_start.copy()
+    else:
+        q = vector("q0", q0, model.nq, broadcast=False)
+        if model.nq != model.nv:
+            q = pin.normalize(model, q)
+    if v0 is None:
+        v = samples.velocity[0].copy() if joint_reference and q0 is None else np.zeros(model.nv)
+    else:
+        v = vector("v0", v0, model.nv, broadcast=False)
+    return np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+
+
+def _first_bad(
+    Q: FloatArray, V: FloatArray, U: FloatArray, k0: int, k1: int, options: PlantOptions, names: list[str]
+) -> tuple[int, str, str, float, float] | None:
+    """The first sample in ``[k0, k1]`` whose state or command is non-finite or out of bound."""
+    if k1 < k0:
+        return None
+    worst: tuple[int, str, str, float, float] | None = None
+    for label, arr, bound in (("q", Q, options.max_position), ("v", V, options.max_velocity), ("command", U, math.inf)):
+        block = arr[k0 : k1 + 1]
+        bad = ~np.isfinite(block) | (np.abs(block) > bound)
+        if bad.any():
+            row, col = (int(i) for i in np.argwhere(bad)[0])
+            if worst is None or k0 + row < worst[0]:
+                same = (
+                    label == "v"
+                    or (label == "q" and Q.shape[1] == len(names))
+                    or (label == "command" and U.shape[1] == len(names))
+                )
+                channel = names[col] if same else f"{label}[{col}]"
+                worst = (k0 + row, label, channel, float(block[row, col]), bound)
+    return worst
+
+
+def _result(
+    n: int,
+    Q: FloatArray,
+    V: FloatArray,
+    U: FloatArray,
+    TAU: FloatArray,
+    logs: dict[str, FloatArray],
+    controller: Controller,
+    samples: Any,
+    robot: Robot,
+    settings: dict[str, Any],
+    timing: dict[str, float],
+    status: str,
+) -> Result:
+    q = Q[:n]
+    output = q.copy() if robot.model.nq == robot.model.nv else np.array([joint_coordinates(robot.model, x) for x in q])
+    if samples.position.shape[1] != robot.model.nv:
+        output = np.full((n, samples.position.shape[1]), np.nan)  # output maps arrive with task-space control
+    return Result(
+        time=samples.time[:n].copy(),
+        q=q.copy(),
+        v=V[:n].copy(),
+        reference=samples.position[:n].copy(),
+        reference_velocity=samples.velocity[:n].copy(),
+        reference_acceleration=samples.acceleration[:n].copy(),
+        output=output,
+        command=U[:n].copy(),
+        torque=TAU[:n].copy(),
+        signals={name: log[:n].copy() for name, log in logs.items()},
+        signal_units=dict(controller.signal_units),
+        settings=settings,
+        timing=timing,
+        status=status,
+    )
+
+
+def _settings(
+    robot: Robot,
+    controller: Controller,
+    reference: Reference,
+    uncertainty: Uncertainty,
+    options: PlantOptions,
+    duration: float,
+    control_dt: float,
+    plant: Plant,
+    delay: float,
+    q0: FloatArray,
+    v0: FloatArray,
+) -> dict[str, Any]:
+    return {
+        "robot": {
+            "name": robot.name,
+            "spec": robot.spec,
+            "nq": robot.nq,
+            "nv": robot.nv,
+            "joints": robot.joint_names,
+            "end_effector": robot.end_effector,
+        },
+        "controller": {
+            "name": controller.name,
+            "params": controller.params.to_dict(),
+            "command_unit": controller.command_unit,
+        },
+        "reference": reference.to_dict(),
+        "uncertainty": uncertainty.to_dict(),
+        "plant": options.to_dict(),
+        "duration": duration,
+        "control_dt": control_dt,
+        "sim_dt": plant.dt,
+        "delay": delay,
+        "q0": q0.tolist(),
+        "v0": v0.tolist(),
+        "versions": {"smcpin": __version__, "pinocchio": pin.__version__, "python": sys.version.split()[0]},
+    }
+
+
+def _progress_bar(total: int) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", unit_scale=True, leave=False, file=sys.stderr, mininterval=0.25)
