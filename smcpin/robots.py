@@ -7,9 +7,13 @@ visual and collision geometry.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import math
 import os
-from collections.abc import Sequence
+import sys
+import tempfile
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -246,11 +250,13 @@ def load_urdf(
     _check_urdf_syntax(p)
     dirs = [str(d) for d in package_dirs]
     try:
-        model = pin.buildModelFromUrdf(str(p), mimic=mimic)
-        visual = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
-        collision = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.COLLISION, package_dirs=dirs)
+        with _captured_stderr() as said:
+            model = pin.buildModelFromUrdf(str(p), mimic=mimic)
+            visual = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
+            collision = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.COLLISION, package_dirs=dirs)
     except (RuntimeError, ValueError, OSError) as err:
-        raise URDFError(f"Pinocchio cannot load {p}: {err}") from err
+        detail = " ".join(" ".join(said).split())
+        raise URDFError(f"Pinocchio cannot load {p}: {err}" + (f" ({detail})" if detail else "")) from err
     if model.nv == 0:
         raise URDFError(f"{p} has no movable joint")
     for j in range(1, model.njoints):
@@ -437,19 +443,63 @@ def _load_erd(
 
 
 def _check_urdf_syntax(path: Path) -> None:
-    """Parse with yourdfpy first: its messages name the broken element."""
+    """Check the file before Pinocchio sees it, so a broken file gets a message that names
+    the broken element (the C++ parser only says the model is invalid)."""
     import yourdfpy
+    from lxml import etree
 
     try:
-        yourdfpy.URDF.load(
-            str(path),
-            build_scene_graph=False,
-            load_meshes=False,
-            build_collision_scene_graph=False,
-            load_collision_meshes=False,
-        )
-    except Exception as err:
+        root = etree.parse(str(path), parser=etree.XMLParser(remove_blank_text=True)).getroot()
+    except (etree.XMLSyntaxError, OSError) as err:
+        raise URDFError(f"malformed URDF {path}: not well-formed XML: {err}") from err
+    if root.tag != "robot":
+        raise URDFError(f"malformed URDF {path}: the root element is <{root.tag}>, expected <robot>")
+    logger = logging.getLogger("yourdfpy")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
+                                  build_collision_scene_graph=False, load_collision_meshes=False)
+    except Exception as err:  # noqa: BLE001 - any parser failure is a malformed file
         raise URDFError(f"malformed URDF {path}: {type(err).__name__}: {err}") from err
+    finally:
+        logger.setLevel(level)
+    robot = urdf.robot
+    links = {link.name for link in robot.links}
+    joints = {joint.name for joint in robot.joints}
+    children = set()
+    for joint in robot.joints:
+        for role, link in (("parent", joint.parent), ("child", joint.child)):
+            if link not in links:
+                raise URDFError(f"malformed URDF {path}: joint {joint.name!r} has {role} link {link!r}, which is not defined")
+        children.add(joint.child)
+        if joint.mimic is not None and joint.mimic.joint not in joints:
+            raise URDFError(f"malformed URDF {path}: joint {joint.name!r} mimics the undefined joint {joint.mimic.joint!r}")
+    roots = sorted(links - children)
+    if len(roots) != 1:
+        raise URDFError(f"malformed URDF {path}: expected one root link, found {roots or 'none'}")
+
+
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[list[str]]:
+    """Capture what C++ code writes to file descriptor 2 (urdfdom prints its errors there)."""
+    out: list[str] = []
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stderr (e.g. captured by a test runner)
+        yield out
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), fd)
+        try:
+            yield out
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+            tmp.seek(0)
+            out.append(tmp.read().decode(errors="replace").strip())
 
 
 def _deepest_frame(model: pin.Model) -> str:

@@ -1,0 +1,110 @@
+"""The command line: tables, JSON, saved results, and one-line errors with status 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import smcpin
+from smcpin.cli import main
+
+
+def test_robots_and_controllers_list(capsys):
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    for name in ("lee1991", "ferrara2007", "chain-N", "panda", "ur5", "kinova"):
+        assert name in out
+    assert main(["controllers"]) == 0
+    assert "ctm" in capsys.readouterr().out
+
+
+def test_simulate_prints_metrics_and_writes_json_and_result(tmp_path, capsys):
+    json_path, npz = tmp_path / "run.json", tmp_path / "run.npz"
+    code = main(["simulate", "--robot", "lee1991", "--controller", "ctm", "--payload", "0.5@tip",
+                 "--mass-error", "0.1", "--length-error", "0.1", "--delay", "0.002", "--duration", "0.5",
+                 "--json", str(json_path), "--save", str(npz)])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "error_max [rad]" in out and "control_tv [N m/s]" in out and "joint2" in out
+    doc = json.loads(json_path.read_text())
+    (run,) = doc["runs"]
+    assert run["id"] == "ctm" and run["robot"] == "lee1991" and run["controller"] == "ctm"
+    assert set(run["timing"]) == {"steps", "loop_s"} and run["timing"]["steps"] == 501
+    assert len(run["metrics"]["error_max"]) == 2
+    assert run["settings"]["uncertainty"]["payloads"][0]["frame"] == "tip"
+    assert run["settings"]["delay"] == 0.002
+    # the JSON and the saved result agree with the API on the same settings
+    result = smcpin.load_result(npz)
+    np.testing.assert_allclose(run["metrics"]["error_max"], result.metrics()["error_max"])
+
+
+def test_simulate_gains_reference_integrator(capsys):
+    code = main(["simulate", "--robot", "chain-3", "--gain", "Kp=100,200,300", "--gain", "Kv=20",
+                 "--reference", "sinusoid amplitude=0.1 frequency=1 offset=0.3,-0.4,0.3",
+                 "--integrator", "euler", "--sim-dt", "0.0005", "--duration", "0.2"])
+    assert code == 0
+    assert "joint3" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--robot", "nope"], "unknown robot 'nope'"),
+        (["--robot", "/nonexistent/arm.urdf"], "URDF file not found"),
+        (["--controller", "pid"], "unknown controller 'pid'"),
+        (["--gain", "Kp=-1"], "Kp must be positive"),
+        (["--gain", "Kp"], "not of the form NAME=VALUE"),
+        (["--gain", "Kp=nan"], "Kp must be finite"),
+        (["--duration", "abc"], "invalid float value"),
+        (["--duration", "-2"], "duration must be positive"),
+        (["--sim-dt", "0.0003"], "must divide the control period"),
+        (["--payload", "heavy"], "KG[@FRAME]"),
+        (["--payload", "1@wrist"], "unknown frame 'wrist'"),
+        (["--mass-error", "x"], "invalid _numbers value"),
+        (["--reference", "spiral"], "unknown reference kind"),
+        (["--integrator", "verlet"], "invalid choice"),
+        (["--delay", "0.0005"], "multiple of the control period"),
+        (["--q0", "0,0,0"], "q0 has shape"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(argv, message, capsys):
+    with pytest.raises(SystemExit) if argv[0] in ("--duration", "--integrator", "--mass-error") and \
+            message.startswith("invalid") else _nullcontext():
+        code = main(["simulate", "--duration", "0.05", *argv])
+        assert code == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err
+
+
+def test_malformed_urdf_from_the_console_script(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    proc = subprocess.run([sys.executable, "-m", "smcpin.cli", "simulate", "--robot", str(bad)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "malformed URDF" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_divergence_exits_1_and_saves_the_partial_result(tmp_path, capsys):
+    npz = tmp_path / "partial.npz"
+    code = main(["simulate", "--gain", "Kp=1e7", "--gain", "Kv=1e4", "--no-saturation", "--save", str(npz)])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "simulation diverged at t = " in err and "Traceback" not in err
+    partial = smcpin.load_result(npz)
+    assert partial.status == "diverged" and 0 < len(partial.time) < 2001
+
+
+class _nullcontext:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False

@@ -1,0 +1,86 @@
+"""Contract tests over the registry, and the wall between controllers and the plant."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import controllers
+import smcpin
+from smcpin.references import ReferenceSamples
+
+ROBOTS = ["lee1991", "ferrara2007", "chain-3", "chain-4-spatial", "panda", "kinova"]
+FORBIDDEN = ("smcpin.plant", "smcpin.simulate", "smcpin.uncertainty", "smcpin.cli")
+
+
+@pytest.fixture(scope="module", params=ROBOTS)
+def robot(request):
+    return smcpin.load_robot(request.param)
+
+
+def _reset(ctrl, robot, q, v):
+    nominal = smcpin.NominalModel(robot.model, q_start=robot.q_start)
+    ref = robot.default_reference()
+    ctrl.reset(nominal, 1e-3, q, v, ref.evaluate(np.arange(10) * 1e-3))
+    return ref.evaluate([0.0])
+
+
+@pytest.mark.parametrize("name", sorted(controllers.REGISTRY))
+def test_every_controller_gives_a_finite_deterministic_command(name, robot):
+    rng = np.random.default_rng(7)
+    q = robot.q_start.copy()
+    v = rng.normal(size=robot.nv) * 0.1
+    outputs = []
+    for _ in range(2):
+        ctrl = controllers.make_controller(name)
+        s: ReferenceSamples = _reset(ctrl, robot, q, v)
+        u = ctrl.compute(0.0, q, v, s.position[0], s.velocity[0], s.acceleration[0])
+        assert u.shape == (ctrl.command_dim,) == (robot.nv,)
+        assert np.all(np.isfinite(u))
+        for name_, buf in ctrl.signals.items():
+            assert buf.ndim == 1 and np.all(np.isfinite(buf)), name_
+        outputs.append(np.array(u))
+    np.testing.assert_array_equal(outputs[0], outputs[1])
+
+
+@pytest.mark.parametrize("name", sorted(controllers.REGISTRY))
+def test_every_controller_simulates_on_every_robot(name, robot):
+    res = smcpin.simulate(robot, controllers.make_controller(name), duration=0.05)
+    assert res.status == "completed" and res.command.shape == (51, robot.nv)
+
+
+@pytest.mark.parametrize("name", sorted(controllers.REGISTRY))
+def test_every_controller_rejects_a_reference_of_the_wrong_size(name):
+    robot = smcpin.load_robot("lee1991")
+    with pytest.raises(smcpin.ShapeError, match="reference"):
+        smcpin.simulate(robot, name, smcpin.Constant(value=[0.0] * 5), duration=0.01)
+
+
+def test_registry_entries_are_named_and_documented():
+    for name, cls in controllers.REGISTRY.items():
+        assert cls.name == name and cls.description
+        assert cls.__doc__ and cls.Params.__doc__
+
+
+def test_no_controller_module_imports_the_plant():
+    """Controllers see only nominal information: no import of the plant, simulator or true model."""
+    folder = Path(controllers.__file__).parent
+    files = sorted(folder.glob("*.py"))
+    assert files
+    for path in files:
+        tree = ast.parse(path.read_text(), filename=str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                module = node.module or ""
+                names = [module] + [f"{module}.{alias.name}" for alias in node.names]
+            else:
+                continue
+            for imported in names:
+                assert not imported.startswith(FORBIDDEN), f"{path.name} imports {imported}"
+                assert imported not in ("smcpin.Plant", "smcpin.simulate", "smcpin.true_model"), \
+                    f"{path.name} imports {imported}"

@@ -1,0 +1,89 @@
+"""Analytic identities of the plant: aba vs. M^-1 (tau - h), friction, energy conservation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import smcpin
+from smcpin.plant import Plant, PlantOptions
+
+
+def _mass_matrix(model, data, q):
+    M = pin.crba(model, data, q)
+    return np.triu(M) + np.triu(M, 1).T
+
+
+@pytest.mark.parametrize("name", ["lee1991", "ferrara2007", "chain-4", "chain-5-spatial", "panda", "kinova"])
+def test_plant_acceleration_is_M_inverse_of_tau_minus_h_minus_friction(name, rng):
+    robot = smcpin.load_robot(name)
+    model, data = robot.model, robot.model.createData()
+    plant = Plant(model, 1e-3)
+    for _ in range(10):
+        q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq)) if model.nq != model.nv \
+            else rng.uniform(-2, 2, model.nq)
+        v, tau = rng.normal(size=model.nv), rng.normal(size=model.nv) * 5
+        M = _mass_matrix(model, data, q)
+        h = pin.nonLinearEffects(model, data, q, v)
+        expected = np.linalg.solve(M, tau - h - model.damping * v)
+        np.testing.assert_allclose(plant.acceleration(0.0, q, v, tau), expected, rtol=1e-9, atol=1e-9)
+
+
+def test_aba_equals_M_inverse_tau_minus_h(panda, rng):
+    model, data = panda.model, panda.model.createData()
+    for _ in range(20):
+        q, v, tau = rng.uniform(-2, 2, 7), rng.normal(size=7), rng.normal(size=7) * 10
+        M = _mass_matrix(model, data, q)
+        h = pin.nonLinearEffects(model, data, q, v)
+        np.testing.assert_allclose(pin.aba(model, data, q, v, tau), np.linalg.solve(M, tau - h), rtol=1e-9, atol=1e-9)
+
+
+def test_panda_damping_from_the_urdf_is_applied(panda):
+    """aba ignores URDF damping (0.003 on the Panda's arm joints); the plant does not."""
+    assert np.all(panda.model.damping > 0)
+    plant = Plant(panda.model, 1e-3)
+    q, v, tau = panda.q_start, np.full(7, 2.0), np.zeros(7)
+    data = panda.model.createData()
+    drop = pin.aba(panda.model, data, q, v, tau) - plant.acceleration(0.0, q, v, tau)
+    M = _mass_matrix(panda.model, data, q)
+    np.testing.assert_allclose(M @ drop, panda.model.damping * v, rtol=1e-9, atol=1e-12)
+
+
+def test_coulomb_friction_opposes_motion():
+    robot = smcpin.make_chain(1, friction=0.5, masses=1.0, lengths=0.3)
+    plant = Plant(robot.model, 1e-3)
+    q = np.array([-np.pi / 2])  # hanging: gravity torque is zero
+    for v in (0.5, -0.5):
+        a = plant.acceleration(0.0, q, np.array([v]), np.zeros(1))
+        M = _mass_matrix(robot.model, robot.model.createData(), q)[0, 0]
+        assert a[0] * M == pytest.approx(-0.5 * np.sign(v), rel=1e-6)
+
+
+def _energy_drift(robot, integrator, dt, duration=1.0, seed=3):
+    rng = np.random.default_rng(seed)
+    plant = Plant(robot.model, dt, PlantOptions(integrator=integrator))
+    q, v = rng.uniform(-1, 1, robot.nq), rng.uniform(-2, 2, robot.nv)
+    e0 = plant.energy(q, v)
+    drift = 0.0
+    for k in range(round(duration / dt)):
+        q, v = plant.step(k * dt, q, v, np.zeros(robot.nv))
+        drift = max(drift, abs(plant.energy(q, v) - e0))
+    return drift
+
+
+@pytest.mark.parametrize("name", ["lee1991", "chain-3-spatial"])
+def test_energy_is_conserved_to_the_integrators_order(name):
+    """Zero torque, no friction: the energy error of a 1 s run shrinks as dt (Euler) and dt^4 (RK4).
+
+    Bounds stated from the runs: semi-implicit Euler at 1 ms keeps |E - E0| below 5e-2 J on
+    these arms; RK4 at 1 ms below 1e-7 J.
+    """
+    robot = smcpin.load_robot(name)
+    assert not np.any(robot.model.damping) and not np.any(robot.model.friction)
+    euler = [_energy_drift(robot, "euler", dt) for dt in (1e-3, 5e-4)]
+    rk4 = [_energy_drift(robot, "rk4", dt) for dt in (4e-3, 2e-3)]
+    assert euler[0] < 5e-2
+    assert 1.6 < euler[0] / euler[1] < 2.6  # first order
+    assert _energy_drift(robot, "rk4", 1e-3) < 1e-7
+    assert rk4[0] / rk4[1] > 10.0  # fourth order: ideally 16

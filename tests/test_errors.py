@@ -1,0 +1,117 @@
+"""Every bad input gets a clear error naming the problem and what was expected."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import smcpin
+from controllers import make_controller
+from smcpin.plant import PlantOptions
+
+MALFORMED = {
+    "not xml": "this is not a URDF <robot",
+    "missing link": """<robot name="r"><link name="a"/>
+        <joint name="j" type="revolute"><parent link="a"/><child link="ghost"/><axis xyz="0 0 1"/>
+        <limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>""",
+    "bad number": """<robot name="r"><link name="a"/><link name="b"><inertial><mass value="heavy"/>
+        <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+        <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+        <limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>""",
+    "no joint": """<robot name="r"><link name="a"/></robot>""",
+}
+
+
+def test_unknown_robot_lists_the_choices():
+    with pytest.raises(smcpin.UnknownNameError, match="unknown robot 'pandaa'.*panda"):
+        smcpin.load_robot("pandaa")
+
+
+def test_missing_urdf_file(tmp_path):
+    with pytest.raises(smcpin.URDFError, match="URDF file not found"):
+        smcpin.load_robot(str(tmp_path / "arm.urdf"))
+
+
+@pytest.mark.parametrize("kind", sorted(MALFORMED))
+def test_malformed_urdf(tmp_path, kind):
+    path = tmp_path / "bad.urdf"
+    path.write_text(MALFORMED[kind])
+    with pytest.raises(smcpin.URDFError, match=r"malformed URDF|no movable joint|cannot load"):
+        smcpin.load_robot(str(path))
+
+
+def test_unknown_controller_and_parameter():
+    with pytest.raises(smcpin.UnknownNameError, match="unknown controller 'pid'.*ctm"):
+        make_controller("pid")
+    with pytest.raises(smcpin.InputError, match="no parameter Kd; expected: Kp, Kv"):
+        make_controller("ctm", Kd=1.0)
+
+
+@pytest.mark.parametrize(
+    ("gains", "message"),
+    [
+        ({"Kp": -400.0}, "Kp must be positive"),
+        ({"Kv": 0.0}, "Kv must be positive"),
+        ({"Kp": float("nan")}, "Kp must be finite"),
+        ({"Kv": float("inf")}, "Kv must be finite"),
+        ({"Kp": "strong"}, "Kp must be numeric"),
+        ({"Kp": [[1.0, 2.0], [2.0, 1.0]]}, "Kp must be positive"),
+    ],
+)
+def test_bad_gains(gains, message):
+    with pytest.raises(smcpin.GainError, match=message):
+        make_controller("ctm", **gains)
+
+
+def test_gain_of_the_wrong_shape_for_the_robot(lee):
+    with pytest.raises(smcpin.GainError, match=r"Kp has shape \(3,\), expected a scalar, \(2,\) or \(2, 2\)"):
+        smcpin.simulate(lee, make_controller("ctm", Kp=[400.0, 400.0, 400.0]), duration=0.01)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "message"),
+    [
+        ({"q0": [0.0, 0.0, 0.0]}, smcpin.ShapeError, r"q0 has shape \(3,\), expected \(2,\)"),
+        ({"v0": [0.0]}, smcpin.ShapeError, r"v0 has shape \(1,\), expected \(2,\)"),
+        ({"reference": smcpin.Constant(value=[0.0, 0.0, 0.0])}, smcpin.ShapeError, "reference"),
+        ({"duration": -1.0}, smcpin.InputError, "duration must be positive"),
+        ({"duration": float("nan")}, smcpin.InputError, "duration must be finite"),
+        ({"duration": 0.0105}, smcpin.InputError, "multiple of the control period"),
+        ({"control_dt": 0.0}, smcpin.InputError, "control_dt must be positive"),
+        ({"delay": 0.0015}, smcpin.InputError, "delay = 0.0015 s must be a positive multiple"),
+        ({"plant": PlantOptions(sim_dt=3e-4)}, smcpin.InputError, "must divide the control period"),
+        ({"q0": [np.nan, 0.0]}, smcpin.InputError, "q0 must be finite"),
+    ],
+)
+def test_bad_simulation_arguments(lee, kwargs, error, message):
+    with pytest.raises(error, match=message):
+        smcpin.simulate(lee, "ctm", **{"duration": 0.1, **kwargs})
+
+
+def test_bad_plant_options():
+    with pytest.raises(smcpin.InputError, match="unknown integrator 'verlet'; expected one of euler, rk4"):
+        PlantOptions(integrator="verlet")
+    with pytest.raises(smcpin.InputError, match="noise_q must be non-negative"):
+        PlantOptions(noise_q=-1.0)
+    with pytest.raises(smcpin.InputError, match="extra damping must be finite and >= 0"):
+        PlantOptions(damping=-0.1)
+
+
+def test_lock_unknown_joint():
+    with pytest.raises(smcpin.UnknownNameError, match="unknown joint 'finger'"):
+        smcpin.load_robot("panda", lock_joints=["finger"])
+
+
+def test_bad_chain_parameters():
+    with pytest.raises(smcpin.InputError, match="n >= 1"):
+        smcpin.make_chain(0)
+    with pytest.raises(smcpin.InputError, match="positive"):
+        smcpin.make_chain(3, masses=[1.0, -1.0, 1.0])
+    with pytest.raises(smcpin.ShapeError, match="lengths"):
+        smcpin.make_chain(3, lengths=[0.1, 0.2])
+
+
+def test_errors_share_the_root_and_the_builtins():
+    assert issubclass(smcpin.ShapeError, ValueError) and issubclass(smcpin.ShapeError, smcpin.SmcpinError)
+    assert issubclass(smcpin.UnknownNameError, LookupError)
+    assert issubclass(smcpin.SimulationDiverged, RuntimeError)
