@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from controllers.base import Controller, Params
+from controllers.base import Controller, ControllerParams
 from controllers.computed_torque import ComputedTorque, ComputedTorqueParams
 from smcpin.errors import UnknownNameError
 
@@ -35,7 +35,7 @@ __all__ = [
     "ComputedTorque",
     "ComputedTorqueParams",
     "Controller",
-    "Params",
+    "ControllerParams",
     "list_controllers",
     "make_controller",
 ]

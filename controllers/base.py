@@ -16,13 +16,14 @@ from numpy.typing import NDArray
 
 from smcpin.errors import InputError
 from smcpin.nominal import NominalModel
+from smcpin.outputs import JointOutput, Output
 from smcpin.references import ReferenceSamples
 
 FloatArray = NDArray[np.float64]
 
 
 @dataclasses.dataclass(frozen=True)
-class Params:
+class ControllerParams:
     """Base of every controller's parameter dataclass (frozen, validated in ``__post_init__``)."""
 
     def to_dict(self) -> dict[str, Any]:
@@ -48,11 +49,11 @@ class Controller(ABC):
 
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
-    Params: ClassVar[type[Params]] = Params
+    Params: ClassVar[type[ControllerParams]] = ControllerParams
     #: unit of the command (the simulator's ``command`` log)
     command_unit: ClassVar[str] = "N m"
 
-    def __init__(self, params: Params | None = None, **overrides: Any) -> None:
+    def __init__(self, params: ControllerParams | None = None, **overrides: Any) -> None:
         if params is not None and overrides:
             raise InputError("give either a Params object or keyword gains, not both")
         if params is None:
@@ -102,9 +103,9 @@ class Controller(ABC):
 
     # -- helpers --------------------------------------------------------------------------
     @property
-    def output_dim(self) -> int:
-        """Dimension of the reference the controller tracks (joints by default)."""
-        return 0 if self.nominal is None else self.nominal.nv
+    def output(self) -> Output:
+        """The output map the controller tracks (the joint coordinates unless overridden)."""
+        return _JOINTS
 
     @property
     def command_dim(self) -> int:
@@ -119,3 +120,6 @@ class Controller(ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.params!r})"
+
+
+_JOINTS = JointOutput()

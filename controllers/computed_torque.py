@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.base import Controller, Params
+from controllers.base import Controller, ControllerParams
 from smcpin._validate import gain_matrix
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
@@ -24,7 +24,7 @@ FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
-class ComputedTorqueParams(Params):
+class ComputedTorqueParams(ControllerParams):
     """Gains of computed torque (scalar, per-joint vector or matrix).
 
     The defaults are Lee (1991)'s: a double pole at -20 rad/s.
@@ -45,6 +45,7 @@ class ComputedTorque(Controller):
     name = "ctm"
     description = "computed torque on the nominal model (one RNEA call)"
     Params = ComputedTorqueParams
+    params: ComputedTorqueParams
 
     def setup(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         n = nominal.nv
@@ -56,13 +57,14 @@ class ComputedTorque(Controller):
         self._Kp, self._Kv = (np.diag(Kp).copy(), np.diag(Kv).copy()) if self._diagonal else (Kp, Kv)
         self._joint_space = nominal.nq == nominal.nv
         self._rnea = nominal.inverse_dynamics
+        self._error = nominal.coordinate_error
 
     def compute(
         self, t: float, q: FloatArray, v: FloatArray, r: FloatArray, rd: FloatArray, rdd: FloatArray
     ) -> FloatArray:
-        x = q if self._joint_space else self.nominal.joint_coordinates(q)  # type: ignore[union-attr]
+        e = r - q if self._joint_space else self._error(r, q)
         if self._diagonal:
-            a = rdd + self._Kv * (rd - v) + self._Kp * (r - x)
+            a = rdd + self._Kv * (rd - v) + self._Kp * e
         else:
-            a = rdd + self._Kv @ (rd - v) + self._Kp @ (r - x)
+            a = rdd + self._Kv @ (rd - v) + self._Kp @ e
         return self._rnea(q, v, a)

@@ -238,11 +238,7 @@ def _simulate(args: argparse.Namespace) -> int:
 def _print_table(result: Any) -> None:
     settings = result.settings
     metrics = result.metrics()
-    names = (
-        settings["robot"]["joints"]
-        if result.reference.shape[1] == settings["robot"]["nv"]
-        else [f"z{i + 1}" for i in range(result.reference.shape[1])]
-    )
+    names = settings["output"]["names"]
     unit = settings["controller"]["command_unit"]
     print(
         f"robot {result.robot}  controller {result.controller}  duration {result.duration:g} s  "
@@ -254,22 +250,22 @@ def _print_table(result: Any) -> None:
     col = max(12, *(len(n) + 2 for n in names))
     print(f"{'metric':<{width}}" + "".join(f"{n:>{col}}" for n in names))
     for key, values in rows:
-        label = f"{key} [{_unit(key, unit, result.signal_units)}]"
+        label = f"{key} [{_unit(key, unit, settings['output']['unit'], result.signal_units)}]"
         cells = "".join(f"{v:>{col}.4g}" if math.isfinite(v) else f"{'nan':>{col}}" for v in values)
         if len(values) != len(names):
             cells = "  ".join(f"{v:.4g}" for v in values)
         print(f"{label:<{width}}{cells}")
-    if result.reference.shape[1] == settings["robot"]["nv"]:
+    if settings["output"]["unit"] == "rad":
         deg = np.degrees(metrics["error_max"])
         print("error_max [deg]".ljust(width) + "".join(f"{v:>{col}.4g}" for v in deg))
 
 
-def _unit(key: str, command_unit: str, signal_units: dict[str, str]) -> str:
+def _unit(key: str, command_unit: str, output_unit: str, signal_units: dict[str, str]) -> str:
     base, _, stat = key.rpartition("_")
     if base.endswith("_tail"):
         base, stat = base[:-5], "tail_max"
     if base == "error":
-        unit = "rad"
+        unit = output_unit
     elif base == "control":
         unit = command_unit
     else:

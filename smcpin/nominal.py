@@ -6,6 +6,8 @@ and its data. Controllers get this object and the measurements, never the true p
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
@@ -13,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from smcpin._validate import vector
 from smcpin.errors import ShapeError
 from smcpin.friction import friction_torque
-from smcpin.robots import configuration, dof_names, frame_id, joint_coordinates
+from smcpin.robots import configuration, continuous_mask, dof_names, frame_id, joint_coordinates
 
 FloatArray = NDArray[np.float64]
 
@@ -41,7 +43,13 @@ class NominalModel:
         self.damping = np.array(model.damping, dtype=float)
         self.coulomb = np.array(model.friction, dtype=float)
         self._has_friction = bool(np.any(self.damping) or np.any(self.coulomb))
+        #: ``inverse_dynamics(q, v, a) = M(q) a + h(q, v)`` (nominal friction included) in one
+        #: RNEA pass: the hot path of computed torque, built once, arguments not validated.
+        self.inverse_dynamics: Callable[[FloatArray, FloatArray, FloatArray], FloatArray] = (
+            self._make_inverse_dynamics()
+        )
         self.joint_names = dof_names(model)
+        self._continuous = continuous_mask(model)
         self.end_effector = end_effector
         self.q_start = pin.neutral(model) if q_start is None else np.array(q_start, dtype=float)
 
@@ -63,15 +71,14 @@ class NominalModel:
         """Gravity torque ``g(q)``."""
         return np.array(pin.computeGeneralizedGravity(self.model, self.data, self._q(q)))
 
-    def inverse_dynamics(self, q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
-        """``M(q) a + h(q, v)`` in one RNEA pass (plus nominal friction).
-
-        The hot path of computed torque: arguments are not validated here.
-        """
-        tau = pin.rnea(self.model, self.data, q, v, a)
-        if self._has_friction:
-            return tau + self.friction_torque(v)  # type: ignore[no-any-return]
-        return tau  # type: ignore[no-any-return]
+    def _make_inverse_dynamics(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
+        model, data, damping, coulomb = self.model, self.data, self.damping, self.coulomb
+        rnea = pin.rnea
+        if not self._has_friction:
+            return lambda q, v, a: rnea(model, data, q, v, a)  # type: ignore[no-any-return]
+        if not coulomb.any():
+            return lambda q, v, a: rnea(model, data, q, v, a) + damping * v  # type: ignore[no-any-return]
+        return lambda q, v, a: rnea(model, data, q, v, a) + friction_torque(v, damping, coulomb)  # type: ignore[no-any-return]
 
     def friction_torque(self, v: FloatArray) -> FloatArray:
         """Viscous plus (smoothed) Coulomb friction, see :func:`smcpin.friction.friction_torque`."""
@@ -131,6 +138,17 @@ class NominalModel:
     def joint_coordinates(self, q: ArrayLike) -> FloatArray:
         """One coordinate per velocity (the angle of continuous joints)."""
         return joint_coordinates(self.model, self._q(q))
+
+    def coordinate_error(self, r: FloatArray, q: FloatArray) -> FloatArray:
+        """``r - x(q)`` in joint coordinates, wrapped to (-pi, pi] on continuous joints.
+
+        Hot path (no validation); for ``nq == nv`` it is plain ``r - q``.
+        """
+        if self.nq == self.nv:
+            return r - q
+        e = r - joint_coordinates(self.model, q)
+        e[self._continuous] = np.remainder(e[self._continuous] + np.pi, 2 * np.pi) - np.pi
+        return e
 
     def configuration(self, x: ArrayLike) -> FloatArray:
         """The configuration with joint coordinates ``x``."""

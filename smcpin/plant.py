@@ -121,13 +121,13 @@ class Plant:
         self.dt = self.control_dt / self.substeps
         self.damping = np.array(model.damping, dtype=float) + vector("extra damping", self.options.damping, self.nv)
         self.coulomb = np.array(model.friction, dtype=float) + vector("extra coulomb", self.options.coulomb, self.nv)
-        self._friction = bool(self.damping.any() or self.coulomb.any())
         limits = np.array(model.effortLimit, dtype=float)
         self.effort_limit = np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
         self._saturate = bool(self.options.saturate and np.isfinite(self.effort_limit).any())
+        self._lower = -self.effort_limit
         self.disturbance = disturbance
-        # Pinocchio's aba does not handle mimic joints (rotors): use M^-1 (tau - h) there.
         self._mimic = any(model.joints[j].shortname() == "JointModelMimic" for j in range(1, model.njoints))
+        self._acceleration = self._make_acceleration()
         self._rng = np.random.default_rng(self.options.seed)
         self._noisy = self.options.noise_q > 0 or self.options.noise_v > 0
         self._advance = self._rk4 if self.options.integrator == "rk4" else self._euler
@@ -136,20 +136,43 @@ class Plant:
     def joint_torque(self, command: FloatArray) -> FloatArray:
         """The torque the joints receive for a command: saturated at the effort limits."""
         if self._saturate:
-            return np.clip(command, -self.effort_limit, self.effort_limit)
+            # two ufuncs cost a third of one np.clip call on small vectors
+            return np.minimum(np.maximum(command, self._lower), self.effort_limit)  # type: ignore[no-any-return]
         return command
 
     def acceleration(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
         """Forward dynamics of the true arm with friction and disturbances."""
-        if self._friction:
-            tau = tau - friction_torque(v, self.damping, self.coulomb)
-        if self.disturbance is not None:
-            tau = tau + self.disturbance(t, q, v)
+        return self._acceleration(t, q, v, tau)
+
+    def _make_acceleration(self) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]:
+        """Build the forward dynamics once, without per-call branches (it runs 4x a step in RK4)."""
+        model, data = self.model, self.data
+        damping, coulomb, disturbance = self.damping, self.coulomb, self.disturbance
+        viscous, dry = bool(damping.any()), bool(coulomb.any())
+
         if self._mimic:
-            M = pin.crba(self.model, self.data, q)
-            h = pin.nonLinearEffects(self.model, self.data, q, v)
-            return np.linalg.solve(np.triu(M) + np.triu(M, 1).T, tau - h)  # type: ignore[no-any-return]
-        return pin.aba(self.model, self.data, q, v, tau)  # type: ignore[no-any-return]
+            # Pinocchio's aba does not handle mimic joints (rotors): M^-1 (tau - h) there
+            def dynamics(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+                M = pin.crba(model, data, q)
+                h = pin.nonLinearEffects(model, data, q, v)
+                return np.linalg.solve(np.triu(M) + np.triu(M, 1).T, tau - h)  # type: ignore[no-any-return]
+        else:
+
+            def dynamics(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+                return pin.aba(model, data, q, v, tau)  # type: ignore[no-any-return]
+
+        if not (viscous or dry or disturbance is not None):
+            return lambda t, q, v, tau: dynamics(q, v, tau)
+        if viscous and not dry and disturbance is None:
+            return lambda t, q, v, tau: dynamics(q, v, tau - damping * v)
+
+        def full(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+            tau = tau - friction_torque(v, damping, coulomb)
+            if disturbance is not None:
+                tau = tau + disturbance(t, q, v)
+            return dynamics(q, v, tau)
+
+        return full
 
     def energy(self, q: FloatArray, v: FloatArray) -> float:
         """Kinetic plus potential energy [J] (Pinocchio)."""
@@ -161,6 +184,8 @@ class Plant:
     def step(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Advance one control period from ``(q, v)`` at time ``t`` under joint torque ``tau``."""
         advance, dt = self._advance, self.dt
+        if self.substeps == 1:
+            return advance(t, q, v, tau, dt)
         for i in range(self.substeps):
             q, v = advance(t + i * dt, q, v, tau, dt)
         return q, v
@@ -169,12 +194,12 @@ class Plant:
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, dt: float
     ) -> tuple[FloatArray, FloatArray]:
         # semi-implicit (symplectic) Euler: velocity first, then position with the new velocity
-        v = v + dt * self.acceleration(t, q, v, tau)
+        v = v + dt * self._acceleration(t, q, v, tau)
         return pin.integrate(self.model, q, v * dt), v
 
     def _rk4(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
         # classical RK4 in the tangent space at q; stage configurations by pin.integrate
-        model, f, h = self.model, self.acceleration, 0.5 * dt
+        model, f, h = self.model, self._acceleration, 0.5 * dt
         a1 = f(t, q, v, tau)
         v2 = v + h * a1
         a2 = f(t + h, pin.integrate(model, q, v * h), v2, tau)

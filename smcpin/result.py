@@ -79,17 +79,6 @@ class Result:
         """Per-channel metrics (see :mod:`smcpin.metrics`)."""
         return compute_metrics(self.time, self.error, self.command, self.signals)
 
-    def truncated(self, n: int) -> Result:
-        """The first ``n`` samples (used for the partial result of a diverged run)."""
-        return Result(
-            **{name: getattr(self, name)[:n].copy() for name in _ARRAYS},
-            signals={k: s[:n].copy() for k, s in self.signals.items()},
-            signal_units=dict(self.signal_units),
-            settings=dict(self.settings),
-            timing=dict(self.timing),
-            status=self.status,
-        )
-
     # -- files ----------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write one ``.npz`` file (arrays + JSON settings), atomically; return its path."""

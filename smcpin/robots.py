@@ -183,6 +183,16 @@ def joint_coordinates(model: pin.Model, q: FloatArray) -> FloatArray:
     return np.asarray(pin.difference(model, pin.neutral(model), np.asarray(q, dtype=float)))
 
 
+def continuous_mask(model: pin.Model) -> NDArray[np.bool_]:
+    """True for each velocity coordinate that belongs to an unbounded (continuous) joint."""
+    mask = np.zeros(model.nv, dtype=bool)
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        if jm.nq == 2 and jm.nv == 1:  # (cos, sin) parametrisation of a continuous joint
+            mask[jm.idx_v] = True
+    return mask
+
+
 def configuration(model: pin.Model, x: FloatArray) -> FloatArray:
     """Inverse of :func:`joint_coordinates`: the configuration with joint coordinates ``x``."""
     if model.nq == model.nv:
@@ -458,9 +468,14 @@ def _check_urdf_syntax(path: Path) -> None:
     level = logger.level
     logger.setLevel(logging.CRITICAL)
     try:
-        urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
-                                  build_collision_scene_graph=False, load_collision_meshes=False)
-    except Exception as err:  # noqa: BLE001 - any parser failure is a malformed file
+        urdf = yourdfpy.URDF.load(
+            str(path),
+            build_scene_graph=False,
+            load_meshes=False,
+            build_collision_scene_graph=False,
+            load_collision_meshes=False,
+        )
+    except Exception as err:
         raise URDFError(f"malformed URDF {path}: {type(err).__name__}: {err}") from err
     finally:
         logger.setLevel(level)
@@ -471,10 +486,14 @@ def _check_urdf_syntax(path: Path) -> None:
     for joint in robot.joints:
         for role, link in (("parent", joint.parent), ("child", joint.child)):
             if link not in links:
-                raise URDFError(f"malformed URDF {path}: joint {joint.name!r} has {role} link {link!r}, which is not defined")
+                raise URDFError(
+                    f"malformed URDF {path}: joint {joint.name!r} has {role} link {link!r}, which is not defined"
+                )
         children.add(joint.child)
         if joint.mimic is not None and joint.mimic.joint not in joints:
-            raise URDFError(f"malformed URDF {path}: joint {joint.name!r} mimics the undefined joint {joint.mimic.joint!r}")
+            raise URDFError(
+                f"malformed URDF {path}: joint {joint.name!r} mimics the undefined joint {joint.mimic.joint!r}"
+            )
     roots = sorted(links - children)
     if len(roots) != 1:
         raise URDFError(f"malformed URDF {path}: expected one root link, found {roots or 'none'}")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import sys
 import time as _time
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,10 +23,11 @@ from smcpin import __version__
 from smcpin._validate import finite_float, vector
 from smcpin.errors import InputError, ShapeError, SimulationDiverged, SimulationError
 from smcpin.nominal import NominalModel
+from smcpin.outputs import JointOutput, Output
 from smcpin.plant import Disturbance, Plant, PlantOptions
 from smcpin.references import Reference
 from smcpin.result import Result
-from smcpin.robots import Robot, configuration, dof_names, joint_coordinates, load_robot
+from smcpin.robots import Robot, configuration, dof_names, load_robot
 from smcpin.uncertainty import Uncertainty, nominal_model, true_model
 
 if TYPE_CHECKING:
@@ -101,22 +103,25 @@ def simulate(
 
     time = np.arange(N) * control_dt
     samples = reference.evaluate(time)
-    qi, vi = _initial_state(robot, reference, samples, q0, v0)
+    qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
 
     controller.reset(nominal, control_dt, *the_plant.measure(qi, vi), samples)
-    m = controller.output_dim
+    m = controller.output.dim(nominal.model)
     if reference.dim != m:
         raise ShapeError("reference", f"{m} channels for controller {controller.name!r}", (reference.dim,))
     nu = controller.command_dim
-    nq, nv = the_plant.nq, the_plant.nv
 
-    Q = np.empty((N, nq))
-    V = np.empty((N, nv))
+    # The plant returns fresh arrays every step, so states and applied torques are logged by
+    # reference in lists (stacked once at the end); the command and the controller's signals
+    # are copied into preallocated rows, since a law may reuse its buffers.
+    Q: list[FloatArray] = []
+    V: list[FloatArray] = []
+    TAU: list[FloatArray] = []
     U = np.empty((N, nu))
-    TAU = np.empty((N, nv))
     logs = {name: np.empty((N, buf.shape[0])) for name, buf in controller.signals.items()}
     pairs = [(logs[name], buf) for name, buf in controller.signals.items()]
-    R, RD, RDD = samples.position, samples.velocity, samples.acceleration
+    R, RD, RDD = list(samples.position), list(samples.velocity), list(samples.acceleration)
+    log_q, log_v, log_tau = Q.append, V.append, TAU.append
 
     settings = _settings(
         robot, controller, reference, uncertainty, options, duration, control_dt, the_plant, delay, qi, vi
@@ -143,8 +148,8 @@ def simulate(
     start = _time.perf_counter()
     try:
         for k in range(N):
-            Q[k] = q
-            V[k] = v
+            log_q(q)
+            log_v(v)
             t = k * control_dt
             if noisy:
                 qm, vm = measure(q, v)
@@ -154,7 +159,8 @@ def simulate(
             U[k] = u
             for log, buf in pairs:
                 log[k] = buf
-            tau = TAU[k] = torque_of(U[k - n_delay] if k >= n_delay else U[0])
+            tau = torque_of(U[k - n_delay] if k >= n_delay else U[0])
+            log_tau(tau)
             if k - checked >= CHECK_EVERY:
                 check(checked, k, _time.perf_counter() - start)
                 if bar is not None:
@@ -190,10 +196,10 @@ def _multiple(name: str, value: float, period: float) -> int:
 
 
 def _initial_state(
-    robot: Robot, reference: Reference, samples: Any, q0: ArrayLike | None, v0: ArrayLike | None
+    robot: Robot, output: Output, reference: Reference, samples: Any, q0: ArrayLike | None, v0: ArrayLike | None
 ) -> tuple[FloatArray, FloatArray]:
     model = robot.model
-    joint_reference = reference.dim == model.nv
+    joint_reference = isinstance(output, JointOutput) and reference.dim == model.nv
     if q0 is None:
         q = configuration(model, samples.position[0]) if joint_reference else robot.q_start.copy()
     else:
@@ -208,34 +214,36 @@ def _initial_state(
 
 
 def _first_bad(
-    Q: FloatArray, V: FloatArray, U: FloatArray, k0: int, k1: int, options: PlantOptions, names: list[str]
+    Q: Sequence[FloatArray],
+    V: Sequence[FloatArray],
+    U: FloatArray,
+    k0: int,
+    k1: int,
+    options: PlantOptions,
+    names: list[str],
 ) -> tuple[int, str, str, float, float] | None:
     """The first sample in ``[k0, k1]`` whose state or command is non-finite or out of bound."""
     if k1 < k0:
         return None
     worst: tuple[int, str, str, float, float] | None = None
-    for label, arr, bound in (("q", Q, options.max_position), ("v", V, options.max_velocity), ("command", U, math.inf)):
-        block = arr[k0 : k1 + 1]
+    checks = (("q", Q, options.max_position), ("v", V, options.max_velocity), ("command", U, math.inf))
+    for label, arr, bound in checks:
+        block = np.asarray(arr[k0 : k1 + 1])
         bad = ~np.isfinite(block) | (np.abs(block) > bound)
         if bad.any():
             row, col = (int(i) for i in np.argwhere(bad)[0])
             if worst is None or k0 + row < worst[0]:
-                same = (
-                    label == "v"
-                    or (label == "q" and Q.shape[1] == len(names))
-                    or (label == "command" and U.shape[1] == len(names))
-                )
-                channel = names[col] if same else f"{label}[{col}]"
+                channel = names[col] if block.shape[1] == len(names) else f"{label}[{col}]"
                 worst = (k0 + row, label, channel, float(block[row, col]), bound)
     return worst
 
 
 def _result(
     n: int,
-    Q: FloatArray,
-    V: FloatArray,
+    Q: Sequence[FloatArray],
+    V: Sequence[FloatArray],
     U: FloatArray,
-    TAU: FloatArray,
+    TAU: Sequence[FloatArray],
     logs: dict[str, FloatArray],
     controller: Controller,
     samples: Any,
@@ -244,20 +252,18 @@ def _result(
     timing: dict[str, float],
     status: str,
 ) -> Result:
-    q = Q[:n]
-    output = q.copy() if robot.model.nq == robot.model.nv else np.array([joint_coordinates(robot.model, x) for x in q])
-    if samples.position.shape[1] != robot.model.nv:
-        output = np.full((n, samples.position.shape[1]), np.nan)  # output maps arrive with task-space control
+    model = robot.model
+    q = np.array(Q[:n]).reshape(n, model.nq)
     return Result(
         time=samples.time[:n].copy(),
-        q=q.copy(),
-        v=V[:n].copy(),
+        q=q,
+        v=np.array(V[:n]).reshape(n, model.nv),
         reference=samples.position[:n].copy(),
         reference_velocity=samples.velocity[:n].copy(),
         reference_acceleration=samples.acceleration[:n].copy(),
-        output=output,
+        output=controller.output.evaluate(model, q),
         command=U[:n].copy(),
-        torque=TAU[:n].copy(),
+        torque=np.array(TAU[:n]).reshape(n, model.nv),
         signals={name: log[:n].copy() for name, log in logs.items()},
         signal_units=dict(controller.signal_units),
         settings=settings,
@@ -294,6 +300,11 @@ def _settings(
             "command_unit": controller.command_unit,
         },
         "reference": reference.to_dict(),
+        "output": {
+            **controller.output.to_dict(),
+            "names": controller.output.names(robot.model),
+            "unit": controller.output.unit,
+        },
         "uncertainty": uncertainty.to_dict(),
         "plant": options.to_dict(),
         "duration": duration,

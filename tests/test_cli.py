@@ -24,9 +24,29 @@ def test_robots_and_controllers_list(capsys):
 
 def test_simulate_prints_metrics_and_writes_json_and_result(tmp_path, capsys):
     json_path, npz = tmp_path / "run.json", tmp_path / "run.npz"
-    code = main(["simulate", "--robot", "lee1991", "--controller", "ctm", "--payload", "0.5@tip",
-                 "--mass-error", "0.1", "--length-error", "0.1", "--delay", "0.002", "--duration", "0.5",
-                 "--json", str(json_path), "--save", str(npz)])
+    code = main(
+        [
+            "simulate",
+            "--robot",
+            "lee1991",
+            "--controller",
+            "ctm",
+            "--payload",
+            "0.5@tip",
+            "--mass-error",
+            "0.1",
+            "--length-error",
+            "0.1",
+            "--delay",
+            "0.002",
+            "--duration",
+            "0.5",
+            "--json",
+            str(json_path),
+            "--save",
+            str(npz),
+        ]
+    )
     assert code == 0
     out = capsys.readouterr().out
     assert "error_max [rad]" in out and "control_tv [N m/s]" in out and "joint2" in out
@@ -43,9 +63,25 @@ def test_simulate_prints_metrics_and_writes_json_and_result(tmp_path, capsys):
 
 
 def test_simulate_gains_reference_integrator(capsys):
-    code = main(["simulate", "--robot", "chain-3", "--gain", "Kp=100,200,300", "--gain", "Kv=20",
-                 "--reference", "sinusoid amplitude=0.1 frequency=1 offset=0.3,-0.4,0.3",
-                 "--integrator", "euler", "--sim-dt", "0.0005", "--duration", "0.2"])
+    code = main(
+        [
+            "simulate",
+            "--robot",
+            "chain-3",
+            "--gain",
+            "Kp=100,200,300",
+            "--gain",
+            "Kv=20",
+            "--reference",
+            "sinusoid amplitude=0.1 frequency=1 offset=0.3,-0.4,0.3",
+            "--integrator",
+            "euler",
+            "--sim-dt",
+            "0.0005",
+            "--duration",
+            "0.2",
+        ]
+    )
     assert code == 0
     assert "joint3" in capsys.readouterr().out
 
@@ -72,8 +108,11 @@ def test_simulate_gains_reference_integrator(capsys):
     ],
 )
 def test_bad_input_exits_2_with_one_line(argv, message, capsys):
-    with pytest.raises(SystemExit) if argv[0] in ("--duration", "--integrator", "--mass-error") and \
-            message.startswith("invalid") else _nullcontext():
+    with (
+        pytest.raises(SystemExit)
+        if argv[0] in ("--duration", "--integrator", "--mass-error") and message.startswith("invalid")
+        else _nullcontext()
+    ):
         code = main(["simulate", "--duration", "0.05", *argv])
         assert code == 2
     err = capsys.readouterr().err
@@ -85,8 +124,12 @@ def test_bad_input_exits_2_with_one_line(argv, message, capsys):
 def test_malformed_urdf_from_the_console_script(tmp_path):
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'>")
-    proc = subprocess.run([sys.executable, "-m", "smcpin.cli", "simulate", "--robot", str(bad)],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "smcpin.cli", "simulate", "--robot", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2
     assert "malformed URDF" in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1

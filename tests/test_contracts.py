@@ -82,5 +82,6 @@ def test_no_controller_module_imports_the_plant():
                 continue
             for imported in names:
                 assert not imported.startswith(FORBIDDEN), f"{path.name} imports {imported}"
-                assert imported not in ("smcpin.Plant", "smcpin.simulate", "smcpin.true_model"), \
+                assert imported not in ("smcpin.Plant", "smcpin.simulate", "smcpin.true_model"), (
                     f"{path.name} imports {imported}"
+                )

@@ -21,8 +21,11 @@ def test_plant_acceleration_is_M_inverse_of_tau_minus_h_minus_friction(name, rng
     model, data = robot.model, robot.model.createData()
     plant = Plant(model, 1e-3)
     for _ in range(10):
-        q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq)) if model.nq != model.nv \
+        q = (
+            pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+            if model.nq != model.nv
             else rng.uniform(-2, 2, model.nq)
+        )
         v, tau = rng.normal(size=model.nv), rng.normal(size=model.nv) * 5
         M = _mass_matrix(model, data, q)
         h = pin.nonLinearEffects(model, data, q, v)

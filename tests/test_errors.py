@@ -23,7 +23,7 @@ MALFORMED = {
 
 
 def test_unknown_robot_lists_the_choices():
-    with pytest.raises(smcpin.UnknownNameError, match="unknown robot 'pandaa'.*panda"):
+    with pytest.raises(smcpin.UnknownNameError, match=r"unknown robot 'pandaa'.*panda"):
         smcpin.load_robot("pandaa")
 
 
@@ -41,7 +41,7 @@ def test_malformed_urdf(tmp_path, kind):
 
 
 def test_unknown_controller_and_parameter():
-    with pytest.raises(smcpin.UnknownNameError, match="unknown controller 'pid'.*ctm"):
+    with pytest.raises(smcpin.UnknownNameError, match=r"unknown controller 'pid'.*ctm"):
         make_controller("pid")
     with pytest.raises(smcpin.InputError, match="no parameter Kd; expected: Kp, Kv"):
         make_controller("ctm", Kd=1.0)

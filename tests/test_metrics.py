@@ -19,7 +19,7 @@ def test_sine_rms_max_and_total_variation():
 
 
 def test_bang_bang_total_variation_and_tail():
-    dt, U = 1e-3, 5.0
+    U = 5.0  # switching every 1 ms sample
     x = U * np.where(np.arange(1001) % 2 == 0, 1.0, -1.0)
     s = channel_stats(x, 1.0)
     assert s["tv"][0] == pytest.approx(2 * U * 1000, rel=1e-12)
@@ -31,7 +31,17 @@ def test_bang_bang_total_variation_and_tail():
 def test_compute_metrics_names_every_signal():
     t = np.linspace(0, 1, 11)
     m = compute_metrics(t, np.zeros((11, 2)), np.ones((11, 2)), {"s": np.ones((11, 3))})
-    assert set(m) == {"error_max", "error_rms", "error_tail_max", "control_max", "control_rms", "control_tv",
-                      "s_max", "s_rms", "s_tv", "s_tail_max"}
+    assert set(m) == {
+        "error_max",
+        "error_rms",
+        "error_tail_max",
+        "control_max",
+        "control_rms",
+        "control_tv",
+        "s_max",
+        "s_rms",
+        "s_tv",
+        "s_tail_max",
+    }
     assert m["s_max"] == [1.0, 1.0, 1.0]
     assert m["control_tv"] == [0.0, 0.0]

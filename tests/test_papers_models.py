@@ -22,8 +22,12 @@ def lee_eq46(q, qd, m1=0.782, m2=0.782, l1=0.23, l2=0.23, g=9.8):
     M11 = l2**2 * m2 + 2 * l1 * l2 * m2 * c2 + l1**2 * (m1 + m2)
     M12 = l2**2 * m2 + l1 * l2 * m2 * c2
     M22 = l2**2 * m2
-    h1 = (-m2 * l1 * l2 * s2 * qd[1] ** 2 - 2 * m2 * l1 * l2 * s2 * qd[0] * qd[1]
-          + m2 * l2 * g * c12 + (m1 + m2) * l1 * g * c1)
+    h1 = (
+        -m2 * l1 * l2 * s2 * qd[1] ** 2
+        - 2 * m2 * l1 * l2 * s2 * qd[0] * qd[1]
+        + m2 * l2 * g * c12
+        + (m1 + m2) * l1 * g * c1
+    )
     h2 = m2 * l1 * l2 * s2 * qd[0] ** 2 + m2 * l2 * g * c12
     return np.array([[M11, M12], [M12, M22]]), np.array([h1, h2])
 
@@ -93,4 +97,3 @@ def test_ferrara2007_B0_is_the_papers(ferrara):
     nominal = smcpin.NominalModel(ferrara.model)
     B0 = nominal.constant_inertia(np.array([0.0, np.pi / 2]))
     np.testing.assert_allclose(B0, [[200.01, 23.5], [23.5, 122.5]], rtol=1e-12)
-

@@ -33,8 +33,7 @@ def test_computed_torque_on_exact_model_gives_the_designed_error_dynamics(lee):
     e0 = np.array([0.05, -0.03])
     deviations = []
     for dt in (1e-3, 5e-4):
-        res = smcpin.simulate(lee, "ctm", ref, duration=0.5, control_dt=dt, q0=r0.position[0] - e0,
-                              v0=r0.velocity[0])
+        res = smcpin.simulate(lee, "ctm", ref, duration=0.5, control_dt=dt, q0=r0.position[0] - e0, v0=r0.velocity[0])
         deviations.append(np.abs(res.error - _designed_error(e0, np.zeros(2), res.time)).max())
     # the zero-order hold of the command is the only departure from the continuous design:
     # it is first order in the control period
@@ -76,8 +75,10 @@ def test_euler_is_available_but_less_accurate(lee):
 
 
 def test_payload_degrades_computed_torque(lee):
-    errs = [max(smcpin.simulate(lee, "ctm", duration=2.0, delay=2e-3, uncertainty=u).metrics()["error_max"])
-            for u in LEE_CASES.values()]
+    errs = [
+        max(smcpin.simulate(lee, "ctm", duration=2.0, delay=2e-3, uncertainty=u).metrics()["error_max"])
+        for u in LEE_CASES.values()
+    ]
     assert errs[0] < math.radians(0.05)  # about 0.01 deg: the 2 ms delay only
     assert errs[1] > 50 * errs[0] and errs[2] > errs[1]  # several degrees with payload
 
@@ -94,14 +95,17 @@ def test_torque_saturates_at_the_effort_limit(lee):
     res = smcpin.simulate(lee, ctm, ref, duration=0.3, q0=[0.0, 0.0], v0=[0.0, 0.0])
     assert np.abs(res.command).max() > 100.0
     assert np.abs(res.torque).max() == pytest.approx(100.0)  # lee1991.urdf effort="100"
-    free = smcpin.simulate(lee, ctm, ref, duration=0.3, q0=[0.0, 0.0], v0=[0.0, 0.0],
-                           plant=PlantOptions(saturate=False))
+    free = smcpin.simulate(
+        lee, ctm, ref, duration=0.3, q0=[0.0, 0.0], v0=[0.0, 0.0], plant=PlantOptions(saturate=False)
+    )
     np.testing.assert_array_equal(free.torque, free.command)
 
 
 def test_measurement_noise_is_seeded(lee):
-    runs = [smcpin.simulate(lee, "ctm", duration=0.2, plant=PlantOptions(noise_q=1e-4, noise_v=1e-3, seed=s))
-            for s in (1, 1, 2)]
+    runs = [
+        smcpin.simulate(lee, "ctm", duration=0.2, plant=PlantOptions(noise_q=1e-4, noise_v=1e-3, seed=s))
+        for s in (1, 1, 2)
+    ]
     np.testing.assert_array_equal(runs[0].command, runs[1].command)
     assert not np.array_equal(runs[0].command, runs[2].command)
 
@@ -111,8 +115,15 @@ def test_constant_disturbance_gives_the_predicted_steady_state_error():
     robot = smcpin.make_chain(1, masses=1.0, lengths=0.4)
     q_hang = np.array([-np.pi / 2])
     d = 0.2
-    res = smcpin.simulate(robot, "ctm", smcpin.Constant(value=q_hang), duration=1.0, q0=q_hang, v0=[0.0],
-                          disturbance=lambda t, q, v: np.array([d]))
+    res = smcpin.simulate(
+        robot,
+        "ctm",
+        smcpin.Constant(value=q_hang),
+        duration=1.0,
+        q0=q_hang,
+        v0=[0.0],
+        disturbance=lambda t, q, v: np.array([d]),
+    )
     M = smcpin.NominalModel(robot.model).mass_matrix(res.q[-1])[0, 0]
     assert res.error[-1, 0] == pytest.approx(-d / (M * 400.0), rel=1e-3)
 
@@ -177,3 +188,39 @@ def test_failed_write_leaves_nothing_half_written(tmp_path):
 def test_loop_timing_is_recorded(lee):
     res = smcpin.simulate(lee, "ctm", duration=0.1)
     assert res.timing["steps"] == 101 and res.timing["loop_s"] > 0
+
+
+def test_result_arrays_have_the_documented_shapes(lee):
+    res = smcpin.simulate(lee, "ctm", duration=0.1, progress=True)
+    n = 101
+    shapes = {
+        "time": (n,),
+        "q": (n, 2),
+        "v": (n, 2),
+        "reference": (n, 2),
+        "reference_velocity": (n, 2),
+        "reference_acceleration": (n, 2),
+        "output": (n, 2),
+        "command": (n, 2),
+        "torque": (n, 2),
+    }
+    for name, shape in shapes.items():
+        value = getattr(res, name)
+        assert isinstance(value, np.ndarray) and value.shape == shape and value.dtype == float, name
+    np.testing.assert_allclose(res.time, np.arange(n) * 1e-3)
+    np.testing.assert_array_equal(res.output, res.q)
+
+
+def test_continuous_joints_are_tracked_in_joint_coordinates():
+    robot = smcpin.load_robot("kinova")  # continuous joints: nq = 9, nv = 6
+    assert (robot.nq, robot.nv) == (9, 6)
+    start = robot.q_start.copy()
+    ref = smcpin.Quintic(
+        start=smcpin.NominalModel(robot.model).joint_coordinates(start),
+        end=[1.5707, 2.618, -1.5707, 3.6, 2.618, 0.0],
+        duration=1.0,
+    )  # joint 4 crosses pi
+    res = smcpin.simulate(robot, "ctm", ref, duration=1.5)
+    assert res.q.shape == (1501, 9) and res.output.shape == (1501, 6)
+    assert res.output[-1, 3] == pytest.approx(3.6, abs=1e-3)  # unwrapped, not 3.6 - 2 pi
+    assert max(res.metrics()["error_max"]) < 1e-3

@@ -5,11 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from test_papers_models import lee_eq46
 
 import smcpin
 from smcpin.uncertainty import ModelError, Payload, nominal_model, total_mass_and_com, true_model
-
-from test_papers_models import lee_eq46
 
 
 def test_point_payload_adds_mass_at_the_tip(lee, rng):
@@ -72,8 +71,12 @@ def test_per_body_errors_scale_each_body(panda):
         np.testing.assert_allclose(nom_i.inertia, a * b * b * true_i.inertia, rtol=1e-12, atol=1e-15)
         parent = panda.model.parents[j]
         scale = 1 - length_err[parent - 1] if parent > 0 else 1.0
-        np.testing.assert_allclose(nominal.jointPlacements[j].translation,
-                                   scale * panda.model.jointPlacements[j].translation, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(
+            nominal.jointPlacements[j].translation,
+            scale * panda.model.jointPlacements[j].translation,
+            rtol=1e-12,
+            atol=1e-15,
+        )
 
 
 def test_random_errors_are_seeded_and_bounded():
