@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from smcpin.errors import InputError
+from smcpin.errors import InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.outputs import JointOutput, Output
 from smcpin.references import ReferenceSamples
@@ -84,6 +84,19 @@ class Controller(ABC):
     ) -> None:
         """Prepare for a run: take the nominal model, the control period, the initial
         measurement and the tabulated reference, and clear the internal state."""
+        q0 = np.asarray(q0, dtype=float)
+        v0 = np.asarray(v0, dtype=float)
+        if q0.shape != (nominal.nq,):
+            raise ShapeError("q0", f"({nominal.nq},)", q0.shape)
+        if v0.shape != (nominal.nv,):
+            raise ShapeError("v0", f"({nominal.nv},)", v0.shape)
+        if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(v0))):
+            raise InputError("the initial measurement q0, v0 must be finite")
+        if not dt > 0 or not np.isfinite(dt):
+            raise InputError(f"the control period must be positive and finite, got {dt!r}")
+        m = self.output.dim(nominal.model)
+        if reference.position.ndim != 2 or reference.position.shape[1] != m:
+            raise ShapeError("reference", f"(k, {m}) samples for controller {self.name!r}", reference.position.shape)
         self.nominal = nominal
         self.dt = float(dt)
         self.signals = {}
@@ -99,7 +112,11 @@ class Controller(ABC):
         self, t: float, q: FloatArray, v: FloatArray, r: FloatArray, rd: FloatArray, rdd: FloatArray
     ) -> FloatArray:
         """The command for the measured ``q, v`` at time ``t`` and the reference sample
-        (position, velocity, acceleration) in the controller's output space."""
+        (position, velocity, acceleration) in the controller's output space.
+
+        This is the hot path: shapes were checked in :meth:`reset` and the simulator passes
+        arrays of those shapes, so nothing is validated here. Return a new array (the
+        simulator logs it by copy, but the plant may hold it for a delayed step)."""
 
     # -- helpers --------------------------------------------------------------------------
     @property

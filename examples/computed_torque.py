@@ -48,8 +48,9 @@ def main() -> None:
     print(f"{'case':<30}{'error max [deg]':>22}{'control max [N m]':>22}{'control tv [N m/s]':>22}")
     for label, uncertainty in cases.items():
         # 5. Simulate 2 s at 1 kHz, with the 2 ms computation time as an input delay.
-        result = smcpin.simulate(robot, ctm, reference, duration=2.0, control_dt=1e-3, delay=2e-3,
-                                 uncertainty=uncertainty)
+        result = smcpin.simulate(
+            robot, ctm, reference, duration=2.0, control_dt=1e-3, delay=2e-3, uncertainty=uncertainty
+        )
         m = result.metrics()
         err = ", ".join(f"{math.degrees(x):.4f}" for x in m["error_max"])
         ctl = ", ".join(f"{x:.3f}" for x in m["control_max"])

@@ -15,6 +15,9 @@
   Im2 (in b11) and k_r Im2 (in b12) of the paper's inertia matrix. Load with
   mimic=True; Pinocchio's M(q) then equals b11, b12, b22 and gravity equals g1, g2.
 
+  The paper applies no torque limit: the effort limits below are far above any torque of
+  its experiment (the reference's initial acceleration alone needs about 3e4 N m).
+
   Frame convention: motion in the x-z plane, gravity along -z, joint axes -y; q = 0 is
   the arm stretched horizontally. The rotors' inertia is only given about their spin
   axis, the only one the planar motion excites.
@@ -36,7 +39,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-6.2831853" upper="6.2831853" effort="10000" velocity="10"/>
+    <limit lower="-6.2831853" upper="6.2831853" effort="1000000" velocity="100"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
 
@@ -58,7 +61,7 @@
     <child link="motor1_rotor"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1e6" upper="1e6" effort="10000" velocity="1000"/>
+    <limit lower="-1e6" upper="1e6" effort="1000000" velocity="10000"/>
     <mimic joint="joint1" multiplier="100" offset="0"/>
   </joint>
 
@@ -75,7 +78,7 @@
     <child link="link2"/>
     <origin xyz="1 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-6.2831853" upper="6.2831853" effort="10000" velocity="10"/>
+    <limit lower="-6.2831853" upper="6.2831853" effort="1000000" velocity="100"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
 
@@ -97,7 +100,7 @@
     <child link="motor2_rotor"/>
     <origin xyz="1 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1e6" upper="1e6" effort="10000" velocity="1000"/>
+    <limit lower="-1e6" upper="1e6" effort="1000000" velocity="10000"/>
     <mimic joint="joint2" multiplier="100" offset="0"/>
   </joint>
 

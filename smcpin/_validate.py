@@ -29,6 +29,13 @@ def finite_float(name: str, value: Any, *, positive: bool = False, nonnegative: 
     return x
 
 
+def check_seed(seed: Any) -> int:
+    """A seed for ``numpy.random.default_rng``: a non-negative integer."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
+    return int(seed)
+
+
 def vector(name: str, value: ArrayLike, n: int, *, broadcast: bool = True) -> FloatArray:
     """Return a finite float vector of length ``n`` (a scalar is broadcast when allowed)."""
     try:

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
@@ -28,7 +30,7 @@ def _numbers(text: str) -> float | list[float]:
     try:
         values = [float(x) for x in text.split(",")]
     except ValueError:
-        raise InputError(f"{text!r} is not a number or comma-separated list of numbers") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number or a comma-separated list of numbers") from None
     return values[0] if len(values) == 1 else values
 
 
@@ -38,8 +40,25 @@ def _key_values(items: Sequence[str], what: str) -> dict[str, Any]:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise InputError(f"{what} {item!r} is not of the form NAME=VALUE")
-        out[key] = _numbers(value)
+        try:
+            out[key] = _numbers(value)
+        except argparse.ArgumentTypeError as err:
+            raise InputError(f"{what} {key}: {err}") from None
     return out
+
+
+def _writable(path: str | None, what: str) -> None:
+    """Refuse an output path that cannot be written, before the run rather than after it."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise InputError(f"{what} {path} is a folder, expected a file name")
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"{what} {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"{what} {path}: folder {folder} is not writable")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -148,6 +167,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SmcpinError as err:
         print(f"smcpin {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a file that could not be written after all (disk full, ...)
+        print(
+            f"smcpin {args.command}: error: {err.strerror or err}: {err.filename or ''}".rstrip(": "), file=sys.stderr
+        )
+        return 2
     except KeyboardInterrupt:
         print("smcpin: interrupted", file=sys.stderr)
         return 130
@@ -179,7 +203,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from smcpin.plant import PlantOptions
     from smcpin.references import parse_reference
     from smcpin.result import write_json
-    from smcpin.robots import load_robot
+    from smcpin.robots import link_joints, load_robot
     from smcpin.simulate import simulate
     from smcpin.uncertainty import ModelError, Uncertainty, parse_payload
 
@@ -189,7 +213,7 @@ def _simulate(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot, lock_joints=locks, package_dirs=args.package_dir)
     controller = make_controller(args.controller, **_key_values(args.gain, "gain"))
     if args.random_error is not None:
-        error = ModelError.random(args.random_error, robot.model.njoints - 1, seed=args.seed)
+        error = ModelError.random(args.random_error, len(link_joints(robot.model)), seed=args.seed)
     else:
         error = ModelError(mass=args.mass_error, length=args.length_error)
     uncertainty = Uncertainty(payloads=tuple(parse_payload(p) for p in args.payload), model_error=error)
@@ -201,9 +225,12 @@ def _simulate(args: argparse.Namespace) -> int:
         noise_v=args.noise_v,
         seed=args.seed,
     )
+    _writable(args.json, "--json")
+    _writable(args.save, "--save")
     reference = None
     if args.reference is not None:
-        reference = parse_reference(args.reference)
+        start = robot.default_reference(args.duration).evaluate(0.0).position[0]
+        reference = parse_reference(args.reference, defaults={"start": start, "offset": start})
     n_steps = args.duration / args.control_dt if args.control_dt > 0 else 0
     progress = args.progress if args.progress is not None else (sys.stderr.isatty() and n_steps >= 20000)
     try:
@@ -221,9 +248,15 @@ def _simulate(args: argparse.Namespace) -> int:
         )
     except (SimulationDiverged, SimulationError) as err:
         partial = getattr(err, "result", None)
-        if args.save and partial is not None:
-            partial.save(args.save)
-            print(f"partial result ({len(partial.time)} samples) saved to {args.save}", file=sys.stderr)
+        if partial is not None and len(partial.time) > 0:
+            if args.save:
+                partial.save(args.save)
+                print(f"partial result ({len(partial.time)} samples) saved to {args.save}", file=sys.stderr)
+            if args.json:
+                run = partial.to_json_run(partial.controller)
+                run["error"] = str(err)
+                write_json(args.json, [run])
+                print(f"partial metrics written to {args.json}", file=sys.stderr)
         raise
     _print_table(result)
     if args.json:

@@ -38,6 +38,10 @@ class Output(ABC):
 
     unit: str = "rad"
 
+    def continuous(self, model: pin.Model) -> NDArray[np.bool_]:
+        """Channels that are angles of unbounded joints (errors on them are wrapped)."""
+        return np.zeros(self.dim(model), dtype=bool)
+
     def to_dict(self) -> dict[str, Any]:
         return {"kind": self.kind}
 
@@ -52,6 +56,9 @@ class JointOutput(Output):
 
     def names(self, model: pin.Model) -> list[str]:
         return dof_names(model)
+
+    def continuous(self, model: pin.Model) -> NDArray[np.bool_]:
+        return continuous_mask(model)
 
     def evaluate(self, model: pin.Model, configurations: FloatArray) -> FloatArray:
         Q = np.asarray(configurations, dtype=float)

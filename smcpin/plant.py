@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dposv
 
-from smcpin._validate import finite_float, vector
-from smcpin.errors import InputError
+from smcpin._validate import check_seed, finite_float, vector
+from smcpin.errors import InputError, SimulationError
 from smcpin.friction import friction_torque
 
 FloatArray = NDArray[np.float64]
@@ -64,6 +65,7 @@ class PlantOptions:
             raise InputError(f"unknown integrator {self.integrator!r}; expected one of {', '.join(INTEGRATORS)}")
         if self.sim_dt is not None:
             object.__setattr__(self, "sim_dt", finite_float("sim_dt", self.sim_dt, positive=True))
+        object.__setattr__(self, "seed", check_seed(self.seed))
         for name in ("noise_q", "noise_v"):
             object.__setattr__(self, name, finite_float(name, getattr(self, name), nonnegative=True))
         for name in ("max_position", "max_velocity"):
@@ -151,11 +153,14 @@ class Plant:
         viscous, dry = bool(damping.any()), bool(coulomb.any())
 
         if self._mimic:
-            # Pinocchio's aba does not handle mimic joints (rotors): M^-1 (tau - h) there
+            # Pinocchio's aba does not handle mimic joints (rotors): M^-1 (tau - h) there, with
+            # LAPACK's Cholesky solve (crba's Python binding returns the full symmetric M)
             def dynamics(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
                 M = pin.crba(model, data, q)
-                h = pin.nonLinearEffects(model, data, q, v)
-                return np.linalg.solve(np.triu(M) + np.triu(M, 1).T, tau - h)  # type: ignore[no-any-return]
+                _, a, info = dposv(M, tau - pin.nonLinearEffects(model, data, q, v))
+                if info:
+                    raise SimulationError(f"the true mass matrix is not positive definite at q = {q.tolist()}")
+                return a  # type: ignore[no-any-return]
         else:
 
             def dynamics(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:

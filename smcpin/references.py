@@ -37,6 +37,8 @@ class Reference(ABC):
     """Base of all references. Subclasses are frozen dataclasses with a ``kind`` name."""
 
     kind: ClassVar[str]
+    #: parameters the command line form must give (the others have natural defaults)
+    required: ClassVar[tuple[str, ...]] = ()
 
     @property
     @abstractmethod
@@ -87,6 +89,7 @@ class Cycloidal(Reference):
     """
 
     kind: ClassVar[str] = "cycloidal"
+    required: ClassVar[tuple[str, ...]] = ("end", "duration")
     start: Any = 0.0  # [rad] or output units
     end: Any = 1.0  # [rad]
     duration: float = 2.0  # T [s]
@@ -124,6 +127,7 @@ class CriticallyDampedExponential(Reference):
     """
 
     kind: ClassVar[str] = "exponential"
+    required: ClassVar[tuple[str, ...]] = ("amplitude", "rate")
     amplitude: Any = 1.0  # A
     rate: float = 8.0  # lambda [1/s]
     offset: Any = 0.0  # z_0
@@ -159,6 +163,7 @@ class CosineRiseHold(Reference):
     """
 
     kind: ClassVar[str] = "cosine"
+    required: ClassVar[tuple[str, ...]] = ("delta", "omega")
     delta: Any = 1.0  # Delta q [rad]
     omega: float = math.pi  # Omega [rad/s]: the rise lasts pi / Omega
     offset: Any = 0.0  # q_0
@@ -189,6 +194,7 @@ class Quintic(Reference):
     """Rest-to-rest quintic polynomial (zero velocity and acceleration at both ends)."""
 
     kind: ClassVar[str] = "quintic"
+    required: ClassVar[tuple[str, ...]] = ("end", "duration")
     start: Any = 0.0
     end: Any = 1.0
     duration: float = 2.0  # [s]
@@ -219,6 +225,7 @@ class Sinusoid(Reference):
     """``offset + amplitude * sin(2 pi frequency t + phase)`` per channel."""
 
     kind: ClassVar[str] = "sinusoid"
+    required: ClassVar[tuple[str, ...]] = ("amplitude", "frequency")
     amplitude: Any = 0.2
     frequency: Any = 0.5  # [Hz]
     phase: Any = 0.0  # [rad]
@@ -251,6 +258,7 @@ class Constant(Reference):
     """Hold ``value`` (a set-point regulation task)."""
 
     kind: ClassVar[str] = "constant"
+    required: ClassVar[tuple[str, ...]] = ("value",)
     value: Any = field(default=0.0)
 
     def __post_init__(self) -> None:
@@ -291,8 +299,9 @@ def reference_from_dict(spec: dict[str, Any]) -> Reference:
 def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Reference:
     """Parse the command line form ``"KIND key=value key=v1,v2 ..."``.
 
-    Vectors are comma-separated. ``defaults`` fills parameters not given (the robot's
-    start configuration, for instance).
+    Vectors are comma-separated. ``defaults`` fills parameters not given (the command line
+    passes the robot's start coordinates as ``start`` and ``offset``); the parameters in the
+    kind's ``required`` must be given.
 
     Example:
         ``parse_reference("cycloidal start=0,0 end=1.047,-1.047 duration=2")``
@@ -310,13 +319,30 @@ def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Refere
     for key, value in (defaults or {}).items():
         if key in allowed:
             spec[key] = value
+    given: set[str] = set()
     for item in parts[1:]:
         key, sep, value = item.partition("=")
         if not sep:
             raise InputError(f"reference parameter {item!r} is not of the form key=value")
+        if key not in allowed:
+            raise InputError(f"reference {parts[0]!r} has no parameter {key!r}; expected: {', '.join(sorted(allowed))}")
         try:
             numbers = [float(x) for x in value.split(",")]
         except ValueError as err:
             raise InputError(f"reference parameter {key}={value!r} is not a number list") from err
         spec[key] = numbers[0] if len(numbers) == 1 else numbers
+        given.add(key)
+    missing = [name for name in REFERENCES[parts[0]].required if name not in given]
+    if missing:
+        raise InputError(f"reference {parts[0]!r} needs {', '.join(missing)} (e.g. {_EXAMPLES[parts[0]]!r})")
     return reference_from_dict(spec)
+
+
+_EXAMPLES = {
+    "cycloidal": "cycloidal start=0,0 end=1.047,-1.047 duration=2",
+    "exponential": "exponential amplitude=1.6,1.6 rate=8",
+    "cosine": "cosine delta=-1.5,1.5 omega=2.6",
+    "quintic": "quintic end=0.5,-0.5 duration=2",
+    "sinusoid": "sinusoid amplitude=0.2 frequency=0.5",
+    "constant": "constant value=0.3,-0.2",
+}

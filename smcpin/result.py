@@ -60,8 +60,13 @@ class Result:
 
     @property
     def error(self) -> FloatArray:
-        """Tracking error ``reference - output`` (N, m) (Lee's sign: reference minus actual)."""
-        return self.reference - self.output
+        """Tracking error ``reference - output`` (N, m) (Lee's sign: reference minus actual),
+        wrapped to (-pi, pi] on the angles of continuous joints."""
+        e = self.reference - self.output
+        wrap = np.asarray(self.settings.get("output", {}).get("continuous", []), dtype=bool)
+        if wrap.any() and wrap.shape == (e.shape[1],):
+            e[:, wrap] = np.remainder(e[:, wrap] + np.pi, 2 * np.pi) - np.pi
+        return e
 
     @property
     def duration(self) -> float:
@@ -123,8 +128,8 @@ def load_result(path: str | os.PathLike[str]) -> Result:
             meta = json.loads(str(data["meta"]))
             arrays = {name: np.array(data[name]) for name in _ARRAYS}
             signals = {key.split(":", 1)[1]: np.array(data[key]) for key in data.files if key.startswith("signal:")}
-    except (OSError, ValueError, KeyError) as err:
-        raise InputError(f"{p} is not an smcpin result file: {err}") from err
+    except (OSError, ValueError, KeyError, EOFError) as err:
+        raise InputError(f"{p} is not an smcpin result file (a .npz written by Result.save or --save)") from err
     if meta.get("format") != FORMAT_VERSION:
         raise InputError(f"{p} has result format {meta.get('format')!r}, expected {FORMAT_VERSION}")
     return Result(

@@ -13,6 +13,7 @@ import math
 import os
 import sys
 import tempfile
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -116,6 +117,7 @@ class Robot:
     end_effector: str = ""
     spec: dict[str, Any] = field(default_factory=dict)
     description: str = ""
+    geometry_error: str = ""
 
     @property
     def nq(self) -> int:
@@ -181,6 +183,13 @@ def joint_coordinates(model: pin.Model, q: FloatArray) -> FloatArray:
     if model.nq == model.nv:
         return np.array(q, dtype=float)
     return np.asarray(pin.difference(model, pin.neutral(model), np.asarray(q, dtype=float)))
+
+
+def link_joints(model: pin.Model) -> list[int]:
+    """Ids of the joints that carry a link: every joint but the universe and the mimic
+    joints (rotors that follow a link joint). The nominal model's per-link errors are
+    indexed in this order."""
+    return [j for j in range(1, model.njoints) if model.joints[j].shortname() != "JointModelMimic"]
 
 
 def continuous_mask(model: pin.Model) -> NDArray[np.bool_]:
@@ -257,16 +266,18 @@ def load_urdf(
     p = Path(path)
     if not p.is_file():
         raise URDFError(f"URDF file not found: {p}")
-    _check_urdf_syntax(p)
     dirs = [str(d) for d in package_dirs]
+    for d in dirs:
+        if not Path(d).is_dir():
+            raise InputError(f"package directory not found: {d}")
+    mimics = _check_urdf_syntax(p)
     try:
         with _captured_stderr() as said:
             model = pin.buildModelFromUrdf(str(p), mimic=mimic)
-            visual = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.VISUAL, package_dirs=dirs)
-            collision = pin.buildGeomFromUrdf(model, str(p), pin.GeometryType.COLLISION, package_dirs=dirs)
     except (RuntimeError, ValueError, OSError) as err:
         detail = " ".join(" ".join(said).split())
         raise URDFError(f"Pinocchio cannot load {p}: {err}" + (f" ({detail})" if detail else "")) from err
+    visual, collision, geometry_error = _load_geometry(model, p, dirs)
     if model.nv == 0:
         raise URDFError(f"{p} has no movable joint")
     for j in range(1, model.njoints):
@@ -277,18 +288,8 @@ def load_urdf(
     if q0.shape != (model.nq,):
         raise InputError(f"q_start has shape {q0.shape}, expected ({model.nq},) for {p.name}")
     if lock_joints:
-        ids = []
-        for jname in lock_joints:
-            if not model.existJointName(jname):
-                raise UnknownNameError("joint", jname, list(model.names)[1:])
-            ids.append(model.getJointId(jname))
-        keep = [i for i in range(model.nq)]
-        for jid in ids:
-            jm = model.joints[jid]
-            keep = [i for i in keep if not (jm.idx_q <= i < jm.idx_q + jm.nq)]
-        model_red, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q0)
-        model_red.gravity = model.gravity
-        model, q0 = model_red, q0[keep]
+        model, visual, collision, q0 = _lock(model, visual, collision, q0, lock_joints, p, mimics if mimic else {})
+    _check_mass_matrix(model, q0, p)
     ee = end_effector or _deepest_frame(model)
     frame_id(model, ee)
     return Robot(
@@ -310,7 +311,71 @@ def load_urdf(
             "lock_joints": list(lock_joints),
         },
         description=description,
+        geometry_error=geometry_error,
     )
+
+
+def _load_geometry(model: pin.Model, path: Path, dirs: list[str]) -> tuple[pin.GeometryModel, pin.GeometryModel, str]:
+    """Visual and collision geometry; simulation does not need them, so a missing mesh is a
+    warning here (and an error only where geometry is used: the viewer)."""
+    try:
+        with _captured_stderr() as said:
+            visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
+            collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs)
+    except (RuntimeError, ValueError, OSError) as err:
+        detail = " ".join(" ".join(said).split())
+        message = f"cannot load the geometry of {path}: {err} {detail}".strip()
+        warnings.warn(f"{message}; give the mesh folders with package_dirs / --package-dir", stacklevel=3)
+        return pin.GeometryModel(), pin.GeometryModel(), message
+    return visual, collision, ""
+
+
+def _lock(
+    model: pin.Model,
+    visual: pin.GeometryModel,
+    collision: pin.GeometryModel,
+    q0: FloatArray,
+    names: Sequence[str],
+    path: Path,
+    mimicked: dict[str, str],
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, FloatArray]:
+    """Fix the joints ``names`` at ``q0`` (Pinocchio's reduced model). ``mimicked`` maps each
+    mimic joint to the joint it follows: neither side of a mimic pair can be locked."""
+    ids = []
+    for jname in names:
+        if not model.existJointName(jname):
+            raise UnknownNameError("joint", jname, list(model.names)[1:])
+        if jname in mimicked:
+            raise InputError(f"cannot lock {jname!r}: it is a mimic joint (it follows {mimicked[jname]!r})")
+        if jname in mimicked.values():
+            followers = ", ".join(k for k, v in mimicked.items() if v == jname)
+            raise InputError(f"cannot lock {jname!r}: the mimic joints {followers} follow it")
+        ids.append(model.getJointId(jname))
+    keep = list(range(model.nq))
+    for jid in ids:
+        jm = model.joints[jid]
+        keep = [i for i in keep if not (jm.idx_q <= i < jm.idx_q + jm.nq)]
+    if not keep:
+        raise InputError(f"locking {', '.join(names)} leaves {path.name} without a movable joint")
+    try:
+        reduced, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q0)
+    except (RuntimeError, ValueError) as err:
+        raise URDFError(f"cannot lock {', '.join(names)} on {path.name}: {err}") from err
+    reduced.gravity = model.gravity
+    return reduced, visual, collision, q0[keep]
+
+
+def _check_mass_matrix(model: pin.Model, q: FloatArray, path: Path) -> None:
+    """A moving body without mass or inertia makes M(q) singular: say so at load time."""
+    M = pin.crba(model, model.createData(), q)
+    try:
+        np.linalg.cholesky(0.5 * (M + M.T))
+    except np.linalg.LinAlgError:
+        eig = np.linalg.eigvalsh(0.5 * (M + M.T))
+        raise URDFError(
+            f"{path.name}: the mass matrix is singular at the start configuration (smallest eigenvalue "
+            f"{eig.min():.3g}): a moving link without mass or inertia?"
+        ) from None
 
 
 def load_robot(
@@ -437,7 +502,8 @@ def _load_erd(
         srdf = os.path.join(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
         try:
             q0 = np.asarray(readParamsFromSrdf(full, srdf, False, loader.has_rotor_parameters, loader.ref_posture))
-        except Exception:
+        except (RuntimeError, ValueError, OSError, KeyError) as err:
+            warnings.warn(f"{name}: no reference posture in {srdf} ({err}); starting from neutral", stacklevel=3)
             q0 = pin.neutral(full)
     return load_urdf(
         urdf,
@@ -452,7 +518,7 @@ def _load_erd(
     )
 
 
-def _check_urdf_syntax(path: Path) -> None:
+def _check_urdf_syntax(path: Path) -> dict[str, str]:
     """Check the file before Pinocchio sees it, so a broken file gets a message that names
     the broken element (the C++ parser only says the model is invalid)."""
     import yourdfpy
@@ -497,6 +563,24 @@ def _check_urdf_syntax(path: Path) -> None:
     roots = sorted(links - children)
     if len(roots) != 1:
         raise URDFError(f"malformed URDF {path}: expected one root link, found {roots or 'none'}")
+    for link in robot.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        if inertial.mass is not None and not inertial.mass >= 0:
+            raise URDFError(f"malformed URDF {path}: link {link.name!r} has mass {inertial.mass}, expected >= 0")
+        if inertial.inertia is not None:
+            inertia = np.asarray(inertial.inertia, dtype=float)
+            if not np.all(np.isfinite(inertia)) or np.linalg.eigvalsh(0.5 * (inertia + inertia.T)).min() < -1e-12:
+                raise URDFError(
+                    f"malformed URDF {path}: link {link.name!r} has an inertia that is not positive "
+                    f"semi-definite: {inertia.tolist()}"
+                )
+    for joint in robot.joints:
+        if joint.type in ("revolute", "continuous", "prismatic") and joint.axis is not None:
+            if not np.linalg.norm(np.asarray(joint.axis, dtype=float)) > 1e-12:
+                raise URDFError(f"malformed URDF {path}: joint {joint.name!r} has a zero axis")
+    return {joint.name: joint.mimic.joint for joint in robot.joints if joint.mimic is not None}
 
 
 @contextlib.contextmanager

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 import sys
 import time as _time
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -37,6 +36,8 @@ FloatArray = NDArray[np.float64]
 
 #: the divergence check runs on the logs every this many samples (and at the end)
 CHECK_EVERY = 64
+#: refuse runs whose logs would not fit comfortably in memory
+MAX_LOG_BYTES = 4 * 2**30
 
 
 def simulate(
@@ -67,7 +68,9 @@ def simulate(
         delay: input delay [s], a multiple of ``control_dt`` (e.g. a model computation
             time). Before the first delayed command arrives the plant receives the first
             command, as if the controller had been holding the arm before ``t = 0``.
-        q0, v0: initial state; default: the reference at ``t = 0`` (joint outputs).
+        q0, v0: initial state; default: the reference at ``t = 0`` (joint outputs), so the
+            run starts on the reference. Pass ``q0=robot.q_start`` for a paper's initial
+            configuration (Ferrara & Magnani start at (pi/4, -pi/2), off the reference).
         disturbance: external joint torques ``tau_ext(t, q, v)`` on the true arm.
         progress: show a progress bar on stderr.
 
@@ -85,17 +88,26 @@ def simulate(
         from controllers import make_controller
 
         controller = make_controller(controller)
-    uncertainty = uncertainty or Uncertainty()
+    uncertainty = (uncertainty or Uncertainty()).resolved(robot.end_effector)
     options = plant or PlantOptions()
     control_dt = finite_float("control_dt", control_dt, positive=True)
     duration = finite_float("duration", duration, positive=True)
     n_steps = _multiple("duration", duration, control_dt)
     n_delay = _multiple("delay", finite_float("delay", delay, nonnegative=True), control_dt) if delay else 0
     N = n_steps + 1
+    if n_delay >= n_steps:
+        raise InputError(f"delay = {delay:g} s must be shorter than the run ({duration:g} s)")
+    row_bytes = 8 * (2 * robot.nv + robot.nq + 8 * max(robot.nv, 1))
+    if N * row_bytes > MAX_LOG_BYTES:
+        raise InputError(
+            f"{N} samples (duration {duration:g} s at control_dt {control_dt:g} s) would need about "
+            f"{N * row_bytes / 2**30:.1f} GiB of logs; the limit is {MAX_LOG_BYTES / 2**30:.0f} GiB: "
+            "shorten the run or lengthen the control period"
+        )
     if reference is None:
         reference = robot.default_reference(duration)
 
-    true = true_model(robot.model, uncertainty.payloads, robot.end_effector)
+    true = true_model(robot.model, uncertainty.payloads)
     the_plant = Plant(true, control_dt, options, disturbance)
     nominal = NominalModel(
         nominal_model(robot.model, uncertainty.model_error), q_start=robot.q_start, end_effector=robot.end_effector
@@ -111,17 +123,14 @@ def simulate(
         raise ShapeError("reference", f"{m} channels for controller {controller.name!r}", (reference.dim,))
     nu = controller.command_dim
 
-    # The plant returns fresh arrays every step, so states and applied torques are logged by
-    # reference in lists (stacked once at the end); the command and the controller's signals
-    # are copied into preallocated rows, since a law may reuse its buffers.
-    Q: list[FloatArray] = []
-    V: list[FloatArray] = []
-    TAU: list[FloatArray] = []
+    # every log is preallocated; the reference rows are views made once, outside the loop
+    Q = np.empty((N, the_plant.nq))
+    V = np.empty((N, the_plant.nv))
     U = np.empty((N, nu))
+    TAU = np.empty((N, the_plant.nv))
     logs = {name: np.empty((N, buf.shape[0])) for name, buf in controller.signals.items()}
     pairs = [(logs[name], buf) for name, buf in controller.signals.items()]
     R, RD, RDD = list(samples.position), list(samples.velocity), list(samples.acceleration)
-    log_q, log_v, log_tau = Q.append, V.append, TAU.append
 
     settings = _settings(
         robot, controller, reference, uncertainty, options, duration, control_dt, the_plant, delay, qi, vi
@@ -148,8 +157,8 @@ def simulate(
     start = _time.perf_counter()
     try:
         for k in range(N):
-            log_q(q)
-            log_v(v)
+            Q[k] = q
+            V[k] = v
             t = k * control_dt
             if noisy:
                 qm, vm = measure(q, v)
@@ -159,8 +168,7 @@ def simulate(
             U[k] = u
             for log, buf in pairs:
                 log[k] = buf
-            tau = torque_of(U[k - n_delay] if k >= n_delay else U[0])
-            log_tau(tau)
+            tau = TAU[k] = torque_of(U[k - n_delay] if k >= n_delay else U[0])
             if k - checked >= CHECK_EVERY:
                 check(checked, k, _time.perf_counter() - start)
                 if bar is not None:
@@ -214,8 +222,8 @@ def _initial_state(
 
 
 def _first_bad(
-    Q: Sequence[FloatArray],
-    V: Sequence[FloatArray],
+    Q: FloatArray,
+    V: FloatArray,
     U: FloatArray,
     k0: int,
     k1: int,
@@ -228,7 +236,7 @@ def _first_bad(
     worst: tuple[int, str, str, float, float] | None = None
     checks = (("q", Q, options.max_position), ("v", V, options.max_velocity), ("command", U, math.inf))
     for label, arr, bound in checks:
-        block = np.asarray(arr[k0 : k1 + 1])
+        block = arr[k0 : k1 + 1]
         bad = ~np.isfinite(block) | (np.abs(block) > bound)
         if bad.any():
             row, col = (int(i) for i in np.argwhere(bad)[0])
@@ -240,10 +248,10 @@ def _first_bad(
 
 def _result(
     n: int,
-    Q: Sequence[FloatArray],
-    V: Sequence[FloatArray],
+    Q: FloatArray,
+    V: FloatArray,
     U: FloatArray,
-    TAU: Sequence[FloatArray],
+    TAU: FloatArray,
     logs: dict[str, FloatArray],
     controller: Controller,
     samples: Any,
@@ -253,17 +261,17 @@ def _result(
     status: str,
 ) -> Result:
     model = robot.model
-    q = np.array(Q[:n]).reshape(n, model.nq)
+    q = Q[:n].copy()
     return Result(
         time=samples.time[:n].copy(),
         q=q,
-        v=np.array(V[:n]).reshape(n, model.nv),
+        v=V[:n].copy(),
         reference=samples.position[:n].copy(),
         reference_velocity=samples.velocity[:n].copy(),
         reference_acceleration=samples.acceleration[:n].copy(),
         output=controller.output.evaluate(model, q),
         command=U[:n].copy(),
-        torque=np.array(TAU[:n]).reshape(n, model.nv),
+        torque=TAU[:n].copy(),
         signals={name: log[:n].copy() for name, log in logs.items()},
         signal_units=dict(controller.signal_units),
         settings=settings,
@@ -304,6 +312,7 @@ def _settings(
             **controller.output.to_dict(),
             "names": controller.output.names(robot.model),
             "unit": controller.output.unit,
+            "continuous": controller.output.continuous(robot.model).tolist(),
         },
         "uncertainty": uncertainty.to_dict(),
         "plant": options.to_dict(),

@@ -8,16 +8,16 @@ on each body's mass and length and without the payloads.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from smcpin._validate import finite_float, vector
+from smcpin._validate import check_seed, finite_float, vector
 from smcpin.errors import InputError, ShapeError
-from smcpin.robots import frame_id
+from smcpin.robots import frame_id, link_joints
 
 FloatArray = NDArray[np.float64]
 
@@ -72,13 +72,15 @@ class ModelError:
 
     A positive error means the controller underestimates (Lee 1991's 10 % case with the
     default sign: nominal masses and lengths are 0.9 times the true ones). Each error is a
-    scalar for every body or one value per body (``model.njoints - 1`` values, in joint
-    order, rotor bodies included). ``ModelError.random`` draws seeded errors.
+    scalar for every link or one value per link, in the order of
+    :func:`smcpin.robots.link_joints` (the joints that carry a link; rotors modelled as
+    mimic joints are motor data, known from a datasheet, and are not scaled).
+    ``ModelError.random`` draws seeded errors.
 
     Attributes:
-        mass: relative mass error per body (also scales the rotational inertia).
-        length: relative length error per body: scales the placements of the joints and
-            frames carried by the body and its centre of mass (and its rotational
+        mass: relative mass error per link (also scales the rotational inertia).
+        length: relative length error per link: scales the placements of the joints and
+            frames carried by the link and its centre of mass (and its rotational
             inertia by the square).
     """
 
@@ -97,28 +99,31 @@ class ModelError:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def random(
-        cls, bound: float, n_bodies: int, seed: int = 0, *, mass: bool = True, length: bool = True
-    ) -> ModelError:
-        """Errors drawn uniformly in ``[-bound, bound]`` per body, with a seeded generator."""
+    def random(cls, bound: float, n_links: int, seed: int = 0, *, mass: bool = True, length: bool = True) -> ModelError:
+        """Errors drawn uniformly in ``[-bound, bound]`` per link, with a seeded generator."""
         b = finite_float("error bound", bound, nonnegative=True)
-        rng = np.random.default_rng(seed)
-        m = rng.uniform(-b, b, n_bodies) if mass else np.zeros(n_bodies)
-        ell = rng.uniform(-b, b, n_bodies) if length else np.zeros(n_bodies)
+        if b >= 1.0:
+            raise InputError(f"error bound must be below 1, got {b}")
+        rng = np.random.default_rng(check_seed(seed))
+        m = rng.uniform(-b, b, n_links) if mass else np.zeros(n_links)
+        ell = rng.uniform(-b, b, n_links) if length else np.zeros(n_links)
         return cls(mass=m, length=ell)
 
     def scales(self, model: pin.Model) -> tuple[FloatArray, FloatArray]:
-        """Per-body multipliers ``(1 - mass_error, 1 - length_error)``, indexed by joint id - 1."""
-        nb = model.njoints - 1
+        """Multipliers ``(1 - mass_error, 1 - length_error)`` per joint id (0 for the universe;
+        1 for mimic rotors, which are not scaled)."""
+        links = link_joints(model)
         out = []
         for name in ("mass", "length"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.ndim == 0:
-                value = np.full(nb, float(value))
-            if value.shape != (nb,):
-                bodies = ", ".join(model.names[1:])
-                raise ShapeError(f"{name} error", f"a scalar or ({nb},) for the bodies {bodies}", value.shape)
-            out.append(1.0 - value)
+                value = np.full(len(links), float(value))
+            if value.shape != (len(links),):
+                names = ", ".join(model.names[j] for j in links)
+                raise ShapeError(f"{name} error", f"a scalar or ({len(links)},) for the links of {names}", value.shape)
+            scale = np.ones(model.njoints)
+            scale[links] = 1.0 - value
+            out.append(scale)
         return out[0], out[1]
 
     @property
@@ -142,6 +147,11 @@ class Uncertainty:
             if not isinstance(p, Payload):
                 raise InputError(f"payloads must be Payload objects, got {p!r}")
         object.__setattr__(self, "payloads", payloads)
+
+    def resolved(self, end_effector: str) -> Uncertainty:
+        """The same, with payloads that name no frame attached to ``end_effector``."""
+        payloads = tuple(p if p.frame else replace(p, frame=end_effector) for p in self.payloads)
+        return Uncertainty(payloads=payloads, model_error=self.model_error)
 
     def to_dict(self) -> dict[str, Any]:
         return {"payloads": [p.to_dict() for p in self.payloads], "model_error": self.model_error.to_dict()}
@@ -170,17 +180,18 @@ def true_model(model: pin.Model, payloads: Sequence[Payload] = (), end_effector:
 def nominal_model(model: pin.Model, error: ModelError | None = None) -> pin.Model:
     """A copy of ``model`` with the relative errors of ``error`` applied (payloads excluded).
 
-    For body ``i`` with mass scale ``a = 1 - mass_error[i]`` and length scale
+    For link ``i`` with mass scale ``a = 1 - mass_error[i]`` and length scale
     ``b = 1 - length_error[i]``: its mass becomes ``a m``, its centre of mass ``b c``, its
     rotational inertia about the centre of mass ``a b^2 I``; every joint and frame placed on
-    it moves to ``b`` times its offset. The base (universe) is not scaled.
+    it moves to ``b`` times its offset. The base (universe) and mimic rotors keep their own
+    inertia (a rotor carried by a link still moves with that link's length).
     """
     out = model.copy()
     if error is None or error.is_zero:
         return out
     mass_scale, length_scale = error.scales(model)
     for j in range(1, out.njoints):
-        a, b = float(mass_scale[j - 1]), float(length_scale[j - 1])
+        a, b = float(mass_scale[j]), float(length_scale[j])
         if a <= 0 or b <= 0:
             raise InputError("nominal masses and lengths must stay positive")
         inertia = out.inertias[j]
@@ -189,12 +200,10 @@ def nominal_model(model: pin.Model, error: ModelError | None = None) -> pin.Mode
         parent = out.parents[j]
         if parent > 0:
             placement = out.jointPlacements[j]
-            out.jointPlacements[j] = pin.SE3(
-                placement.rotation, float(length_scale[parent - 1]) * placement.translation
-            )
+            out.jointPlacements[j] = pin.SE3(placement.rotation, float(length_scale[parent]) * placement.translation)
     for frame in out.frames:
         if frame.parentJoint > 0 and frame.type != pin.FrameType.JOINT:
-            b = float(length_scale[frame.parentJoint - 1])
+            b = float(length_scale[frame.parentJoint])
             frame.placement = pin.SE3(frame.placement.rotation, b * frame.placement.translation)
     return out
 

@@ -94,27 +94,44 @@ def test_simulate_gains_reference_integrator(capsys):
         (["--controller", "pid"], "unknown controller 'pid'"),
         (["--gain", "Kp=-1"], "Kp must be positive"),
         (["--gain", "Kp"], "not of the form NAME=VALUE"),
+        (["--gain", "Kp=strong"], "gain Kp: 'strong' is not a number"),
         (["--gain", "Kp=nan"], "Kp must be finite"),
+        (["--gain", "Kp=400,400,400"], "Kp has shape (3,)"),
         (["--duration", "abc"], "invalid float value"),
         (["--duration", "-2"], "duration must be positive"),
+        (["--duration", "1e9"], "GiB of logs"),
+        (["--control-dt", "0"], "control_dt must be positive"),
         (["--sim-dt", "0.0003"], "must divide the control period"),
-        (["--payload", "heavy"], "KG[@FRAME]"),
-        (["--payload", "1@wrist"], "unknown frame 'wrist'"),
-        (["--mass-error", "x"], "invalid _numbers value"),
-        (["--reference", "spiral"], "unknown reference kind"),
-        (["--integrator", "verlet"], "invalid choice"),
         (["--delay", "0.0005"], "multiple of the control period"),
+        (["--delay", "5"], "must be shorter than the run"),
+        (["--payload", "heavy"], "KG[@FRAME]"),
+        (["--payload", "-1"], "payload mass must be positive"),
+        (["--payload", "1@wrist"], "unknown frame 'wrist'"),
+        (["--mass-error", "x"], "'x' is not a number"),
+        (["--mass-error", "0.1,0.1,0.1"], "mass error has shape (3,)"),
+        (["--length-error", "1.5"], "must be below 1"),
+        (["--random-error", "0.1", "--seed", "-1"], "seed must be a non-negative integer"),
+        (["--noise-q", "0.1", "--seed", "-1"], "seed must be a non-negative integer"),
+        (["--noise-q", "-0.1"], "noise_q must be non-negative"),
+        (["--reference", "spiral"], "unknown reference kind"),
+        (["--reference", "cycloidal start=0,0"], "needs end, duration"),
+        (["--integrator", "verlet"], "invalid choice"),
         (["--q0", "0,0,0"], "q0 has shape"),
+        (["--lock-joints", "joint1,joint2"], "without a movable joint"),
+        (["--lock-joints", "elbow"], "unknown joint 'elbow'"),
+        (["--robot", "ferrara2007", "--lock-joints", "joint2"], "cannot lock 'joint2'"),
+        (["--robot", "ferrara2007", "--lock-joints", "motor2_rotor_joint"], "is a mimic joint"),
+        (["--package-dir", "/nonexistent/meshes"], "package directory not found"),
+        (["--save", "/"], "is a folder"),
+        (["--json", "/nonexistent/dir/run.json"], "does not exist"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(argv, message, capsys):
-    with (
-        pytest.raises(SystemExit)
-        if argv[0] in ("--duration", "--integrator", "--mass-error") and message.startswith("invalid")
-        else _nullcontext()
-    ):
+    try:
         code = main(["simulate", "--duration", "0.05", *argv])
-        assert code == 2
+    except SystemExit as exit_:  # argparse's own errors
+        code = exit_.code
+    assert code == 2
     err = capsys.readouterr().err
     assert message in err
     assert len(err.strip().splitlines()) == 1
@@ -137,17 +154,45 @@ def test_malformed_urdf_from_the_console_script(tmp_path):
 
 def test_divergence_exits_1_and_saves_the_partial_result(tmp_path, capsys):
     npz = tmp_path / "partial.npz"
-    code = main(["simulate", "--gain", "Kp=1e7", "--gain", "Kv=1e4", "--no-saturation", "--save", str(npz)])
+    js = tmp_path / "partial.json"
+    code = main(
+        ["simulate", "--gain", "Kp=1e7", "--gain", "Kv=1e4", "--no-saturation", "--save", str(npz), "--json", str(js)]
+    )
     assert code == 1
     err = capsys.readouterr().err
     assert "simulation diverged at t = " in err and "Traceback" not in err
     partial = smcpin.load_result(npz)
     assert partial.status == "diverged" and 0 < len(partial.time) < 2001
+    (run,) = json.loads(js.read_text())["runs"]
+    assert run["status"] == "diverged" and "diverged at t" in run["error"]
+    assert run["timing"]["steps"] == len(partial.time)
 
 
-class _nullcontext:
-    def __enter__(self):
-        return self
+def test_reference_defaults_start_at_the_robot(capsys, tmp_path):
+    npz = tmp_path / "r.npz"
+    assert (
+        main(
+            [
+                "simulate",
+                "--robot",
+                "lee1991",
+                "--reference",
+                "quintic end=0.5,-0.5 duration=1",
+                "--duration",
+                "1",
+                "--save",
+                str(npz),
+            ]
+        )
+        == 0
+    )
+    result = smcpin.load_result(npz)
+    np.testing.assert_allclose(result.reference[0], [0.0, 0.0])
+    np.testing.assert_allclose(result.reference[-1], [0.5, -0.5])
 
-    def __exit__(self, *exc):
-        return False
+
+def test_junk_result_file_is_refused(tmp_path):
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not an archive")
+    with pytest.raises(smcpin.InputError, match="not an smcpin result file"):
+        smcpin.load_result(junk)

@@ -14,6 +14,14 @@ from smcpin.references import ReferenceSamples
 
 ROBOTS = ["lee1991", "ferrara2007", "chain-3", "chain-4-spatial", "panda", "kinova"]
 FORBIDDEN = ("smcpin.plant", "smcpin.simulate", "smcpin.uncertainty", "smcpin.cli")
+FORBIDDEN_NAMES = (
+    "smcpin.Plant",
+    "smcpin.PlantOptions",
+    "smcpin.simulate",
+    "smcpin.true_model",
+    "smcpin.nominal_model",
+    "smcpin.Uncertainty",
+)
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -53,6 +61,22 @@ def test_every_controller_simulates_on_every_robot(name, robot):
 
 
 @pytest.mark.parametrize("name", sorted(controllers.REGISTRY))
+def test_every_controller_rejects_bad_shapes_at_reset(name):
+    robot = smcpin.load_robot("lee1991")
+    nominal = smcpin.NominalModel(robot.model)
+    ref = robot.default_reference().evaluate(np.arange(5) * 1e-3)
+    ctrl = controllers.make_controller(name)
+    with pytest.raises(smcpin.ShapeError, match="q0"):
+        ctrl.reset(nominal, 1e-3, np.zeros(3), np.zeros(2), ref)
+    with pytest.raises(smcpin.ShapeError, match="v0"):
+        ctrl.reset(nominal, 1e-3, np.zeros(2), np.zeros(1), ref)
+    with pytest.raises(smcpin.InputError, match="finite"):
+        ctrl.reset(nominal, 1e-3, np.array([np.nan, 0.0]), np.zeros(2), ref)
+    with pytest.raises(smcpin.InputError, match="control period"):
+        ctrl.reset(nominal, 0.0, np.zeros(2), np.zeros(2), ref)
+
+
+@pytest.mark.parametrize("name", sorted(controllers.REGISTRY))
 def test_every_controller_rejects_a_reference_of_the_wrong_size(name):
     robot = smcpin.load_robot("lee1991")
     with pytest.raises(smcpin.ShapeError, match="reference"):
@@ -81,6 +105,14 @@ def test_no_controller_module_imports_the_plant():
             else:
                 continue
             for imported in names:
+                if imported == "smcpin":  # a bare import: then no attribute access to the plant either
+                    used = {
+                        f"smcpin.{n.attr}"
+                        for n in ast.walk(tree)
+                        if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name) and n.value.id == "smcpin"
+                    }
+                    bad = sorted(u for u in used if u.startswith(FORBIDDEN) or u in FORBIDDEN_NAMES)
+                    assert not bad, f"{path.name} uses {bad}"
                 assert not imported.startswith(FORBIDDEN), f"{path.name} imports {imported}"
                 assert imported not in ("smcpin.Plant", "smcpin.simulate", "smcpin.true_model"), (
                     f"{path.name} imports {imported}"

@@ -19,6 +19,37 @@ MALFORMED = {
         <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
         <limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>""",
     "no joint": """<robot name="r"><link name="a"/></robot>""",
+    "negative mass": """<robot name="r"><link name="a"/><link name="b"><inertial><mass value="-1"/>
+        <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+        <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+        <limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>""",
+    "indefinite inertia": """<robot name="r"><link name="a"/><link name="b"><inertial><mass value="1"/>
+        <inertia ixx="1" ixy="0" ixz="0" iyy="-1" iyz="0" izz="1"/></inertial></link>
+        <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+        <limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>""",
+    "zero axis": """<robot name="r"><link name="a"/><link name="b"><inertial><mass value="1"/>
+        <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+        <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 0"/>
+        <limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>""",
+    "massless moving link": """<robot name="r"><link name="a"/><link name="b"/>
+        <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+        <limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>""",
+    "two roots": """<robot name="r"><link name="a"/><link name="b"/><link name="c"/><link name="d"/>
+        <joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+        <limit effort="1" velocity="1" lower="-1" upper="1"/></joint>
+        <joint name="k" type="revolute"><parent link="c"/><child link="d"/><axis xyz="0 0 1"/>
+        <limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>""",
+}
+EXPECTED = {
+    "not xml": "not well-formed XML",
+    "missing link": "child link 'ghost', which is not defined",
+    "bad number": "malformed URDF",
+    "no joint": "no movable joint",
+    "negative mass": "has mass -1.0, expected >= 0",
+    "indefinite inertia": "not positive semi-definite",
+    "zero axis": "joint 'j' has a zero axis",
+    "massless moving link": "mass matrix is singular",
+    "two roots": "expected one root link",
 }
 
 
@@ -36,8 +67,37 @@ def test_missing_urdf_file(tmp_path):
 def test_malformed_urdf(tmp_path, kind):
     path = tmp_path / "bad.urdf"
     path.write_text(MALFORMED[kind])
-    with pytest.raises(smcpin.URDFError, match=r"malformed URDF|no movable joint|cannot load"):
+    with pytest.raises(smcpin.URDFError) as info:
         smcpin.load_robot(str(path))
+    assert EXPECTED[kind] in str(info.value)
+
+
+def test_missing_mesh_is_a_warning_for_simulation(tmp_path):
+    text = (
+        (smcpin.robots.robots_dir() / "lee1991.urdf")
+        .read_text()
+        .replace(
+            '<geometry><box size="0.06 0.06 0.06"/></geometry>',
+            '<geometry><mesh filename="package://nowhere/base.stl"/></geometry>',
+        )
+    )
+    path = tmp_path / "lee_mesh.urdf"
+    path.write_text(text)
+    with pytest.warns(UserWarning, match="cannot load the geometry"):
+        robot = smcpin.load_robot(str(path))
+    assert robot.geometry_error
+    assert smcpin.simulate(robot, "ctm", duration=0.01).status == "completed"
+
+
+def test_locking_is_checked():
+    with pytest.raises(smcpin.InputError, match="without a movable joint"):
+        smcpin.load_robot("lee1991", lock_joints=["joint1", "joint2"])
+    with pytest.raises(smcpin.InputError, match="mimic joints motor2_rotor_joint follow it"):
+        smcpin.load_robot("ferrara2007", lock_joints=["joint2"])
+    with pytest.raises(smcpin.InputError, match="is a mimic joint"):
+        smcpin.load_robot("ferrara2007", lock_joints=["motor1_rotor_joint"])
+    locked = smcpin.load_robot("lee1991", lock_joints=["joint2"])
+    assert locked.nv == 1 and locked.joint_names == ["joint1"]
 
 
 def test_unknown_controller_and_parameter():

@@ -67,12 +67,13 @@ def test_parse_reference_and_round_trip():
     ("text", "message"),
     [
         ("spiral", "unknown reference kind 'spiral'"),
-        ("cycloidal duration=-1", "duration must be positive"),
-        ("cycloidal start=0,0 end=1,2,3", "shape"),
+        ("cycloidal end=1 duration=-1", "duration must be positive"),
+        ("cycloidal start=0,0 end=1,2,3 duration=1", "shape"),
         ("quintic speed=2", "no parameter 'speed'"),
         ("quintic end", "key=value"),
         ("quintic end=a", "not a number"),
-        ("sinusoid frequency=nan", "finite"),
+        ("quintic duration=2", "needs end"),
+        ("sinusoid amplitude=1 frequency=nan", "finite"),
     ],
 )
 def test_bad_references_are_refused(text, message):

@@ -56,7 +56,7 @@ def test_n_link_chains_load_simulate_and_track(n):
         assert 10 * max(exact.metrics()["error_max"]) < max(uncertain.metrics()["error_max"]) < 0.5
 
 
-@pytest.mark.parametrize("case", ["case1", "case2"])
+@pytest.mark.parametrize("case", ["case1", "case2", "case3"])
 def test_lee_ctm_metrics_converged_at_the_default_step(lee, case):
     kw = dict(duration=2.0, delay=2e-3, uncertainty=LEE_CASES[case])
     base = smcpin.simulate(lee, "ctm", **kw).metrics()
@@ -224,3 +224,20 @@ def test_continuous_joints_are_tracked_in_joint_coordinates():
     assert res.q.shape == (1501, 9) and res.output.shape == (1501, 6)
     assert res.output[-1, 3] == pytest.approx(3.6, abs=1e-3)  # unwrapped, not 3.6 - 2 pi
     assert max(res.metrics()["error_max"]) < 1e-3
+
+
+def test_continuous_joint_metrics_are_wrapped_when_the_reference_starts_beyond_pi():
+    robot = smcpin.load_robot("kinova")
+    start = smcpin.NominalModel(robot.model).joint_coordinates(robot.q_start)
+    start[0] = 3.5  # joint 1 is continuous: its coordinate is read in (-pi, pi]
+    end = start.copy()
+    end[0] = 3.7
+    res = smcpin.simulate(robot, "ctm", smcpin.Quintic(start=start, end=end, duration=1.0), duration=1.0)
+    assert res.settings["output"]["continuous"][0] is True
+    assert max(res.metrics()["error_max"]) < 1e-3
+
+
+def test_ferrara_arm_tracks_under_ctm_without_saturating(ferrara):
+    res = smcpin.simulate(ferrara, "ctm", duration=1.0)
+    assert max(res.metrics()["error_max"]) < 1e-3
+    np.testing.assert_array_equal(res.torque, res.command)  # the limits are far away

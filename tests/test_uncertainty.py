@@ -27,7 +27,7 @@ def test_payload_on_lee_arm_is_eq46_with_a_heavier_m2(lee, rng):
     for _ in range(10):
         q, qd = rng.uniform(-np.pi, np.pi, 2), rng.normal(size=2)
         M, h = lee_eq46(q, qd, m2=0.782 + 1.0)
-        np.testing.assert_allclose(pin.crba(model, data, q)[0, 0], M[0, 0], rtol=1e-12)
+        np.testing.assert_allclose(pin.crba(model, data, q), M, rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(pin.nonLinearEffects(model, data, q, qd), h, rtol=1e-9, atol=1e-12)
 
 
@@ -101,3 +101,28 @@ def test_bad_uncertainty_inputs_are_refused(lee):
         ModelError(length=float("nan"))
     with pytest.raises(smcpin.ShapeError, match="payload inertia"):
         Payload(1.0, inertia=np.eye(2))
+
+
+def test_ferrara_errors_scale_links_not_rotors(ferrara):
+    """Per-link errors: the rotors (mimic joints, motor data) keep their inertia, so the
+    k_r^2 I_m terms of b11 and b22 are the same in the nominal model."""
+    nominal = nominal_model(ferrara.model, ModelError(mass=[0.1, 0.2], length=[0.1, 0.0]))
+    for name in ("motor1_rotor_joint", "motor2_rotor_joint"):
+        j = ferrara.model.getJointId(name)
+        assert nominal.inertias[j].mass == ferrara.model.inertias[j].mass
+        np.testing.assert_array_equal(nominal.inertias[j].inertia, ferrara.model.inertias[j].inertia)
+    # motor 2 sits at the end of link 1, whose length is 10 % short in the nominal model
+    j2 = ferrara.model.getJointId("motor2_rotor_joint")
+    assert nominal.jointPlacements[j2].translation[0] == pytest.approx(0.9)
+    # closed form of b22 with link-2 mass 0.8 x 50 kg (length exact): rotor term unchanged
+    M = smcpin.NominalModel(nominal).mass_matrix(np.array([0.0, 0.0]))
+    assert M[1, 1] == pytest.approx(0.8 * 10 + 0.8 * 50 * 0.25 + 100**2 * 0.01, rel=1e-12)
+    with pytest.raises(smcpin.ShapeError, match=r"links of joint1, joint2"):
+        nominal_model(ferrara.model, ModelError(mass=[0.1, 0.1, 0.1, 0.1]))
+
+
+def test_payload_without_frame_goes_to_the_end_effector(lee):
+    unc = smcpin.Uncertainty(payloads=(Payload(0.5),)).resolved(lee.end_effector)
+    assert unc.payloads[0].frame == "tip"
+    res = smcpin.simulate(lee, "ctm", duration=0.01, uncertainty=smcpin.Uncertainty(payloads=(Payload(0.5),)))
+    assert res.settings["uncertainty"]["payloads"][0]["frame"] == "tip"
