@@ -10,6 +10,7 @@ import argparse
 import math
 import os
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -142,9 +143,28 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", default=None, metavar="PATH", help="write the run's metrics, settings and timing as JSON"
     )
     sim.add_argument("--save", default=None, metavar="PATH", help="save the full result (.npz) for play/plot")
+    sim.add_argument("--html", default=None, metavar="PATH", help="write a self-contained HTML recording of the run")
+    sim.add_argument("--play", action="store_true", help="play the run in the browser at the end (meshcat)")
+    sim.add_argument("--host", default="127.0.0.1", help="address the viewer serves on (default: this machine only)")
     bar = sim.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None, help="show a progress bar")
     bar.add_argument("--no-progress", dest="progress", action="store_false", help="never show a progress bar")
+
+    play = sub.add_parser("play", help="play a saved result in the browser (meshcat), looping until Ctrl-C")
+    play.add_argument("result", help="a result file written by 'smcpin simulate --save'")
+    play.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to serve on (default 127.0.0.1: this machine only; 0.0.0.0 shares it)",
+    )
+    play.add_argument("--speed", type=float, default=1.0, help="playback speed, 1 = real time")
+    play.add_argument("--start", type=float, default=0.0, metavar="T", help="start at time T [s]")
+    play.add_argument("--once", action="store_true", help="play once and exit (default: loop until Ctrl-C)")
+    play.add_argument("--zmq-url", default=None, help="use an already running meshcat server instead of starting one")
+
+    plot = sub.add_parser("plot", help="figures of a saved result: tracking error, command, logged signals")
+    plot.add_argument("result", help="a result file written by 'smcpin simulate --save'")
+    plot.add_argument("--out", default=".", metavar="DIR", help="folder for the PNG files (default: here)")
     return parser
 
 
@@ -158,6 +178,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _controllers()
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "play":
+            return _play(args)
+        if args.command == "plot":
+            return _plot(args)
     except SimulationDiverged as err:
         print(f"smcpin: {err}", file=sys.stderr)
         return 1
@@ -227,6 +251,7 @@ def _simulate(args: argparse.Namespace) -> int:
     )
     _writable(args.json, "--json")
     _writable(args.save, "--save")
+    _writable(args.html, "--html")
     reference = None
     if args.reference is not None:
         start = robot.default_reference(args.duration).evaluate(0.0).position[0]
@@ -265,6 +290,51 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.save:
         path = result.save(args.save)
         print(f"saved {path} ({path.stat().st_size} bytes)")
+    if args.html:
+        from smcpin.viewer import record_html
+
+        path, size = record_html(result, args.html)
+        print(f"wrote {path} ({size / 1e6:.1f} MB): open it in a browser, no network needed")
+    if args.play:
+        _serve(result, host=args.host, speed=1.0, start=0.0, once=True)
+    return 0
+
+
+def _serve(result: Any, *, host: str, speed: float, start: float, once: bool, zmq_url: str | None = None) -> None:
+    """Play in the browser; our server is stopped on the way out, Ctrl-C included."""
+    from smcpin.viewer import MeshcatServer, Player
+
+    server = None if zmq_url else MeshcatServer(host).start()
+    try:
+        player = Player(result, server=server, zmq_url=zmq_url)
+        print(f"meshcat viewer: {player.url}" + ("" if once else "  (looping; Ctrl-C to stop)"), flush=True)
+        if not once:
+            time.sleep(1.0)  # give a browser that is already open a moment to connect
+        player.play(speed=speed, start=start, loop=not once)
+        player.close()
+    finally:
+        if server is not None:
+            server.stop()
+
+
+def _play(args: argparse.Namespace) -> int:
+    from smcpin.result import load_result
+
+    result = load_result(args.result)
+    _serve(result, host=args.host, speed=args.speed, start=args.start, once=args.once, zmq_url=args.zmq_url)
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from smcpin.plotting import plot_result
+    from smcpin.result import load_result
+
+    result = load_result(args.result)
+    folder = Path(args.out)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"--out {folder} is a file, expected a folder")
+    for path in plot_result(result, folder):
+        print(f"wrote {path} ({path.stat().st_size} bytes)")
     return 0
 
 

@@ -84,6 +84,26 @@ class Result:
         """Per-channel metrics (see :mod:`smcpin.metrics`)."""
         return compute_metrics(self.time, self.error, self.command, self.signals)
 
+    # -- seeing it ------------------------------------------------------------------------
+    def play(self, *, speed: float = 1.0, start: float = 0.0, loop: bool = False, host: str = "127.0.0.1") -> Any:
+        """Play the run in the browser (meshcat, on this session's loopback server); returns
+        the :class:`~smcpin.viewer.Player` so it can be replayed or sought."""
+        from smcpin.viewer import play
+
+        return play(self, speed=speed, start=start, loop=loop, host=host)
+
+    def to_html(self, path: str | os.PathLike[str]) -> tuple[Path, int]:
+        """Write a self-contained HTML recording (see :func:`smcpin.viewer.record_html`)."""
+        from smcpin.viewer import record_html
+
+        return record_html(self, path)
+
+    def plot(self, out_dir: str | os.PathLike[str] | None = None, *, show: bool = False) -> list[Path]:
+        """Tracking error, command and every logged signal (see :func:`smcpin.plotting.plot_result`)."""
+        from smcpin.plotting import plot_result
+
+        return plot_result(self, out_dir, show=show)
+
     # -- files ----------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write one ``.npz`` file (arrays + JSON settings), atomically; return its path."""

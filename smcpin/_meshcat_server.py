@@ -1,0 +1,48 @@
+"""Launch meshcat's server with its web port bound to one address (127.0.0.1 by default).
+
+meshcat 0.3.2 calls tornado's ``Application.listen(port)`` without an address, which
+listens on every interface. This launcher binds the ZeroMQ side to loopback and gives the
+web side the address asked for, then runs meshcat's own server loop. It prints the two
+URLs on stdout, as meshcat's server does, and nothing else.
+
+Run by :class:`smcpin.viewer.MeshcatServer`; not meant to be started by hand, but it
+works: ``python -m smcpin._meshcat_server --host 127.0.0.1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--host", default="127.0.0.1", help="address of the web server (default 127.0.0.1)")
+    args = parser.parse_args(argv)
+
+    import tornado.web
+    from meshcat.servers import zmqserver
+
+    listen = tornado.web.Application.listen
+
+    def listen_on_host(self, port, address=None, **kwargs):  # type: ignore[no-untyped-def]
+        return listen(self, port, address=args.host if address is None else address, **kwargs)
+
+    tornado.web.Application.listen = listen_on_host  # type: ignore[method-assign]
+    bridge = zmqserver.ZMQWebSocketBridge(host="127.0.0.1")  # ZeroMQ stays on loopback
+    shown = "127.0.0.1" if args.host in ("", "0.0.0.0", "::") else args.host
+    bridge.web_url = f"http://{shown}:{bridge.fileserver_port}/static/"
+    # stop cleanly on SIGTERM (what MeshcatServer.stop sends)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM -> KeyboardInterrupt below
+    print(f"zmq_url={bridge.zmq_url}", flush=True)
+    print(f"web_url={bridge.web_url}", flush=True)
+    try:
+        bridge.run()
+    except KeyboardInterrupt:
+        pass
+    sys.exit(0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,148 @@
+"""Figures of runs: tracking error, command and every logged signal, per channel.
+
+matplotlib runs with its non-interactive ``Agg`` backend unless a display is available
+and a window is asked for, so figures work on a headless machine. The paper experiments
+draw their figures with :func:`plot_quantity` (several runs overlaid) and
+:func:`save_figure`.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smcpin._io import atomic_write
+from smcpin.errors import InputError, SmcpinError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from smcpin.result import Result
+
+FloatArray = NDArray[np.float64]
+
+
+def _pyplot(show: bool = False) -> Any:
+    try:
+        import matplotlib
+    except ImportError as err:  # pragma: no cover - a declared dependency
+        raise SmcpinError("figures need matplotlib: pip install matplotlib") from err
+    if not show or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def quantity(result: Result, name: str) -> tuple[FloatArray, str, list[str]]:
+    """A plottable quantity of a run: values (N, k), unit, channel names.
+
+    ``name`` is ``"error"``, ``"command"``, ``"torque"``, ``"output"``, ``"reference"``,
+    ``"q"``, ``"v"`` or a logged signal.
+    """
+    out = result.settings.get("output", {})
+    channels = list(out.get("names") or [f"z{i + 1}" for i in range(result.reference.shape[1])])
+    joints = list(result.settings.get("robot", {}).get("joints") or [f"joint{i + 1}" for i in range(result.v.shape[1])])
+    unit = str(out.get("unit", "rad"))
+    command_unit = str(result.settings.get("controller", {}).get("command_unit", "N m"))
+    table: dict[str, tuple[FloatArray, str, list[str]]] = {
+        "error": (result.error, unit, channels),
+        "output": (result.output, unit, channels),
+        "reference": (result.reference, unit, channels),
+        "command": (
+            result.command,
+            command_unit,
+            joints if result.command.shape[1] == len(joints) else [f"u{i + 1}" for i in range(result.command.shape[1])],
+        ),
+        "torque": (result.torque, "N m", joints),
+        "v": (result.v, "rad/s", joints),
+    }
+    if result.q.shape[1] == len(joints):
+        table["q"] = (result.q, "rad", joints)
+    if name in table:
+        return table[name]
+    if name in result.signals:
+        values = result.signals[name]
+        return values, result.signal_units.get(name, ""), [f"{name}[{i + 1}]" for i in range(values.shape[1])]
+    raise InputError(f"no quantity {name!r} in this result; expected one of {', '.join([*table, *result.signals])}")
+
+
+def plot_quantity(
+    results: Result | Sequence[Result],
+    name: str,
+    labels: Sequence[str] | None = None,
+    *,
+    title: str | None = None,
+    scale: float = 1.0,
+    unit: str | None = None,
+) -> Figure:
+    """One subplot per channel of ``name``, every run overlaid (one line each)."""
+    from smcpin.result import Result as _Result
+
+    runs = [results] if isinstance(results, _Result) else list(results)
+    if not runs:
+        raise InputError("nothing to plot: no results given")
+    names = list(labels) if labels is not None else [r.controller or f"run {i + 1}" for i, r in enumerate(runs)]
+    if len(names) != len(runs):
+        raise InputError(f"{len(names)} labels for {len(runs)} results")
+    plt = _pyplot()
+    first, base_unit, channels = quantity(runs[0], name)
+    shown_unit = base_unit if unit is None else unit
+    n = first.shape[1]
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.2 * n + 0.8), sharex=True, squeeze=False)
+    for run, label in zip(runs, names, strict=True):
+        values, _, _ = quantity(run, name)
+        for i in range(min(n, values.shape[1])):
+            axes[i, 0].plot(run.time, scale * values[:, i], label=label, linewidth=1.0)
+    for i, ax in enumerate(axes[:, 0]):
+        ax.set_ylabel(f"{channels[i]}\n[{shown_unit}]" if shown_unit else channels[i])
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("time [s]")
+    if len(runs) > 1 or labels is not None:
+        axes[0, 0].legend(loc="best", fontsize="small")
+    robot = runs[0].robot
+    fig.suptitle(title or f"{name}: {', '.join(dict.fromkeys(names))} on {robot}")
+    fig.tight_layout()
+    return fig
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) -> Path:
+    """Write a figure as PNG, atomically, and close it."""
+    plt = _pyplot()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    plt.close(fig)
+    target = Path(path)
+    with atomic_write(target, "wb") as fh:
+        fh.write(buffer.getvalue())
+    return target
+
+
+def plot_result(result: Result, out_dir: str | os.PathLike[str] | None = None, *, show: bool = False) -> list[Path]:
+    """The standard figures of a run: tracking error, command, and each logged signal.
+
+    With ``out_dir`` each is written as ``<controller>_<quantity>.png`` there; with
+    ``show`` they open in windows (where there is a display). Returns the files written.
+    """
+    folder = None if out_dir is None else Path(out_dir)
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+    names = ["error", "command", *result.signals]
+    prefix = (result.controller or "run").replace("/", "_")
+    written = []
+    plt = _pyplot(show)
+    for name in names:
+        fig = plot_quantity(result, name, title=f"{name} - {result.controller} on {result.robot}")
+        if folder is not None:
+            written.append(save_figure(fig, folder / f"{prefix}_{name}.png"))
+        elif not show:
+            plt.close(fig)
+    if show:
+        plt.show()
+    return written

@@ -1,0 +1,587 @@
+"""See a run: live meshcat playback in a browser, and self-contained HTML recordings.
+
+A :class:`MeshcatServer` is a meshcat server process that smcpin starts and owns: bound to
+127.0.0.1 unless asked otherwise, stopped exactly (its PID) when done, and killed with
+its parent if that dies. Every ZeroMQ call to it has a timeout, so a dead server gives a
+:class:`ViewerError` instead of a hang.
+
+A scene holds one or more runs side by side (each robot under its own root node, offset
+along ``y``), each with a translucent ghost at the reference configuration and the traced
+paths of the end effector (actual in colour, reference in grey). :class:`Player` plays
+it in real time; :func:`record_html` writes it as one HTML file that plays offline with
+meshcat's own animation controls.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import ctypes
+import math
+import os
+import re
+import selectors
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from smcpin._io import write_text_atomic
+from smcpin._validate import finite_float
+from smcpin.errors import InputError, SmcpinError
+from smcpin.robots import Robot, configuration, robot_from_spec
+
+if TYPE_CHECKING:
+    import meshcat
+
+    from smcpin.result import Result
+
+FloatArray = NDArray[np.float64]
+
+#: [s] how long a ZeroMQ request to the server may take before it is declared dead
+DEFAULT_TIMEOUT = 10.0
+#: colours (RGBA) of the actual and reference end-effector paths and of the ghost
+PATH_COLORS = (0x1F77B4, 0xD62728, 0x2CA02C, 0x9467BD, 0xFF7F0E, 0x8C564B)
+REFERENCE_PATH_COLOR = 0x777777
+GHOST_RGBA = (0.55, 0.6, 0.7, 0.3)
+
+
+class ViewerError(SmcpinError, RuntimeError):
+    """The meshcat server could not be started, reached or used."""
+
+
+def _import_meshcat() -> Any:
+    try:
+        import meshcat
+        import meshcat.geometry
+        from pinocchio.visualize import MeshcatVisualizer  # noqa: F401
+    except ImportError as err:  # pragma: no cover - a declared dependency
+        raise ViewerError(f"the viewer needs meshcat: pip install meshcat ({err})") from err
+    return meshcat
+
+
+# -- the server ---------------------------------------------------------------------------
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
+    """Ask Linux to SIGTERM the server when the process that started it dies."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+class MeshcatServer:
+    """A meshcat server process owned by smcpin.
+
+    Args:
+        host: address of the web server; ``127.0.0.1`` (the default) serves this machine
+            only. ``0.0.0.0`` shares the viewer with the network: ask for it explicitly.
+        timeout: [s] for the server to start, and for each request to it.
+
+    Use as a context manager, or call :meth:`start` and :meth:`stop`.
+    """
+
+    def __init__(self, host: str = "127.0.0.1", *, timeout: float = DEFAULT_TIMEOUT) -> None:
+        if not isinstance(host, str) or not re.fullmatch(r"[0-9A-Za-z.:\-]+", host):
+            raise InputError(f"host must be an address such as 127.0.0.1, got {host!r}")
+        self.host = host
+        self.timeout = finite_float("timeout", timeout, positive=True)
+        self.zmq_url = ""
+        self.web_url = ""
+        self._proc: subprocess.Popen[bytes] | None = None
+        self._log = tempfile.TemporaryFile()
+
+    @property
+    def pid(self) -> int | None:
+        return None if self._proc is None else self._proc.pid
+
+    @property
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    def start(self) -> MeshcatServer:
+        """Start the server and wait for its URLs."""
+        if self.alive:
+            return self
+        cmd = [sys.executable, "-u", "-m", "smcpin._meshcat_server", "--host", self.host]
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        self._proc = subprocess.Popen(
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=self._log,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            start_new_session=True,
+            preexec_fn=_die_with_parent,
+        )
+        atexit.register(self.stop)
+        lines = self._read_lines(2)
+        try:
+            self.zmq_url = re.fullmatch(r"zmq_url=(\S+)", lines[0]).group(1)  # type: ignore[union-attr]
+            self.web_url = re.fullmatch(r"web_url=(\S+)", lines[1]).group(1)  # type: ignore[union-attr]
+        except (AttributeError, IndexError):
+            self.stop()
+            raise ViewerError(f"unexpected output from the meshcat server: {lines!r}") from None
+        return self
+
+    def _read_lines(self, n: int) -> list[str]:
+        assert self._proc is not None and self._proc.stdout is not None
+        lines: list[str] = []
+        buffer = b""
+        deadline = time.monotonic() + self.timeout
+        with selectors.DefaultSelector() as sel:
+            sel.register(self._proc.stdout, selectors.EVENT_READ)
+            while len(lines) < n:
+                left = deadline - time.monotonic()
+                if left <= 0 or not sel.select(timeout=left):
+                    self.stop()
+                    raise ViewerError(f"the meshcat server did not start within {self.timeout:g} s{self._tail()}")
+                chunk = os.read(self._proc.stdout.fileno(), 4096)
+                if not chunk:
+                    code = self._proc.wait(timeout=5)
+                    self.stop()
+                    raise ViewerError(f"the meshcat server exited with status {code}{self._tail()}")
+                buffer += chunk
+                *done, buffer = buffer.split(b"\n")
+                lines.extend(x.decode(errors="replace").strip() for x in done)
+        return lines
+
+    def _tail(self) -> str:
+        try:
+            self._log.seek(0)
+            text = self._log.read().decode(errors="replace").strip().splitlines()
+        except (OSError, ValueError):
+            return ""
+        return f": {text[-1]}" if text else ""
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """End the server process (exactly the one this object started)."""
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return
+        with contextlib.suppress(Exception):
+            atexit.unregister(self.stop)
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=timeout)
+        if proc.stdout is not None:
+            proc.stdout.close()
+
+    def visualizer(self) -> meshcat.Visualizer:
+        """A meshcat ``Visualizer`` connected to this server, with request timeouts."""
+        if not self.alive:
+            raise ViewerError("the meshcat server is not running (start() it first)")
+        return connect(self.zmq_url, timeout=self.timeout)
+
+    def __enter__(self) -> MeshcatServer:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def __repr__(self) -> str:
+        state = f"pid {self.pid}, {self.web_url}" if self.alive else "stopped"
+        return f"MeshcatServer({self.host!r}, {state})"
+
+
+_shared: MeshcatServer | None = None
+
+
+def shared_server(host: str = "127.0.0.1") -> MeshcatServer:
+    """The server of this Python session: started on first use, reused after, stopped at exit."""
+    global _shared
+    if _shared is None or not _shared.alive or _shared.host != host:
+        if _shared is not None:
+            _shared.stop()
+        _shared = MeshcatServer(host).start()
+    return _shared
+
+
+def connect(zmq_url: str, *, timeout: float = DEFAULT_TIMEOUT) -> meshcat.Visualizer:
+    """Connect to a running meshcat server (ours or anyone's) with request timeouts."""
+    meshcat = _import_meshcat()
+    return meshcat.Visualizer(window=_window_class()(zmq_url, timeout))
+
+
+def _window_class() -> type:
+    """meshcat's ViewerWindow with timeouts on every request (a dead server raises)."""
+    import zmq
+    from meshcat.visualizer import ViewerWindow
+
+    class Window(ViewerWindow):  # type: ignore[misc]
+        def __init__(self, zmq_url: str, timeout: float) -> None:
+            self.server_proc = None
+            self.zmq_url = zmq_url
+            self.timeout_ms = int(1000 * timeout)
+            self.zmq_socket = None
+            self.connect_zmq()
+            self.web_url = self.request_web_url()
+            self.connect_zmq()  # meshcat reconnects after the URL request too
+
+        def connect_zmq(self) -> None:
+            if self.zmq_socket is not None:
+                self.zmq_socket.close(linger=0)
+            sock = self.context.socket(zmq.REQ)
+            sock.setsockopt(zmq.RCVTIMEO, self.timeout_ms)
+            sock.setsockopt(zmq.SNDTIMEO, self.timeout_ms)
+            sock.setsockopt(zmq.LINGER, 0)
+            sock.connect(self.zmq_url)
+            self.zmq_socket = sock
+
+        def _guard(self, call: Any, *args: Any) -> Any:
+            try:
+                return call(*args)
+            except zmq.Again:
+                self.connect_zmq()  # a REQ socket that missed its reply cannot be reused
+                raise ViewerError(
+                    f"the meshcat server at {self.zmq_url} did not answer within {self.timeout_ms / 1000:g} s "
+                    "(is it still running?)"
+                ) from None
+
+        def request_web_url(self) -> str:
+            return str(self._guard(super().request_web_url))
+
+        def send(self, command: Any) -> None:
+            self._guard(super().send, command)
+
+        def get_scene(self) -> str:
+            return str(self._guard(super().get_scene))
+
+        def close(self) -> None:
+            if self.zmq_socket is not None:
+                self.zmq_socket.close(linger=0)
+                self.zmq_socket = None
+
+    return Window
+
+
+# -- scenes -------------------------------------------------------------------------------
+@dataclass
+class _Track:
+    """One run in a scene."""
+
+    label: str
+    result: Result
+    robot: Robot
+    viz: Any  # pinocchio MeshcatVisualizer of the robot
+    ghost: Any | None  # ... of the reference configuration
+    q: FloatArray  # (N, nq)
+    q_ref: FloatArray | None  # (N, nq) reference configurations (joint-space runs)
+    root: str
+
+
+def _robot_of(result: Result, cache: dict[str, Robot]) -> Robot:
+    spec = result.settings.get("robot", {}).get("spec")
+    if not spec:
+        raise ViewerError("the result does not say which robot it ran on (no settings['robot']['spec'])")
+    key = repr(sorted(spec.items()))
+    if key not in cache:
+        robot = robot_from_spec(spec)
+        if robot.geometry_error:
+            raise ViewerError(f"cannot show {robot.name}: {robot.geometry_error}")
+        cache[key] = robot
+    return cache[key]
+
+
+def _reference_configurations(robot: Robot, result: Result) -> FloatArray | None:
+    """Configurations of the reference, for joint-space runs (None otherwise)."""
+    if result.settings.get("output", {}).get("kind", "joints") != "joints":
+        return None
+    if result.reference.shape[1] != robot.nv:
+        return None
+    return np.array([configuration(robot.model, x) for x in result.reference])
+
+
+def _frame_path(robot: Robot, configurations: FloatArray, frame: str) -> FloatArray:
+    """World positions (N, 3) of a frame along a trajectory."""
+    model, data = robot.model, robot.model.createData()
+    fid = model.getFrameId(frame)
+    out = np.empty((len(configurations), 3))
+    for k, q in enumerate(configurations):
+        pin.forwardKinematics(model, data, q)
+        out[k] = pin.updateFramePlacement(model, data, fid).translation
+    return out
+
+
+def _body_points(robot: Robot, configurations: FloatArray) -> FloatArray:
+    """World positions of the base, every joint and the end effector along a trajectory."""
+    model, data = robot.model, robot.model.createData()
+    fid = model.getFrameId(robot.end_effector)
+    out = [np.zeros((1, 3))]
+    for q in configurations:
+        pin.framesForwardKinematics(model, data, q)
+        out.append(np.array([data.oMi[j].translation for j in range(1, model.njoints)] + [data.oMf[fid].translation]))
+    return np.vstack(out)
+
+
+def _ghost_visuals(robot: Robot) -> pin.GeometryModel:
+    """The ghost's geometry: the collision meshes when the visuals are detailed meshes
+    (an order of magnitude smaller in a recording), else the visuals; translucent grey."""
+    meshes = any(os.path.isfile(obj.meshPath) for obj in robot.visual_model.geometryObjects)
+    source = robot.collision_model if meshes and len(robot.collision_model.geometryObjects) else robot.visual_model
+    ghost = source.copy()
+    for obj in ghost.geometryObjects:
+        obj.meshColor = np.array(GHOST_RGBA)
+        obj.overrideMaterial = True
+    return ghost
+
+
+def _label(result: Result, index: int) -> str:
+    name = result.controller or f"run{index}"
+    return re.sub(r"[^0-9A-Za-z_.\-]+", "_", name)
+
+
+def build_scene(
+    visualizer: meshcat.Visualizer,
+    results: Sequence[Result],
+    labels: Sequence[str] | None = None,
+    *,
+    spacing: float | None = None,
+    ghost: bool = True,
+    paths: bool = True,
+) -> list[_Track]:
+    """Load every run's robot (and ghost, and paths) into ``visualizer``, side by side."""
+    _import_meshcat()
+    import meshcat.geometry as g
+    import meshcat.transformations as tf
+    from pinocchio.visualize import MeshcatVisualizer
+
+    if not results:
+        raise InputError("nothing to show: no results given")
+    names = list(labels) if labels is not None else [_label(r, i) for i, r in enumerate(results)]
+    if len(names) != len(results) or len(set(names)) != len(names):
+        raise InputError(f"labels must be one distinct name per result, got {names}")
+    cache: dict[str, Robot] = {}
+    robots = [_robot_of(r, cache) for r in results]
+    sampled = [_body_points(rb, r.q[:: max(1, len(r.q) // 50)]) for rb, r in zip(robots, results, strict=True)]
+    reach = max(0.1, max(float(np.linalg.norm(p, axis=1).max()) for p in sampled))
+    if spacing is None:
+        spacing = 2.2 * reach
+    visualizer["smcpin"].delete()
+    tracks = []
+    offsets = [(i - 0.5 * (len(results) - 1)) * spacing for i in range(len(results))]
+    for i, (result, robot, label) in enumerate(zip(results, robots, names, strict=True)):
+        root = f"smcpin/{label}"
+        # side by side along x: the papers' planar arms move in the x-z plane, seen from -y
+        visualizer[root].set_transform(tf.translation_matrix([offsets[i], 0.0, 0.0]))
+        viz = MeshcatVisualizer(robot.model, None, robot.visual_model)
+        viz.initViewer(viewer=visualizer)
+        viz.loadViewerModel(rootNodeName=f"{root}/robot")
+        q_ref = _reference_configurations(robot, result) if ghost or paths else None
+        ghost_viz = None
+        if ghost and q_ref is not None:
+            ghost_viz = MeshcatVisualizer(robot.model, None, _ghost_visuals(robot))
+            ghost_viz.initViewer(viewer=visualizer)
+            ghost_viz.loadViewerModel(rootNodeName=f"{root}/reference")
+        if paths:
+            actual = _frame_path(robot, result.q, robot.end_effector)
+            visualizer[f"{root}/paths/actual"].set_object(
+                g.Line(
+                    g.PointsGeometry(actual.T),
+                    g.LineBasicMaterial(color=PATH_COLORS[i % len(PATH_COLORS)], linewidth=2),
+                )
+            )
+            if q_ref is not None:
+                reference = _frame_path(robot, q_ref, robot.end_effector)
+                visualizer[f"{root}/paths/reference"].set_object(
+                    g.Line(g.PointsGeometry(reference.T), g.LineBasicMaterial(color=REFERENCE_PATH_COLOR, linewidth=1))
+                )
+        tracks.append(_Track(label, result, robot, viz, ghost_viz, result.q, q_ref, root))
+    points = np.vstack([p + np.array([dx, 0.0, 0.0]) for p, dx in zip(sampled, offsets, strict=True)])
+    _frame_camera(visualizer, points, reach)
+    return tracks
+
+
+def _frame_camera(visualizer: meshcat.Visualizer, points: FloatArray, reach: float) -> None:
+    """Look at the origin (the middle of the row of robots) from the -y side, a little from
+    above and the right, far enough to see every robot of ``reach`` [m] whole.
+
+    (Pinocchio's setCameraPosition fails with meshcat 0.3.2: set the camera node directly.
+    Its position is in three.js axes, (x, z, -y) of ours, and the orbit controls keep
+    looking at the origin.)
+    """
+    width = float(np.ptp(points[:, 0])) if len(points) else 0.0
+    d = max(2.0 * reach, 0.6 * width + reach)
+    direction = np.array([0.2, 0.35, 1.0]) / np.linalg.norm([0.2, 0.35, 1.0])
+    visualizer["/Cameras/default/rotated/<object>"].set_property("position", (d * direction).tolist())
+
+
+def _show(tracks: Sequence[_Track], t: float) -> None:
+    for track in tracks:
+        k = _index(track.result.time, t)
+        track.viz.display(track.q[k])
+        if track.ghost is not None and track.q_ref is not None:
+            track.ghost.display(track.q_ref[k])
+
+
+def _index(time_: FloatArray, t: float) -> int:
+    k = int(np.searchsorted(time_, t, side="right")) - 1
+    return min(max(k, 0), len(time_) - 1)
+
+
+# -- live playback ------------------------------------------------------------------------
+class Player:
+    """Real-time playback of one or more runs in a browser.
+
+    Args:
+        results: the runs (side by side when several).
+        labels: one name per run (default: the controller names).
+        server: a running :class:`MeshcatServer` (default: this session's shared one).
+        host: address of the shared server when one has to be started.
+        zmq_url: connect to an already running meshcat server instead.
+        ghost, paths: show the reference ghost and the traced end-effector paths.
+    """
+
+    def __init__(
+        self,
+        results: Result | Sequence[Result],
+        labels: Sequence[str] | None = None,
+        *,
+        server: MeshcatServer | None = None,
+        host: str = "127.0.0.1",
+        zmq_url: str | None = None,
+        ghost: bool = True,
+        paths: bool = True,
+    ) -> None:
+        from smcpin.result import Result as _Result
+
+        self.results = [results] if isinstance(results, _Result) else list(results)
+        if zmq_url is not None:
+            self.server = None
+            self.visualizer = connect(zmq_url)
+        else:
+            self.server = server or shared_server(host)
+            self.visualizer = self.server.visualizer()
+        self.url = str(self.visualizer.window.web_url)
+        self.tracks = build_scene(self.visualizer, self.results, labels, ghost=ghost, paths=paths)
+        self.duration = max(float(r.time[-1]) for r in self.results)
+        self.seek(0.0)
+
+    def seek(self, t: float) -> None:
+        """Show every run at time ``t`` [s]."""
+        _show(self.tracks, finite_float("time", t))
+
+    def play(self, speed: float = 1.0, start: float = 0.0, *, loop: bool = False, fps: float = 30.0) -> None:
+        """Play from ``start`` at ``speed`` times real time; loop until interrupted if asked."""
+        speed = finite_float("speed", speed, positive=True)
+        start = finite_float("start", start, nonnegative=True)
+        fps = finite_float("fps", fps, positive=True)
+        if start > self.duration:
+            raise InputError(f"start = {start:g} s is after the end of the run ({self.duration:g} s)")
+        while True:
+            t0 = time.perf_counter()
+            while True:
+                t = start + (time.perf_counter() - t0) * speed
+                if t >= self.duration:
+                    self.seek(self.duration)
+                    break
+                self.seek(t)
+                time.sleep(max(0.0, 1.0 / fps - ((time.perf_counter() - t0) * speed + start - t) / speed))
+            if not loop:
+                return
+            time.sleep(0.5)
+            start = 0.0
+
+    def close(self) -> None:
+        """Disconnect (the shared server keeps running for the next player)."""
+        with contextlib.suppress(Exception):
+            self.visualizer.window.close()
+
+
+def play(
+    results: Result | Sequence[Result],
+    *,
+    speed: float = 1.0,
+    start: float = 0.0,
+    loop: bool = False,
+    host: str = "127.0.0.1",
+    server: MeshcatServer | None = None,
+) -> Player:
+    """Play runs in the browser (see :class:`Player`); prints the URL to open."""
+    player = Player(results, server=server, host=host)
+    print(f"meshcat viewer: {player.url}", flush=True)
+    player.play(speed=speed, start=start, loop=loop)
+    return player
+
+
+# -- recordings ---------------------------------------------------------------------------
+def record_html(
+    results: Result | Sequence[Result],
+    path: str | os.PathLike[str],
+    labels: Sequence[str] | None = None,
+    *,
+    fps: float = 30.0,
+    ghost: bool = True,
+    paths: bool = True,
+    title: str | None = None,
+) -> tuple[Path, int]:
+    """Write one self-contained HTML file that plays the runs with meshcat's controls.
+
+    The file inlines meshcat's JavaScript and every mesh: it opens from ``file://`` with
+    no network. The animation runs at ``fps`` key frames per second over the whole run.
+    A caption names the runs from left to right. Written atomically; returns the path and
+    its size in bytes.
+    """
+    from meshcat.animation import Animation
+
+    from smcpin.result import Result as _Result
+
+    runs = [results] if isinstance(results, _Result) else list(results)
+    fps = finite_float("fps", fps, positive=True)
+    target = Path(path)
+    if target.is_dir():
+        raise InputError(f"{target} is a folder, expected an .html file name")
+    with MeshcatServer() as server:  # a fresh scene of our own, on loopback
+        vis = server.visualizer()
+        tracks = build_scene(vis, runs, labels, ghost=ghost, paths=paths)
+        duration = max(float(r.time[-1]) for r in runs)
+        anim = Animation(default_framerate=fps)
+        n_frames = max(1, math.ceil(duration * fps - 1e-9))
+        for frame in range(n_frames + 1):
+            t = min(frame / fps, duration)
+            with anim.at_frame(vis, frame) as recorder:
+                for track in tracks:
+                    _display_into(track.viz, recorder, track.q[_index(track.result.time, t)])
+                    if track.ghost is not None and track.q_ref is not None:
+                        _display_into(track.ghost, recorder, track.q_ref[_index(track.result.time, t)])
+        vis.set_animation(anim, play=True, repetitions=1)
+        html = vis.static_html()
+    caption = (
+        title or "  |  ".join(f"{t.label}: {t.robot.name}" for t in tracks) + "  (left to right; grey ghost: reference)"
+    )
+    html = html.replace("<body>", f"<body>{_caption_html(caption)}", 1)
+    size = write_text_atomic(target, html)
+    return target, size
+
+
+def _display_into(viz: Any, recorder: Any, q: FloatArray) -> None:
+    """``viz.display(q)`` written into an animation frame instead of the live scene."""
+    live = viz.viewer
+    viz.viewer = recorder
+    try:
+        viz.display(q)
+    finally:
+        viz.viewer = live
+
+
+def _caption_html(text: str) -> str:
+    import html as _html
+
+    return (
+        '<div id="smcpin-caption" style="position:absolute;top:8px;left:8px;z-index:10;'
+        "font:14px sans-serif;color:#222;background:rgba(255,255,255,0.8);padding:4px 8px;"
+        f'border-radius:4px">{_html.escape(text)}</div>'
+    )

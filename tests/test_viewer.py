@@ -1,0 +1,260 @@
+"""The viewer: our meshcat server (loopback, owned, stoppable), live playback and offline
+recordings checked in a real headless Chromium, and the figures."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+import psutil
+import pytest
+from browser import (
+    changed_fraction,
+    chromium,
+    node_children,
+    screenshot,
+    three_from_world,
+    three_rotation,
+    wait_for,
+    world_matrix,
+    world_position,
+)
+
+import smcpin
+from smcpin.cli import main
+from smcpin.viewer import MeshcatServer, Player, ViewerError, connect, record_html
+
+
+@pytest.fixture(scope="module")
+def lee_run():
+    unc = smcpin.Uncertainty(payloads=(smcpin.Payload(1.0, "tip"),), model_error=smcpin.ModelError(0.1, 0.1))
+    return smcpin.simulate("lee1991", "ctm", duration=1.0, delay=2e-3, uncertainty=unc)
+
+
+def _listening(pid: int) -> list[tuple[str, int]]:
+    conns = psutil.Process(pid).net_connections(kind="inet")
+    return sorted((c.laddr.ip, c.laddr.port) for c in conns if c.status == psutil.CONN_LISTEN)
+
+
+def _pose(robot, q, geometry):
+    """Pinocchio's world placement (SE3) of a visual geometry at configuration q."""
+    data, gdata = robot.model.createData(), pin.GeometryData(robot.visual_model)
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateGeometryPlacements(robot.model, data, robot.visual_model, gdata)
+    return gdata.oMg[robot.visual_model.getGeometryId(geometry)].copy()
+
+
+def _placement(robot, q, geometry):
+    return _pose(robot, q, geometry).translation
+
+
+def _assert_pose(driver, path, pose):
+    """The node's three.js world transform is Pinocchio's placement (position and rotation)."""
+    T = world_matrix(driver, path)
+    np.testing.assert_allclose(T[:3, 3], three_from_world(pose.translation), atol=1e-5)
+    np.testing.assert_allclose(T[:3, :3], three_rotation(pose.rotation), atol=1e-5)
+
+
+# -- the server -----------------------------------------------------------------------------
+def test_server_listens_on_loopback_only_and_is_gone_after_stop():
+    server = MeshcatServer().start()
+    pid = server.pid
+    try:
+        addresses = _listening(pid)
+        assert len(addresses) >= 2  # ZeroMQ and the web server
+        assert {ip for ip, _ in addresses} == {"127.0.0.1"}
+        assert server.web_url.startswith("http://127.0.0.1:")
+    finally:
+        server.stop()
+    assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+
+
+def test_an_explicit_host_is_honoured_for_the_web_server_only():
+    with MeshcatServer(host="127.0.0.2") as server:
+        ips = {ip for ip, _ in _listening(server.pid)}
+        assert ips == {"127.0.0.1", "127.0.0.2"}  # ZeroMQ stays on 127.0.0.1
+        assert server.web_url.startswith("http://127.0.0.2:")
+
+
+def test_a_dead_server_gives_an_error_not_a_hang():
+    server = MeshcatServer(timeout=1.0).start()
+    vis = connect(server.zmq_url, timeout=1.0)
+    vis["probe"].set_transform(np.eye(4))  # alive: answers
+    psutil.Process(server.pid).kill()
+    psutil.Process(server.pid).wait(5)
+    start = time.monotonic()
+    with pytest.raises(ViewerError, match="did not answer within 1 s"):
+        vis["probe"].set_transform(np.eye(4))
+    assert time.monotonic() - start < 5.0
+    server.stop()
+
+
+def test_bad_host_is_refused():
+    with pytest.raises(smcpin.InputError, match="host must be an address"):
+        MeshcatServer(host="127.0.0.1; rm -rf /")
+
+
+# -- recordings -----------------------------------------------------------------------------
+def test_recording_is_self_contained_and_written_atomically(lee_run, tmp_path):
+    path, size = record_html(lee_run, tmp_path / "run.html")
+    assert path.stat().st_size == size > 100_000
+    text = path.read_text()
+    assert "set_animation" in text or "animation" in text
+    assert 'src="http' not in text and "src='http" not in text  # nothing to fetch
+    assert "smcpin-caption" in text and "ctm" in text
+    assert [p.name for p in tmp_path.iterdir()] == ["run.html"]
+
+
+def test_cli_writes_html_and_plays_once_without_leftover_servers(lee_run, tmp_path, capsys):
+    before = {
+        p.pid for p in psutil.process_iter(["cmdline"]) if "smcpin._meshcat_server" in " ".join(p.info["cmdline"] or [])
+    }
+    npz = tmp_path / "run.npz"
+    lee_run.save(npz)
+    assert main(["play", str(npz), "--once", "--speed", "20"]) == 0
+    assert "meshcat viewer: http://127.0.0.1:" in capsys.readouterr().out
+    assert main(["simulate", "--duration", "0.2", "--html", str(tmp_path / "r.html")]) == 0
+    assert "no network needed" in capsys.readouterr().out
+    time.sleep(0.2)
+    after = {
+        p.pid for p in psutil.process_iter(["cmdline"]) if "smcpin._meshcat_server" in " ".join(p.info["cmdline"] or [])
+    }
+    assert after <= before  # every server we started is gone
+
+
+# -- figures --------------------------------------------------------------------------------
+def test_plot_writes_error_command_and_signals_with_units(lee_run, tmp_path):
+    from smcpin.plotting import plot_quantity
+
+    files = lee_run.plot(tmp_path)
+    assert sorted(p.name for p in files) == ["ctm_command.png", "ctm_error.png"]
+    assert all(p.stat().st_size > 10_000 for p in files)
+    fig = plot_quantity(lee_run, "error")
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert labels == ["joint1\n[rad]", "joint2\n[rad]"]
+    assert "ctm" in fig._suptitle.get_text()  # the controller is named
+    fig2 = plot_quantity([lee_run, lee_run], "command", labels=["a", "b"])
+    assert [ax.get_ylabel() for ax in fig2.axes] == ["joint1\n[N m]", "joint2\n[N m]"]
+    assert len(fig2.axes[0].lines) == 2
+
+
+def test_plot_command_line(lee_run, tmp_path, capsys):
+    npz = tmp_path / "run.npz"
+    lee_run.save(npz)
+    assert main(["plot", str(npz), "--out", str(tmp_path / "figs")]) == 0
+    assert (tmp_path / "figs" / "ctm_error.png").is_file()
+    assert main(["plot", str(tmp_path / "missing.npz")]) == 2
+    assert "result file not found" in capsys.readouterr().err
+
+
+# -- in a real browser ----------------------------------------------------------------------
+@pytest.mark.browser
+def test_live_page_shows_the_robot_and_follows_the_playback(lee_run):
+    robot = smcpin.load_robot("lee1991")
+    names = sorted(obj.name for obj in robot.visual_model.geometryObjects)
+    with MeshcatServer() as server, chromium() as driver:
+        driver.get(server.web_url)
+        wait_for(lambda: driver.execute_script("return typeof viewer !== 'undefined'"))
+        time.sleep(1.0)
+        empty = screenshot(driver)
+        player = Player(lee_run, server=server)
+        visuals = ["meshcat", "smcpin", "ctm", "robot", "visuals"]
+        # the scene tree holds exactly the model's visual geometries
+        assert sorted(wait_for(lambda: node_children(driver, visuals))) == names
+        time.sleep(1.0)
+        assert changed_fraction(screenshot(driver), empty) > 0.003
+        # play it (fast), then check the displayed pose against Pinocchio's at the end
+        player.play(speed=10.0)
+        q_end = lee_run.q[-1]
+        link = "link2_0" if "link2_0" in names else names[-1]
+        expected = three_from_world(_placement(robot, q_end, link))
+        assert not np.allclose(expected, three_from_world(_placement(robot, lee_run.q[0], link)), atol=1e-3)
+        wait_for(lambda: np.allclose(world_position(driver, [*visuals, link]), expected, atol=1e-6), timeout=10)
+        _assert_pose(driver, [*visuals, link], _pose(robot, q_end, link))
+        # and a jump to a time in the middle
+        k = 400
+        player.seek(lee_run.time[k])
+        expected = three_from_world(_placement(robot, lee_run.q[k], link))
+        wait_for(lambda: np.allclose(world_position(driver, [*visuals, link]), expected, atol=1e-6), timeout=10)
+        _assert_pose(driver, [*visuals, link], _pose(robot, lee_run.q[k], link))
+        player.close()
+
+
+@pytest.mark.browser
+def test_recording_plays_offline_with_the_runs_duration_and_poses(lee_run, tmp_path):
+    robot = smcpin.load_robot("lee1991")
+    path, _ = record_html(lee_run, tmp_path / "run.html", fps=25.0)
+    with MeshcatServer() as server:  # an empty scene, to compare the rendering with
+        empty_path = tmp_path / "empty.html"
+        empty_path.write_text(server.visualizer().static_html())
+    with chromium(offline=True) as driver:
+        driver.get(empty_path.as_uri())
+        time.sleep(2.0)
+        empty = screenshot(driver)
+        driver.get(path.as_uri())
+        visuals = ["meshcat", "smcpin", "ctm", "robot", "visuals"]
+        assert sorted(wait_for(lambda: node_children(driver, visuals))) == sorted(
+            obj.name for obj in robot.visual_model.geometryObjects
+        )
+        duration = wait_for(lambda: driver.execute_script("return viewer.animator.duration"))
+        assert duration == pytest.approx(lee_run.time[-1], abs=1 / 25.0)
+        time.sleep(1.0)
+        assert changed_fraction(screenshot(driver), empty) > 0.003  # the robot is drawn
+        link = "link2_0"
+        for t in (0.4, 0.8):  # key frames at 25 fps
+            driver.execute_script("viewer.animator.pause(); viewer.animator.seek(arguments[0]);", t)
+            k = int(np.searchsorted(lee_run.time, t + 1e-9)) - 1
+            _assert_pose(driver, [*visuals, link], _pose(robot, lee_run.q[k], link))
+
+
+def _start_play(npz, tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "smcpin.cli", "play", str(npz)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    line = proc.stdout.readline()
+    assert "meshcat viewer: http://127.0.0.1:" in line and "Ctrl-C" in line
+    servers = [
+        c
+        for c in psutil.Process(proc.pid).children(recursive=True)
+        if "smcpin._meshcat_server" in " ".join(c.cmdline())
+    ]
+    assert len(servers) == 1
+    return proc, servers[0]
+
+
+def _gone(process, timeout=10.0):
+    try:
+        process.wait(timeout)
+    except psutil.NoSuchProcess:
+        pass
+    return not process.is_running() or process.status() == psutil.STATUS_ZOMBIE
+
+
+def test_play_serves_until_ctrl_c_then_stops_its_server(lee_run, tmp_path):
+    import signal
+
+    npz = tmp_path / "run.npz"
+    lee_run.save(npz)
+    proc, server = _start_play(npz, tmp_path)
+    time.sleep(1.5)
+    assert proc.poll() is None  # still looping
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=20) == 130
+    assert _gone(server)
+
+
+def test_a_killed_player_leaves_no_orphan_server(lee_run, tmp_path):
+    npz = tmp_path / "run.npz"
+    lee_run.save(npz)
+    proc, server = _start_play(npz, tmp_path)
+    proc.kill()  # SIGKILL: no chance to clean up; the server must go with it
+    proc.wait(timeout=10)
+    assert _gone(server)
