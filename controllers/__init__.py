@@ -10,11 +10,14 @@ from typing import Any
 
 from controllers.base import Controller, ControllerParams
 from controllers.computed_torque import ComputedTorque, ComputedTorqueParams
+from controllers.lee_smc import LeeSMCParams, LeeSMCTheorem1, LeeSMCTheorem2
 from smcpin.errors import UnknownNameError
 
 #: name -> controller class; the command line and the contract tests read this.
 REGISTRY: dict[str, type[Controller]] = {
     ComputedTorque.name: ComputedTorque,
+    LeeSMCTheorem1.name: LeeSMCTheorem1,
+    LeeSMCTheorem2.name: LeeSMCTheorem2,
 }
 
 
@@ -36,6 +39,9 @@ __all__ = [
     "ComputedTorqueParams",
     "Controller",
     "ControllerParams",
+    "LeeSMCParams",
+    "LeeSMCTheorem1",
+    "LeeSMCTheorem2",
     "list_controllers",
     "make_controller",
 ]

@@ -118,6 +118,12 @@ class Controller(ABC):
         arrays of those shapes, so nothing is validated here. Return a new array (the
         simulator logs it by copy, but the plant may hold it for a delayed step)."""
 
+    @classmethod
+    def derived_metrics(cls, signals: dict[str, FloatArray]) -> dict[str, list[float]]:
+        """Metrics a law defines beyond the standard ones, from its logged signals (e.g.
+        Lee's N and N_inf). Called by :meth:`smcpin.result.Result.metrics`."""
+        return {}
+
     # -- helpers --------------------------------------------------------------------------
     @property
     def output(self) -> Output:

@@ -162,6 +162,41 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--once", action="store_true", help="play once and exit (default: loop until Ctrl-C)")
     play.add_argument("--zmq-url", default=None, help="use an already running meshcat server instead of starting one")
 
+    rep = sub.add_parser("reproduce", help="reproduce a paper's experiment: table, figures, recording")
+    rep.add_argument("experiment", help="lee1991")
+    rep.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="folder for the figures, the runs (.npz) and the recording (default: ./EXPERIMENT-results)",
+    )
+    rep.add_argument("--json", default=None, metavar="PATH", help="write every run's metrics, settings and timing")
+    rep.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    rep.add_argument(
+        "--html",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="PATH",
+        help="write the side-by-side HTML recording (default path: OUT/EXPERIMENT.html)",
+    )
+    rep.add_argument(
+        "--play",
+        default=None,
+        metavar="RUN_ID",
+        help="play a run in the browser at the end, e.g. smc-thm2/case3, or a case (case3) for all "
+        "its controllers side by side",
+    )
+    rep.add_argument("--host", default="127.0.0.1", help="address the viewer serves on (default: this machine only)")
+    rep.add_argument("--robot", default=None, help="arm variant (lee1991: lee1991 or lee1991-midmass)")
+    rep.add_argument(
+        "--error",
+        type=float,
+        default=0.1,
+        metavar="X",
+        help="relative mass and length error of the nominal model, nominal = (1 - X) true (default 0.1)",
+    )
+
     plot = sub.add_parser("plot", help="figures of a saved result: tracking error, command, logged signals")
     plot.add_argument("result", help="a result file written by 'smcpin simulate --save'")
     plot.add_argument("--out", default=".", metavar="DIR", help="folder for the PNG files (default: here)")
@@ -180,6 +215,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _simulate(args)
         if args.command == "play":
             return _play(args)
+        if args.command == "reproduce":
+            return _reproduce(args)
         if args.command == "plot":
             return _plot(args)
     except SimulationDiverged as err:
@@ -300,13 +337,22 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _serve(result: Any, *, host: str, speed: float, start: float, once: bool, zmq_url: str | None = None) -> None:
+def _serve(
+    result: Any,
+    *,
+    host: str,
+    speed: float,
+    start: float,
+    once: bool,
+    zmq_url: str | None = None,
+    labels: list[str] | None = None,
+) -> None:
     """Play in the browser; our server is stopped on the way out, Ctrl-C included."""
     from smcpin.viewer import MeshcatServer, Player
 
     server = None if zmq_url else MeshcatServer(host).start()
     try:
-        player = Player(result, server=server, zmq_url=zmq_url)
+        player = Player(result, labels, server=server, zmq_url=zmq_url)
         print(f"meshcat viewer: {player.url}" + ("" if once else "  (looping; Ctrl-C to stop)"), flush=True)
         if not once:
             time.sleep(1.0)  # give a browser that is already open a moment to connect
@@ -323,6 +369,67 @@ def _play(args: argparse.Namespace) -> int:
     result = load_result(args.result)
     _serve(result, host=args.host, speed=args.speed, start=args.start, once=args.once, zmq_url=args.zmq_url)
     return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from smcpin.experiments import experiment
+    from smcpin.result import write_json
+
+    module = experiment(args.experiment)
+    out = Path(args.out or f"{args.experiment}-results")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} is a file, expected a folder")
+    _writable(args.json, "--json")
+    html = None if args.html is None else Path(args.html or out / f"{args.experiment}.html")
+    if html is not None and html.is_dir():
+        raise InputError(f"--html {html} is a folder, expected an .html file name")
+    options: dict[str, Any] = {"error": args.error}
+    if args.robot:
+        options["robot"] = args.robot
+    start = time.perf_counter()
+    rep = module.run(progress=lambda run_id: print(f"running {run_id} ...", file=sys.stderr, flush=True), **options)
+    elapsed = time.perf_counter() - start
+    if args.play is not None and args.play not in rep.runs and not any(i.endswith("/" + args.play) for i in rep.runs):
+        raise InputError(f"--play {args.play!r}: expected a run id ({', '.join(rep.runs)}) or a case")
+    print(module.table(rep))
+    print()
+    failed = 0
+    for what, ok, detail in module.checks(rep):
+        failed += not ok
+        print(f"[{'ok' if ok else 'FAILS'}] {what}: {detail}")
+    print()
+    print(f"{len(rep.runs)} runs in {elapsed:.2f} s")
+    out.mkdir(parents=True, exist_ok=True)
+    runs_dir = out / "runs"
+    runs_dir.mkdir(exist_ok=True)
+    for run_id, result in rep.runs.items():
+        result.save(runs_dir / f"{run_id.replace('/', '_')}.npz")
+    print(f"saved the runs in {runs_dir}")
+    if not args.no_figures:
+        files = module.figures(rep, out)
+        print(f"wrote {len(files)} figures in {out}")
+    if args.json:
+        docs = []
+        for run_id, result in rep.runs.items():
+            doc = result.to_json_run(run_id)
+            doc["case"] = result.settings.get("case")
+            docs.append(doc)
+        size = write_json(args.json, docs)
+        print(f"wrote {args.json} ({size} bytes)")
+    if html is not None:
+        path, size = module.recording(rep, html)
+        print(f"wrote {path} ({size / 1e6:.1f} MB): open it in a browser, no network needed")
+    if args.play is not None:
+        ids = [args.play] if args.play in rep.runs else [i for i in rep.runs if i.endswith("/" + args.play)]
+        _serve(
+            [rep.runs[i] for i in ids],
+            host=args.host,
+            speed=1.0,
+            start=0.0,
+            once=True,
+            labels=[i.replace("/", "_") for i in ids],
+        )
+    return 1 if failed else 0
 
 
 def _plot(args: argparse.Namespace) -> int:

@@ -81,8 +81,17 @@ class Result:
         return str(self.settings.get("robot", {}).get("name", ""))
 
     def metrics(self) -> dict[str, list[float]]:
-        """Per-channel metrics (see :mod:`smcpin.metrics`)."""
-        return compute_metrics(self.time, self.error, self.command, self.signals)
+        """Per-channel metrics (see :mod:`smcpin.metrics`), plus those the controller
+        defines from its signals (``Controller.derived_metrics``)."""
+        out = compute_metrics(self.time, self.error, self.command, self.signals)
+        try:
+            from controllers import REGISTRY
+        except ImportError:  # pragma: no cover - installed together
+            return out
+        cls = REGISTRY.get(self.controller)
+        if cls is not None:
+            out.update(cls.derived_metrics(self.signals))
+        return out
 
     # -- seeing it ------------------------------------------------------------------------
     def play(self, *, speed: float = 1.0, start: float = 0.0, loop: bool = False, host: str = "127.0.0.1") -> Any:

@@ -62,6 +62,14 @@ BUNDLED: dict[str, BundledRobot] = {
         q_start=(0.0, 0.0),
         source="Lee (1991) section 5, eq. (46)",
     ),
+    "lee1991-midmass": BundledRobot(
+        "lee1991-midmass",
+        "lee1991_midmass.urdf",
+        "Lee (1991)'s arm with the point masses at mid-link (the layout that matches its Table 1 torques)",
+        gravity=9.8,
+        q_start=(0.0, 0.0),
+        source="Lee (1991) section 5, Table 1 (see the URDF's header)",
+    ),
     "ferrara2007": BundledRobot(
         "ferrara2007",
         "ferrara2007.urdf",
@@ -144,7 +152,7 @@ class Robot:
         every joint from the start configuration (kept inside the joint limits), over
         ``duration``.
         """
-        if self.spec.get("kind") == "bundled" and self.name == "lee1991":
+        if self.spec.get("kind") == "bundled" and self.name in ("lee1991", "lee1991-midmass"):
             return Cycloidal(start=[0.0, 0.0], end=[math.radians(60), math.radians(-60)], duration=2.0)
         if self.spec.get("kind") == "bundled" and self.name == "ferrara2007":
             return CriticallyDampedExponential(amplitude=[1.6, 1.6], rate=8.0, offset=[0.0, 0.0])

@@ -53,6 +53,7 @@ def simulate(
     q0: ArrayLike | None = None,
     v0: ArrayLike | None = None,
     disturbance: Disturbance | None = None,
+    settle: float = 0.0,
     progress: bool = False,
 ) -> Result:
     """Simulate ``controller`` tracking ``reference`` on the true ``robot``.
@@ -72,6 +73,11 @@ def simulate(
             run starts on the reference. Pass ``q0=robot.q_start`` for a paper's initial
             configuration (Ferrara & Magnani start at (pi/4, -pi/2), off the reference).
         disturbance: external joint torques ``tau_ext(t, q, v)`` on the true arm.
+        settle: [s] before ``t = 0``, let the controller hold the start (reference frozen at
+            its ``t = 0`` position, zero velocity and acceleration) for this long, a multiple
+            of ``control_dt``; not logged. A controller that learns its disturbance from its
+            own past commands (Lee's observer) then starts converged, as the papers assume;
+            the delayed commands of the first samples come from this phase too.
         progress: show a progress bar on stderr.
 
     Returns:
@@ -117,7 +123,9 @@ def simulate(
     samples = reference.evaluate(time)
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
 
+    n_settle = _multiple("settle", finite_float("settle", settle, nonnegative=True), control_dt) if settle else 0
     controller.reset(nominal, control_dt, *the_plant.measure(qi, vi), samples)
+    qi, vi, early = _settle(controller, the_plant, samples, qi, vi, n_settle, n_delay, control_dt)
     m = controller.output.dim(nominal.model)
     if reference.dim != m:
         raise ShapeError("reference", f"{m} channels for controller {controller.name!r}", (reference.dim,))
@@ -135,6 +143,7 @@ def simulate(
     settings = _settings(
         robot, controller, reference, uncertainty, options, duration, control_dt, the_plant, delay, qi, vi
     )
+    settings["settle"] = n_settle * control_dt
     compute, step, measure, torque_of = controller.compute, the_plant.step, the_plant.measure, the_plant.joint_torque
     noisy = options.noise_q > 0 or options.noise_v > 0
     bar = _progress_bar(N) if progress else None
@@ -168,7 +177,7 @@ def simulate(
             U[k] = u
             for log, buf in pairs:
                 log[k] = buf
-            tau = TAU[k] = torque_of(U[k - n_delay] if k >= n_delay else U[0])
+            tau = TAU[k] = torque_of(U[k - n_delay] if k >= n_delay else (early[k] if early else U[0]))
             if k - checked >= CHECK_EVERY:
                 check(checked, k, _time.perf_counter() - start)
                 if bar is not None:
@@ -194,6 +203,36 @@ def simulate(
         raise error from failure
     check(checked, N - 1, loop_s)
     return finish(N, "completed", loop_s)
+
+
+def _settle(
+    controller: Controller,
+    plant: Plant,
+    samples: Any,
+    q: FloatArray,
+    v: FloatArray,
+    n_settle: int,
+    n_delay: int,
+    dt: float,
+) -> tuple[FloatArray, FloatArray, list[FloatArray]]:
+    """Run the loop for ``n_settle`` samples before ``t = 0`` holding the reference's start.
+
+    Returns the state at ``t = 0`` and the ``n_delay`` last commands of this phase (the
+    ones still in flight at ``t = 0``)."""
+    if n_settle == 0:
+        return q, v, []
+    r0 = samples.position[0].copy()
+    zero = np.zeros_like(r0)
+    commands: list[FloatArray] = []
+    for k in range(n_settle):
+        t = (k - n_settle) * dt
+        u = np.array(controller.compute(t, *plant.measure(q, v), r0, zero, zero))
+        commands.append(u)
+        applied = commands[k - n_delay] if k >= n_delay else commands[0]
+        q, v = plant.step(t, q, v, plant.joint_torque(applied))
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise SimulationError(f"the state diverged while settling at t = {t:.6g} s (before the run)")
+    return q, v, commands[len(commands) - n_delay :] if n_delay else []
 
 
 def _multiple(name: str, value: float, period: float) -> int:

@@ -414,7 +414,7 @@ def _frame_camera(visualizer: meshcat.Visualizer, points: FloatArray, reach: flo
     looking at the origin.)
     """
     width = float(np.ptp(points[:, 0])) if len(points) else 0.0
-    d = max(2.0 * reach, 0.6 * width + reach)
+    d = max(1.6 * reach, 0.45 * width + 0.8 * reach)
     direction = np.array([0.2, 0.35, 1.0]) / np.linalg.norm([0.2, 0.35, 1.0])
     visualizer["/Cameras/default/rotated/<object>"].set_property("position", (d * direction).tolist())
 

@@ -1,0 +1,296 @@
+"""Lee (1991): sliding mode control with a time-delay disturbance observer.
+
+The controller knows only a constant nominal inertia ``J_N``. Everything else (Coriolis,
+gravity, friction, the inertia error, the payload) is lumped into a disturbance and
+estimated every sample from its own last torque and the Euler-differenced velocity:
+
+.. math::
+    \\tau(t) &= \\tau_D(t) + \\tau_{eq}(t) + \\tau_x(t)                         && (18), (20) \\\\
+    \\tau_D(t) &= \\tau(t - h) - J_N \\hat{\\ddot q}(t),\\quad
+        \\hat{\\ddot q}(t) = (\\dot q(t) - \\dot q(t - h)) / h                   && (19) \\\\
+    \\tau_{eq}(t) &= J_N (\\ddot q_r + K_v \\dot e + K_p e)                      && (21) \\\\
+    \\tau_x(t) &= J_N (k_{x1} s + k_{x2}\\, \\phi(s))                            && (22), (34)
+
+with ``e = q_r - q`` (4) and the integral sliding surface ``s = ed + Kv e + Kp int(e)``
+(6). Theorem 1 uses ``phi(s) = s / (||s|| + delta)`` (eq. 22, Euclidean norm); Theorem 2
+``phi_i = s_i / (|s_i| + delta)`` (eqs. 34-35, element-wise). Both are continuous, so the
+command does not chatter.
+
+The closed loop obeys ``ds/dt = n - kx1 s - kx2 phi(s)`` (24) with ``n`` the residual
+(25) left by the acceleration estimate and the one-sample delay; ``n`` is logged
+(recovered from consecutive samples of ``s``), so ``N = max ||n||`` (26) and
+``N_inf = max ||n||_inf`` (37) can be checked against conditions (28) and (39).
+
+This module also holds the design helpers of Lemma 1 (:func:`lemma1`) and the gain
+conditions of Theorems 1 and 2 (:func:`check_switching_gain`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controllers.base import Controller, ControllerParams
+from smcpin._validate import gain_matrix, nonnegative_gain, positive_gain
+from smcpin.errors import GainError, InputError, ShapeError
+from smcpin.nominal import NominalModel
+from smcpin.references import ReferenceSamples
+
+FloatArray = NDArray[np.float64]
+
+INERTIA_CHOICES = ("start", "diagonal", "mean")
+
+
+@dataclass(frozen=True)
+class LeeSMCParams(ControllerParams):
+    """Gains of Lee's sliding mode controllers; the defaults are the paper's (section 5).
+
+    ``J_N`` is the constant nominal inertia: with ``inertia="start"`` (default) the nominal
+    model's M at the start configuration, ``"diagonal"`` its diagonal, ``"mean"`` M
+    averaged along the reference; or an explicit ``J_N`` matrix (n x n, positive definite).
+    """
+
+    Kp: Any = 400.0  # [1/s^2] sliding surface (6): integral-of-error gain
+    Kv: Any = 40.0  # [1/s]   sliding surface (6): error gain (double pole at -20 rad/s)
+    kx1: float = 50.0  # [1/s] linear feedback of s, eq. (22)
+    kx2: float = 10.0  # [rad/s^2] gain of the continuous switching term, eq. (22) / (34)
+    delta: float = 0.05  # [rad/s] boundary of the switching function, eq. (22) / (35)
+    inertia: str = "start"  # how J_N is chosen: "start", "diagonal" or "mean"
+    J_N: Any = None  # [kg m^2] explicit constant nominal inertia (overrides `inertia`)
+
+    def __post_init__(self) -> None:
+        gain_matrix("Kp", self.Kp, np.asarray(self.Kp).shape[0] if np.ndim(self.Kp) else 1)
+        gain_matrix("Kv", self.Kv, np.asarray(self.Kv).shape[0] if np.ndim(self.Kv) else 1)
+        object.__setattr__(self, "kx1", nonnegative_gain("kx1", self.kx1))
+        object.__setattr__(self, "kx2", nonnegative_gain("kx2", self.kx2))
+        object.__setattr__(self, "delta", positive_gain("delta", self.delta))
+        if self.inertia not in INERTIA_CHOICES:
+            raise GainError(f"inertia must be one of {', '.join(INERTIA_CHOICES)}, got {self.inertia!r}")
+        if self.J_N is not None:
+            J = np.asarray(self.J_N, dtype=float)
+            if J.ndim != 2 or J.shape[0] != J.shape[1]:
+                raise GainError(f"J_N must be a square matrix, got shape {J.shape}")
+            gain_matrix("J_N", J, J.shape[0])
+
+    def to_dict(self) -> dict[str, Any]:
+        out = super().to_dict()
+        out["inertia"] = self.inertia
+        return out
+
+
+class LeeSMC(Controller):
+    """Lee (1991) SMC with the time-delay disturbance estimate; see the module docstring.
+
+    Subclasses choose the switching function (Theorem 1 or 2).
+    """
+
+    Params = LeeSMCParams
+    params: LeeSMCParams
+    theorem: ClassVar[int] = 0
+
+    def setup(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
+        n = nominal.nv
+        p = self.params
+        Kp, Kv = gain_matrix("Kp", p.Kp, n), gain_matrix("Kv", p.Kv, n)
+        self._diagonal = not (
+            np.count_nonzero(Kp - np.diag(np.diag(Kp))) or np.count_nonzero(Kv - np.diag(np.diag(Kv)))
+        )
+        self._Kp, self._Kv = (np.diag(Kp).copy(), np.diag(Kv).copy()) if self._diagonal else (Kp, Kv)
+        self.J_N = self.nominal_inertia(nominal, reference)
+        self._kx1, self._kx2, self._delta = p.kx1, p.kx2, p.delta
+        self._joint_space = nominal.nq == nominal.nv
+        self._error = nominal.coordinate_error
+        h = self.dt
+        self._h, self._inv_h = h, 1.0 / h
+        # internal state: the integral of e, the last e, s, v and command
+        self._int_e = np.zeros(n)
+        self._e_prev: FloatArray | None = None
+        self._s_prev: FloatArray | None = None
+        self._v_prev = np.array(v0, dtype=float)  # so that qdd_hat(0) = 0
+        self._tau_prev = np.zeros(n)  # tau(-h): nothing was applied before the start
+        self._s = self.add_signal("s", n, "rad/s")
+        self._tau_D = self.add_signal("tau_D", n, "N m")
+        self._n = self.add_signal("n", n, "rad/s^2")
+
+    def nominal_inertia(self, nominal: NominalModel, reference: ReferenceSamples) -> FloatArray:
+        """The constant ``J_N`` chosen by the parameters (validated against the model)."""
+        p, n = self.params, nominal.nv
+        if p.J_N is not None:
+            J = np.asarray(p.J_N, dtype=float)
+            if J.shape != (n, n):
+                raise ShapeError("J_N", f"({n}, {n})", J.shape)
+            return J.copy()
+        if p.inertia == "mean":
+            configurations = (
+                np.array([nominal.configuration(x) for x in reference.position])
+                if reference.position.shape[1] == n
+                else np.array([nominal.q_start])
+            )
+            return nominal.mean_inertia(configurations)
+        return nominal.constant_inertia(diagonal=p.inertia == "diagonal")
+
+    def switching(self, s: FloatArray) -> FloatArray:
+        """``phi(s)`` of eq. (22) or (34)."""
+        raise NotImplementedError
+
+    def compute(
+        self, t: float, q: FloatArray, v: FloatArray, r: FloatArray, rd: FloatArray, rdd: FloatArray
+    ) -> FloatArray:
+        # Lee (1991) eq. (4): errors are reference minus actual
+        e = r - q if self._joint_space else self._error(r, q)
+        ed = rd - v
+        # integral of e (trapezoidal rule at the sample period h) for the surface (6)
+        if self._e_prev is not None:
+            self._int_e += (0.5 * self._h) * (e + self._e_prev)
+        self._e_prev = e
+        if self._diagonal:
+            feedback = self._Kv * ed + self._Kp * e  # K_v X2 + K_p X1 of eq. (21)
+            s = ed + self._Kv * e + self._Kp * self._int_e  # eq. (6)
+        else:
+            feedback = self._Kv @ ed + self._Kp @ e
+            s = ed + self._Kv @ e + self._Kp @ self._int_e
+        phi = self.switching(s)
+        # eq. (19): the acceleration estimate by Euler, from the measured speed
+        qdd_hat = (v - self._v_prev) * self._inv_h
+        J_N = self.J_N
+        # eqs. (18)-(22) in one product: tau = tau(t-h) + J_N (qdd_r + Kv ed + Kp e + kx1 s + kx2 phi - qdd_hat)
+        tau = self._tau_prev + J_N @ (rdd + feedback + self._kx1 * s + self._kx2 * phi - qdd_hat)
+        # logged: the disturbance estimate tau_D (19), s, and the residual n of (24)
+        self._tau_D[:] = self._tau_prev - J_N @ qdd_hat
+        if self._s_prev is not None:
+            s_prev = self._s_prev
+            self._n[:] = (s - s_prev) * self._inv_h + self._kx1 * s_prev + self._kx2 * self.switching(s_prev)
+        self._s[:] = s
+        self._s_prev = s
+        self._v_prev = v
+        self._tau_prev = tau
+        return tau
+
+    @classmethod
+    def derived_metrics(cls, signals: dict[str, FloatArray]) -> dict[str, list[float]]:
+        """``N = max ||n||`` (26) and ``N_inf = max ||n||_inf`` (37) from the logged residual."""
+        n = signals.get("n")
+        if n is None or len(n) == 0:
+            return {}
+        return {"N": [float(np.linalg.norm(n, axis=1).max())], "N_inf": [float(np.abs(n).max())]}
+
+
+class LeeSMCTheorem1(LeeSMC):
+    """Lee (1991) Theorem 1: ``tau_x = J_N (kx1 s + kx2 s / (||s|| + delta))``, eq. (22)."""
+
+    name = "smc-thm1"
+    description = "Lee (1991) SMC + time-delay disturbance observer, Theorem 1 (norm switching)"
+    theorem = 1
+
+    def switching(self, s: FloatArray) -> FloatArray:
+        return s / (math.sqrt(float(s @ s)) + self._delta)  # type: ignore[no-any-return]
+
+
+class LeeSMCTheorem2(LeeSMC):
+    """Lee (1991) Theorem 2: ``phi_i = s_i / (|s_i| + delta)``, eqs. (34)-(35)."""
+
+    name = "smc-thm2"
+    description = "Lee (1991) SMC + time-delay disturbance observer, Theorem 2 (element-wise switching)"
+    theorem = 2
+
+    def switching(self, s: FloatArray) -> FloatArray:
+        return s / (np.abs(s) + self._delta)  # type: ignore[no-any-return]
+
+
+# -- design helpers -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Lemma1:
+    """Lemma 1 of Lee (1991) for a sliding surface with gains Kp, Kv and decay rate lambda.
+
+    Attributes:
+        K: ``sup_t ||exp(A t)|| exp(lambda t)`` of eq. (9) (induced 2-norm), with
+            ``A = [[0, I], [-Kp, -Kv]]``.
+        lam: the decay rate lambda [1/s] (below the slowest pole of A).
+        eps1_per_gamma: ``K / lambda``: ``||e|| <= eps1 = gamma K / lambda`` (10a), (10c).
+        eps2_per_gamma: ``1 + ||[Kp Kv]|| K / lambda``: ``||ed|| <= eps2`` (10b), (10c).
+        t_sup: the time at which the supremum is reached [s].
+    """
+
+    K: float
+    lam: float
+    eps1_per_gamma: float
+    eps2_per_gamma: float
+    t_sup: float
+
+    def eps1(self, gamma: float) -> float:
+        return gamma * self.eps1_per_gamma
+
+    def eps2(self, gamma: float) -> float:
+        return gamma * self.eps2_per_gamma
+
+    def gamma_for(self, error_bound: float) -> float:
+        """The bound gamma on ``||s||`` that guarantees ``||e|| <= error_bound``."""
+        return float(error_bound) / self.eps1_per_gamma
+
+
+def lemma1(Kp: Any = 400.0, Kv: Any = 40.0, lam: float = 10.0, n: int = 1) -> Lemma1:
+    """Evaluate Lemma 1: the constant K of eq. (9) and the bounds of eq. (10c).
+
+    The paper (Kp = 400, Kv = 40, lambda = 10): K = 14.7, eps1 = 1.47 gamma,
+    eps2 = 592 gamma.
+
+    Raises:
+        InputError: lambda is not below the slowest pole of ``A`` (K would be infinite).
+    """
+    from scipy.linalg import expm
+    from scipy.optimize import minimize_scalar
+
+    Kp_m, Kv_m = gain_matrix("Kp", Kp, n), gain_matrix("Kv", Kv, n)
+    lam = positive_gain("lambda", lam)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Kp_m, -Kv_m]])
+    slowest = float(-np.max(np.linalg.eigvals(A).real))
+    if not lam < slowest:
+        raise InputError(
+            f"lambda = {lam:g} must be below the slowest pole rate {slowest:g} 1/s of the sliding dynamics"
+        )
+
+    def weighted(t: float) -> float:
+        return float(np.linalg.norm(expm(A * t), 2) * math.exp(lam * t))
+
+    # the weighted norm rises from 1 and decays like exp(-(slowest - lam) t): scan, then refine
+    horizon = 12.0 / (slowest - lam)
+    grid = np.linspace(0.0, horizon, 600)
+    values = np.array([weighted(t) for t in grid])
+    i = int(values.argmax())
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    best = minimize_scalar(lambda t: -weighted(t), bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+    t_sup, K = (float(best.x), -float(best.fun)) if -best.fun >= values[i] else (float(grid[i]), float(values[i]))
+    norm_gains = float(np.linalg.norm(np.hstack([Kp_m, Kv_m]), 2))
+    return Lemma1(K=K, lam=lam, eps1_per_gamma=K / lam, eps2_per_gamma=1.0 + norm_gains * K / lam, t_sup=t_sup)
+
+
+def check_switching_gain(
+    kx1: float, kx2: float, delta: float, N: float | None = None, N_inf: float | None = None
+) -> dict[str, Any]:
+    """Conditions of Theorem 1 (28) ``kx2 > N - kx1 delta`` and Theorem 2 (39)
+    ``kx2 >= N_inf - delta kx1``, given a measured ``N`` / ``N_inf``.
+
+    Returns ``{"thm1": {...}, "thm2": {...}}`` with the bound, the margin and whether it holds.
+    """
+    out: dict[str, Any] = {}
+    if N is not None:
+        bound = float(N) - kx1 * delta
+        out["thm1"] = {
+            "condition": "kx2 > N - kx1 delta (28)",
+            "bound": bound,
+            "margin": kx2 - bound,
+            "satisfied": bool(kx2 > bound),
+        }
+    if N_inf is not None:
+        bound = float(N_inf) - delta * kx1
+        out["thm2"] = {
+            "condition": "kx2 >= N_inf - delta kx1 (39)",
+            "bound": bound,
+            "margin": kx2 - bound,
+            "satisfied": bool(kx2 >= bound),
+        }
+    return out

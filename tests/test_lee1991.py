@@ -1,0 +1,199 @@
+"""Lee (1991): the disturbance observer's algebra, Lemma 1, and the paper's experiment."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import smcpin
+from controllers import make_controller
+from controllers.lee_smc import check_switching_gain, lemma1
+from smcpin.experiments import lee1991 as exp
+
+
+@pytest.fixture(scope="module")
+def reproduction():
+    return exp.run()
+
+
+def test_eq19_estimate_is_the_true_disturbance_with_exact_acceleration(lee, rng):
+    """tau_D = tau(t-h) - J_N qdd equals D + (J - J_N) qdd on the true plant when qdd is exact."""
+    true = smcpin.true_model(lee.model, [smcpin.Payload(1.0, "tip")])
+    data = true.createData()
+    J_N = smcpin.NominalModel(smcpin.nominal_model(lee.model, smcpin.ModelError(0.1, 0.1))).constant_inertia(
+        np.zeros(2)
+    )
+    for _ in range(10):
+        q, v, tau = rng.uniform(-1, 1, 2), rng.normal(size=2), rng.normal(size=2) * 5
+        qdd = pin.aba(true, data, q, v, tau)  # the exact acceleration that tau produced
+        tau_D = tau - J_N @ qdd  # eq. (19) with no delay and an exact acceleration
+        J = pin.crba(true, data, q)
+        D = pin.nonLinearEffects(true, data, q, v)
+        np.testing.assert_allclose(tau_D, D + (J - J_N) @ qdd, rtol=1e-9, atol=1e-9)
+
+
+def test_controller_logs_the_observer_estimate(lee):
+    """In closed loop, tau_D tracks D + (J - J_N) qdd of the true arm up to the one-sample lag."""
+    unc = smcpin.Uncertainty(payloads=(smcpin.Payload(1.0, "tip"),), model_error=smcpin.ModelError(0.1, 0.1))
+    ctrl = make_controller("smc-thm2")
+    res = smcpin.simulate(lee, ctrl, duration=1.0, uncertainty=unc, settle=0.2)
+    true = smcpin.true_model(lee.model, unc.resolved("tip").payloads)
+    data = true.createData()
+    J_N = ctrl.J_N
+    errors = []
+    for k in range(100, 1000, 50):
+        q, v = res.q[k], res.v[k]
+        qdd = (res.v[k] - res.v[k - 1]) / 1e-3
+        expected = pin.nonLinearEffects(true, data, q, v) + (pin.crba(true, data, q) - J_N) @ qdd
+        errors.append(np.abs(res.signals["tau_D"][k] - expected).max())
+    assert max(errors) < 0.02 * np.abs(res.signals["tau_D"]).max()
+
+
+def test_lemma1_constants_match_the_paper():
+    L = lemma1(Kp=400.0, Kv=40.0, lam=10.0)
+    assert L.K == pytest.approx(14.7, rel=0.01)
+    assert L.eps1(1.0) == pytest.approx(1.47, rel=0.01)
+    assert L.eps2(1.0) == pytest.approx(592.0, rel=0.01)
+    assert L.gamma_for(0.01) == pytest.approx(0.0068, rel=0.01)  # the paper's gamma (in deg)
+    # closed form of the supremum for the double pole: ||exp(A t)|| e^{lambda t} peaks near t = 0.1
+    t = L.t_sup
+    M = np.exp(-20 * t) * np.array([[1 + 20 * t, t], [-400 * t, 1 - 20 * t]])
+    assert np.linalg.norm(M, 2) * math.exp(10 * t) == pytest.approx(L.K, rel=1e-6)
+    with pytest.raises(smcpin.InputError, match="below the slowest pole"):
+        lemma1(lam=25.0)
+
+
+def test_lemma1_bound_holds_in_simulation(lee):
+    """Whenever ||s|| has stayed below gamma, ||e|| stays below eps1 = gamma K / lambda."""
+    L = lemma1()
+    unc = smcpin.Uncertainty(payloads=(smcpin.Payload(1.0, "tip"),), model_error=smcpin.ModelError(0.1, 0.1))
+    res = smcpin.simulate(lee, "smc-thm1", exp.reference(), duration=2.0, uncertainty=unc, settle=0.5)
+    s_norm = np.linalg.norm(res.signals["s"], axis=1)
+    gamma = float(np.maximum.accumulate(s_norm)[-1])  # the bound ||s|| kept over the whole run
+    e_norm = np.linalg.norm(res.error, axis=1)
+    assert np.abs(res.error[0]).max() < gamma / L.K  # the lemma's initial condition
+    assert e_norm.max() <= L.eps1(gamma)
+    # and at every instant, with gamma_t the bound s has kept so far (and the initial
+    # condition ||[int e; e](0)|| <= gamma_t / K of the lemma)
+    running = np.maximum(np.maximum.accumulate(s_norm), L.K * e_norm[0])
+    assert np.all(e_norm <= L.eps1(running))
+
+
+def test_switching_gain_conditions():
+    ok = check_switching_gain(50.0, 10.0, 0.05, N=0.3, N_inf=0.25)
+    assert ok["thm1"]["satisfied"] and ok["thm2"]["satisfied"]
+    assert ok["thm1"]["bound"] == pytest.approx(0.3 - 2.5)
+    bad = check_switching_gain(0.0, 0.1, 0.05, N=0.3, N_inf=0.3)
+    assert not bad["thm1"]["satisfied"] and not bad["thm2"]["satisfied"]
+
+
+def test_the_papers_table_relations_hold(reproduction):
+    checks = exp.checks(reproduction)
+    assert len(checks) == 9
+    failing = [(what, detail) for what, ok, detail in checks if not ok]
+    assert not failing, failing
+
+
+def test_reproduction_numbers(reproduction):
+    s = {run_id: reproduction.summary(run_id) for run_id in reproduction.runs}
+    assert len(s) == 9
+    # CTM: about 0.01 deg without error, several degrees with payload
+    assert s["ctm/case1"]["error_max"] < 0.05
+    assert 1.0 < s["ctm/case2"]["error_max"] < s["ctm/case3"]["error_max"] < 20.0
+    # SMC: within about 0.01 deg in every case, barely growing with payload
+    for name in ("smc-thm1", "smc-thm2"):
+        errs = [s[f"{name}/{c}"]["error_max"] for c in exp.CASES]
+        assert max(errs) < 0.01 and errs[2] < 5 * errs[0]
+        # the switching gain satisfies Theorem 1's (28) / Theorem 2's (39) with the measured N
+        N = [s[f"{name}/{c}"]["N"] for c in exp.CASES]
+        assert all(check_switching_gain(50.0, 10.0, 0.05, N=x, N_inf=x)[f"thm{name[-1]}"]["satisfied"] for x in N)
+    # the same torque is needed, without chattering: SMC's command is as smooth as CTM's
+    for c in exp.CASES:
+        assert s[f"smc-thm2/{c}"]["control_tv"] < 1.5 * s[f"ctm/{c}"]["control_tv"]
+
+
+def test_j_n_choices(lee):
+    ref = exp.reference()
+    samples = ref.evaluate(np.arange(0, 2.001, 0.01))
+    nominal = smcpin.NominalModel(lee.model, q_start=lee.q_start)
+    Js = {}
+    for choice in ("start", "diagonal", "mean"):
+        ctrl = make_controller("smc-thm1", inertia=choice)
+        ctrl.reset(nominal, 1e-3, lee.q_start, np.zeros(2), samples)
+        Js[choice] = ctrl.J_N
+    np.testing.assert_allclose(Js["start"], nominal.mass_matrix(lee.q_start))
+    np.testing.assert_allclose(Js["diagonal"], np.diag(np.diag(Js["start"])))
+    np.testing.assert_allclose(Js["mean"], np.mean([nominal.mass_matrix(q) for q in samples.position], axis=0))
+    with pytest.raises(smcpin.GainError, match="inertia must be one of"):
+        make_controller("smc-thm1", inertia="average")
+    with pytest.raises(smcpin.ShapeError, match="J_N"):
+        smcpin.simulate(lee, make_controller("smc-thm1", J_N=np.eye(3)), duration=0.01)
+
+
+@pytest.mark.parametrize(
+    ("gains", "message"),
+    [
+        ({"kx1": -1.0}, "kx1 must be non-negative"),
+        ({"kx2": float("nan")}, "kx2 must be finite"),
+        ({"delta": 0.0}, "delta must be positive"),
+        ({"Kp": -400.0}, "Kp must be positive"),
+        ({"J_N": [[1.0, 2.0], [2.0, 1.0]]}, "J_N must be positive"),
+    ],
+)
+def test_bad_smc_gains(gains, message):
+    with pytest.raises(smcpin.GainError, match=message):
+        make_controller("smc-thm2", **gains)
+
+
+@pytest.mark.parametrize("n", range(2, 9))
+def test_smc_tracks_n_link_chains_10x_better_than_ctm(n):
+    for name in (f"chain-{n}", f"chain-{n}-spatial"):
+        robot = smcpin.load_robot(name)
+        unc = smcpin.Uncertainty(payloads=(smcpin.Payload(0.3),), model_error=smcpin.ModelError(0.1, 0.1))
+        ctm = max(smcpin.simulate(robot, "ctm", duration=1.0, uncertainty=unc).metrics()["error_max"])
+        for law in ("smc-thm1", "smc-thm2"):
+            smc = max(smcpin.simulate(robot, law, duration=1.0, uncertainty=unc, settle=0.2).metrics()["error_max"])
+            assert smc < ctm / 10, (name, law, smc, ctm)
+
+
+def test_smc_tracks_the_panda_under_payload_and_model_error(panda):
+    unc = smcpin.Uncertainty(payloads=(smcpin.Payload(2.0, "panda_hand"),), model_error=smcpin.ModelError(0.1, 0.1))
+    ctm = smcpin.simulate(panda, "ctm", duration=2.0, uncertainty=unc)
+    for law in ("smc-thm1", "smc-thm2"):
+        smc = smcpin.simulate(panda, law, duration=2.0, uncertainty=unc, settle=0.2)
+        assert max(smc.metrics()["error_max"]) < max(ctm.metrics()["error_max"]) / 10
+        assert max(smc.metrics()["control_tv"]) < 2 * max(ctm.metrics()["control_tv"])  # no chattering
+
+
+def test_reproduce_command_line(tmp_path, capsys):
+    import json
+
+    from smcpin.cli import main
+
+    code = main(["reproduce", "lee1991", "--out", str(tmp_path / "out"), "--json", str(tmp_path / "runs.json")])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "Table 1 of Lee (1991)" in out and "FAILS" not in out
+    runs = json.loads((tmp_path / "runs.json").read_text())["runs"]
+    assert [r["id"] for r in runs] == [f"{c}/{k}" for c in exp.CONTROLLERS for k in exp.CASES]
+    for r in runs:
+        assert r["controller"] == r["id"].split("/")[0] and r["case"] == r["id"].split("/")[1]
+        assert "error_max" in r["metrics"] and r["timing"]["steps"] == 2001
+        if r["controller"] != "ctm":
+            assert {"s_max", "s_rms", "N", "N_inf"} <= set(r["metrics"])
+    figures = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
+    assert figures == [
+        "fig2-1_ctm_error.png",
+        "fig2-2_ctm_command.png",
+        "fig3-1_smc-thm1_error.png",
+        "fig3-2_smc-thm1_command.png",
+        "fig3-3_smc-thm1_s.png",
+        "fig4-1_smc-thm2_error.png",
+        "fig4-2_smc-thm2_command.png",
+        "fig4-3_smc-thm2_s.png",
+    ]
+    assert len(list((tmp_path / "out" / "runs").glob("*.npz"))) == 9
+    assert main(["reproduce", "nope"]) == 2
