@@ -45,3 +45,15 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> int:
     with atomic_write(path, "wb") as fh:
         fh.write(data)
     return len(data)
+
+
+def make_folder(path: str | os.PathLike[str]) -> Path:
+    """Create a folder (not its parents: a typo in a path should not build a tree)."""
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{folder} is a file, expected a folder")
+    parent = folder.parent if str(folder.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"cannot create {folder}: folder {parent} does not exist")
+    folder.mkdir(exist_ok=True)
+    return folder

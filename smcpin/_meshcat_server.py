@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import signal
+import socket
 import sys
 
 
@@ -31,7 +32,10 @@ def main(argv: list[str] | None = None) -> None:
 
     tornado.web.Application.listen = listen_on_host  # type: ignore[method-assign]
     bridge = zmqserver.ZMQWebSocketBridge(host="127.0.0.1")  # ZeroMQ stays on loopback
-    shown = "127.0.0.1" if args.host in ("", "0.0.0.0", "::") else args.host
+    if args.host in ("", "0.0.0.0", "::"):  # every interface: name the machine for the people it is shared with
+        shown = socket.gethostname()
+    else:
+        shown = f"[{args.host}]" if ":" in args.host else args.host
     bridge.web_url = f"http://{shown}:{bridge.fileserver_port}/static/"
     # stop cleanly on SIGTERM (what MeshcatServer.stop sends)
     signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM -> KeyboardInterrupt below

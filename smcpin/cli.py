@@ -17,6 +17,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from smcpin._io import make_folder
 from smcpin.errors import InputError, SimulationDiverged, SimulationError, SmcpinError
 
 
@@ -144,7 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--save", default=None, metavar="PATH", help="save the full result (.npz) for play/plot")
     sim.add_argument("--html", default=None, metavar="PATH", help="write a self-contained HTML recording of the run")
-    sim.add_argument("--play", action="store_true", help="play the run in the browser at the end (meshcat)")
+    sim.add_argument(
+        "--play", action="store_true", help="play the run in the browser at the end (meshcat), looping until Ctrl-C"
+    )
     sim.add_argument("--host", default="127.0.0.1", help="address the viewer serves on (default: this machine only)")
     bar = sim.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None, help="show a progress bar")
@@ -184,8 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--play",
         default=None,
         metavar="RUN_ID",
-        help="play a run in the browser at the end, e.g. smc-thm2/case3, or a case (case3) for all "
-        "its controllers side by side",
+        help="play a run in the browser at the end (looping until Ctrl-C), e.g. smc-thm2/case3, "
+        "or a case (case3) for all its controllers side by side",
     )
     rep.add_argument("--host", default="127.0.0.1", help="address the viewer serves on (default: this machine only)")
     rep.add_argument("--robot", default=None, help="arm variant (lee1991: lee1991 or lee1991-midmass)")
@@ -204,6 +207,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("MPLBACKEND", "Agg")  # headless: figures to files only
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -333,7 +338,7 @@ def _simulate(args: argparse.Namespace) -> int:
         path, size = record_html(result, args.html)
         print(f"wrote {path} ({size / 1e6:.1f} MB): open it in a browser, no network needed")
     if args.play:
-        _serve(result, host=args.host, speed=1.0, start=0.0, once=True)
+        _serve(result, host=args.host, speed=1.0, start=0.0, once=False)
     return 0
 
 
@@ -348,8 +353,10 @@ def _serve(
     labels: list[str] | None = None,
 ) -> None:
     """Play in the browser; our server is stopped on the way out, Ctrl-C included."""
-    from smcpin.viewer import MeshcatServer, Player
+    from smcpin.viewer import MeshcatServer, Player, check_playback
 
+    runs = result if isinstance(result, list) else [result]
+    check_playback(speed, start, max(float(r.time[-1]) for r in runs))
     server = None if zmq_url else MeshcatServer(host).start()
     try:
         player = Player(result, labels, server=server, zmq_url=zmq_url)
@@ -379,6 +386,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out or f"{args.experiment}-results")
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} is a file, expected a folder")
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        raise InputError(f"--out {out}: folder {out.parent} does not exist")
     _writable(args.json, "--json")
     html = None if args.html is None else Path(args.html or out / f"{args.experiment}.html")
     if html is not None and html.is_dir():
@@ -399,9 +408,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         print(f"[{'ok' if ok else 'FAILS'}] {what}: {detail}")
     print()
     print(f"{len(rep.runs)} runs in {elapsed:.2f} s")
-    out.mkdir(parents=True, exist_ok=True)
-    runs_dir = out / "runs"
-    runs_dir.mkdir(exist_ok=True)
+    runs_dir = make_folder(make_folder(out) / "runs")
     for run_id, result in rep.runs.items():
         result.save(runs_dir / f"{run_id.replace('/', '_')}.npz")
     print(f"saved the runs in {runs_dir}")
@@ -426,7 +433,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             host=args.host,
             speed=1.0,
             start=0.0,
-            once=True,
+            once=False,
             labels=[i.replace("/", "_") for i in ids],
         )
     return 1 if failed else 0
@@ -437,10 +444,7 @@ def _plot(args: argparse.Namespace) -> int:
     from smcpin.result import load_result
 
     result = load_result(args.result)
-    folder = Path(args.out)
-    if folder.exists() and not folder.is_dir():
-        raise InputError(f"--out {folder} is a file, expected a folder")
-    for path in plot_result(result, folder):
+    for path in plot_result(result, Path(args.out)):
         print(f"wrote {path} ({path.stat().st_size} bytes)")
     return 0
 

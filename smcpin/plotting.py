@@ -1,7 +1,7 @@
 """Figures of runs: tracking error, command and every logged signal, per channel.
 
-matplotlib runs with its non-interactive ``Agg`` backend unless a display is available
-and a window is asked for, so figures work on a headless machine. The paper experiments
+Figures are written with matplotlib's object API; on a machine without a display the
+command line uses the non-interactive ``Agg`` backend, so figures work headless. The paper experiments
 draw their figures with :func:`plot_quantity` (several runs overlaid) and
 :func:`save_figure`.
 """
@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from smcpin._io import atomic_write
+from smcpin._io import atomic_write, make_folder
 from smcpin.errors import InputError, SmcpinError
 
 if TYPE_CHECKING:
@@ -28,15 +28,14 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 
-def _pyplot(show: bool = False) -> Any:
+def _pyplot() -> Any:
+    """pyplot, with whatever backend the user (or matplotlib's own fallback) chose: on a
+    machine without a display matplotlib falls back to a non-interactive backend, and the
+    command line sets ``MPLBACKEND=Agg`` there. The library never switches it."""
     try:
-        import matplotlib
+        import matplotlib.pyplot as plt
     except ImportError as err:  # pragma: no cover - a declared dependency
         raise SmcpinError("figures need matplotlib: pip install matplotlib") from err
-    if not show or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     return plt
 
 
@@ -132,11 +131,11 @@ def plot_result(result: Result, out_dir: str | os.PathLike[str] | None = None, *
     """
     folder = None if out_dir is None else Path(out_dir)
     if folder is not None:
-        folder.mkdir(parents=True, exist_ok=True)
+        make_folder(folder)
     names = ["error", "command", *result.signals]
     prefix = (result.controller or "run").replace("/", "_")
     written = []
-    plt = _pyplot(show)
+    plt = _pyplot()
     for name in names:
         fig = plot_quantity(result, name, title=f"{name} - {result.controller} on {result.robot}")
         if folder is not None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -152,13 +153,22 @@ def load_result(path: str | os.PathLike[str]) -> Result:
     p = Path(path)
     if not p.is_file():
         raise InputError(f"result file not found: {p}")
+    not_ours = f"{p} is not an smcpin result file (a .npz written by Result.save or --save)"
     try:
-        with np.load(p, allow_pickle=False) as data:
+        loaded = np.load(p, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise InputError(not_ours) from err
+    if not isinstance(loaded, np.lib.npyio.NpzFile):  # a bare .npy array
+        raise InputError(not_ours)
+    try:
+        with loaded as data:
             meta = json.loads(str(data["meta"]))
             arrays = {name: np.array(data[name]) for name in _ARRAYS}
             signals = {key.split(":", 1)[1]: np.array(data[key]) for key in data.files if key.startswith("signal:")}
-    except (OSError, ValueError, KeyError, EOFError) as err:
-        raise InputError(f"{p} is not an smcpin result file (a .npz written by Result.save or --save)") from err
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+        raise InputError(not_ours) from err
+    if not isinstance(meta, dict) or "settings" not in meta:
+        raise InputError(not_ours)
     if meta.get("format") != FORMAT_VERSION:
         raise InputError(f"{p} has result format {meta.get('format')!r}, expected {FORMAT_VERSION}")
     return Result(

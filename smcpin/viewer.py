@@ -22,9 +22,11 @@ import os
 import re
 import selectors
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -93,6 +95,10 @@ class MeshcatServer:
     def __init__(self, host: str = "127.0.0.1", *, timeout: float = DEFAULT_TIMEOUT) -> None:
         if not isinstance(host, str) or not re.fullmatch(r"[0-9A-Za-z.:\-]+", host):
             raise InputError(f"host must be an address such as 127.0.0.1, got {host!r}")
+        try:
+            socket.getaddrinfo(host, None)
+        except OSError as err:
+            raise InputError(f"host {host!r} does not resolve to an address of this machine ({err})") from None
         self.host = host
         self.timeout = finite_float("timeout", timeout, positive=True)
         self.zmq_url = ""
@@ -121,7 +127,9 @@ class MeshcatServer:
             stdin=subprocess.DEVNULL,
             env=env,
             start_new_session=True,
-            preexec_fn=_die_with_parent,
+            # the kernel's parent-death signal follows the starting *thread*: only tie the
+            # server's life to ours when started from the main thread
+            preexec_fn=_die_with_parent if threading.current_thread() is threading.main_thread() else None,
         )
         atexit.register(self.stop)
         lines = self._read_lines(2)
@@ -238,7 +246,14 @@ def _window_class() -> type:
             sock.setsockopt(zmq.RCVTIMEO, self.timeout_ms)
             sock.setsockopt(zmq.SNDTIMEO, self.timeout_ms)
             sock.setsockopt(zmq.LINGER, 0)
-            sock.connect(self.zmq_url)
+            try:
+                sock.connect(self.zmq_url)
+            except zmq.ZMQError as err:
+                sock.close(linger=0)
+                raise ViewerError(
+                    f"cannot connect to the meshcat server at {self.zmq_url!r}: {err} "
+                    "(expected a URL like tcp://127.0.0.1:6000)"
+                ) from None
             self.zmq_socket = sock
 
         def _guard(self, call: Any, *args: Any) -> Any:
@@ -344,6 +359,14 @@ def _label(result: Result, index: int) -> str:
     return re.sub(r"[^0-9A-Za-z_.\-]+", "_", name)
 
 
+def _labels(results: Sequence[Result]) -> list[str]:
+    """Default names: the controller, numbered where several runs share one."""
+    base = [_label(r, i) for i, r in enumerate(results)]
+    if len(set(base)) == len(base):
+        return base
+    return [f"{name}_{i + 1}" for i, name in enumerate(base)]
+
+
 def build_scene(
     visualizer: meshcat.Visualizer,
     results: Sequence[Result],
@@ -361,7 +384,7 @@ def build_scene(
 
     if not results:
         raise InputError("nothing to show: no results given")
-    names = list(labels) if labels is not None else [_label(r, i) for i, r in enumerate(results)]
+    names = list(labels) if labels is not None else _labels(results)
     if len(names) != len(results) or len(set(names)) != len(names):
         raise InputError(f"labels must be one distinct name per result, got {names}")
     cache: dict[str, Robot] = {}
@@ -433,6 +456,15 @@ def _index(time_: FloatArray, t: float) -> int:
 
 
 # -- live playback ------------------------------------------------------------------------
+def check_playback(speed: float, start: float, duration: float) -> tuple[float, float]:
+    """Validated playback speed (> 0) and start time (within the run) [s]."""
+    speed = finite_float("speed", speed, positive=True)
+    start = finite_float("start", start, nonnegative=True)
+    if start > duration:
+        raise InputError(f"start = {start:g} s is after the end of the run ({duration:g} s)")
+    return speed, start
+
+
 class Player:
     """Real-time playback of one or more runs in a browser.
 
@@ -476,11 +508,8 @@ class Player:
 
     def play(self, speed: float = 1.0, start: float = 0.0, *, loop: bool = False, fps: float = 30.0) -> None:
         """Play from ``start`` at ``speed`` times real time; loop until interrupted if asked."""
-        speed = finite_float("speed", speed, positive=True)
-        start = finite_float("start", start, nonnegative=True)
+        speed, start = check_playback(speed, start, self.duration)
         fps = finite_float("fps", fps, positive=True)
-        if start > self.duration:
-            raise InputError(f"start = {start:g} s is after the end of the run ({self.duration:g} s)")
         while True:
             t0 = time.perf_counter()
             while True:

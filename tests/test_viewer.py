@@ -100,27 +100,71 @@ def test_recording_is_self_contained_and_written_atomically(lee_run, tmp_path):
     path, size = record_html(lee_run, tmp_path / "run.html")
     assert path.stat().st_size == size > 100_000
     text = path.read_text()
-    assert "set_animation" in text or "animation" in text
     assert 'src="http' not in text and "src='http" not in text  # nothing to fetch
     assert "smcpin-caption" in text and "ctm" in text
     assert [p.name for p in tmp_path.iterdir()] == ["run.html"]
 
 
-def test_cli_writes_html_and_plays_once_without_leftover_servers(lee_run, tmp_path, capsys):
-    before = {
+def _our_servers() -> set[int]:
+    return {
         p.pid for p in psutil.process_iter(["cmdline"]) if "smcpin._meshcat_server" in " ".join(p.info["cmdline"] or [])
     }
+
+
+def test_cli_writes_html_and_plays_once_without_leftover_servers(lee_run, tmp_path, capsys):
+    before = _our_servers()
     npz = tmp_path / "run.npz"
     lee_run.save(npz)
     assert main(["play", str(npz), "--once", "--speed", "20"]) == 0
     assert "meshcat viewer: http://127.0.0.1:" in capsys.readouterr().out
     assert main(["simulate", "--duration", "0.2", "--html", str(tmp_path / "r.html")]) == 0
     assert "no network needed" in capsys.readouterr().out
-    time.sleep(0.2)
-    after = {
-        p.pid for p in psutil.process_iter(["cmdline"]) if "smcpin._meshcat_server" in " ".join(p.info["cmdline"] or [])
-    }
-    assert after <= before  # every server we started is gone
+    deadline = time.monotonic() + 5
+    while _our_servers() != before and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _our_servers() == before  # every server we started is gone, none added
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--speed", "0"], "speed must be positive"),
+        (["--speed", "nan"], "speed must be finite"),
+        (["--start", "-1"], "start must be non-negative"),
+        (["--start", "99"], "after the end of the run"),
+        (["--zmq-url", "garbage"], "cannot connect to the meshcat server at 'garbage'"),
+        (["--host", "nosuchhost.invalid"], "does not resolve"),
+    ],
+)
+def test_bad_playback_input_is_one_line_and_starts_no_server(lee_run, tmp_path, capsys, argv, message):
+    npz = tmp_path / "run.npz"
+    lee_run.save(npz)
+    before = _our_servers()
+    assert main(["play", str(npz), "--once", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert _our_servers() == before
+
+
+@pytest.mark.parametrize("content", [b"PK\x03\x04garbage", b"junk", None])
+def test_bad_result_files_are_refused(tmp_path, capsys, content):
+    path = tmp_path / "bad.npz"
+    if content is None:
+        np.save(tmp_path / "bad.npy", np.zeros(3))
+        path = tmp_path / "bad.npy"
+    else:
+        path.write_bytes(content)
+    for command in (["play", str(path), "--once"], ["plot", str(path), "--out", str(tmp_path)]):
+        assert main(command) == 2
+        err = capsys.readouterr().err
+        assert "is not an smcpin result file" in err and "Traceback" not in err
+
+
+def test_two_runs_side_by_side(lee_run, tmp_path):
+    other = smcpin.simulate("lee1991", "ctm", duration=1.0)
+    path, _ = record_html([lee_run, other], tmp_path / "two.html")  # same controller: numbered labels
+    text = path.read_text()
+    assert "ctm_1: lee1991" in text and "ctm_2: lee1991" in text
 
 
 # -- figures --------------------------------------------------------------------------------
@@ -130,6 +174,13 @@ def test_plot_writes_error_command_and_signals_with_units(lee_run, tmp_path):
     files = lee_run.plot(tmp_path)
     assert sorted(p.name for p in files) == ["ctm_command.png", "ctm_error.png"]
     assert all(p.stat().st_size > 10_000 for p in files)
+    smc = smcpin.simulate("lee1991", "smc-thm2", duration=0.5)
+    files = smc.plot(tmp_path / "smc")
+    assert sorted(p.name for p in files) == [f"smc-thm2_{q}.png" for q in ("command", "error", "n", "s", "tau_D")]
+    fig = plot_quantity(smc, "tau_D")
+    assert [ax.get_ylabel() for ax in fig.axes] == ["tau_D[1]\n[N m]", "tau_D[2]\n[N m]"]
+    with pytest.raises(smcpin.InputError, match="cannot create"):
+        smc.plot(tmp_path / "missing" / "figs")
     fig = plot_quantity(lee_run, "error")
     labels = [ax.get_ylabel() for ax in fig.axes]
     assert labels == ["joint1\n[rad]", "joint2\n[rad]"]
@@ -149,6 +200,22 @@ def test_plot_command_line(lee_run, tmp_path, capsys):
 
 
 # -- in a real browser ----------------------------------------------------------------------
+def _robot_drawn_fraction(driver) -> float:
+    """Share of the pixels the robots account for: the page with and without the smcpin node
+    (same camera, same grid), so the camera move alone cannot pass for a drawn robot. The
+    thin lee1991 arm covers about 0.65 % of an 800 x 600 page, hidden it covers 0."""
+    show = (
+        "const n = viewer.scene_tree.find(['meshcat', 'smcpin']); n.set_property('visible', arguments[0]);"
+        "viewer.set_dirty();"
+    )
+    driver.execute_script(show, False)
+    time.sleep(0.5)
+    without = screenshot(driver)
+    driver.execute_script(show, True)
+    time.sleep(0.5)
+    return changed_fraction(screenshot(driver), without)
+
+
 @pytest.mark.browser
 def test_live_page_shows_the_robot_and_follows_the_playback(lee_run):
     robot = smcpin.load_robot("lee1991")
@@ -156,22 +223,26 @@ def test_live_page_shows_the_robot_and_follows_the_playback(lee_run):
     with MeshcatServer() as server, chromium() as driver:
         driver.get(server.web_url)
         wait_for(lambda: driver.execute_script("return typeof viewer !== 'undefined'"))
-        time.sleep(1.0)
-        empty = screenshot(driver)
         player = Player(lee_run, server=server)
-        visuals = ["meshcat", "smcpin", "ctm", "robot", "visuals"]
-        # the scene tree holds exactly the model's visual geometries
+        root = ["meshcat", "smcpin", "ctm"]
+        visuals = [*root, "robot", "visuals"]
+        # the scene tree holds exactly the model's visual geometries, the ghost and the paths
         assert sorted(wait_for(lambda: node_children(driver, visuals))) == names
+        assert sorted(node_children(driver, [*root, "reference", "visuals"])) == names
+        assert sorted(node_children(driver, [*root, "paths"])) == ["actual", "reference"]
         time.sleep(1.0)
-        assert changed_fraction(screenshot(driver), empty) > 0.003
+        assert _robot_drawn_fraction(driver) > 0.003
         # play it (fast), then check the displayed pose against Pinocchio's at the end
         player.play(speed=10.0)
         q_end = lee_run.q[-1]
-        link = "link2_0" if "link2_0" in names else names[-1]
+        link = "link2_0"
         expected = three_from_world(_placement(robot, q_end, link))
         assert not np.allclose(expected, three_from_world(_placement(robot, lee_run.q[0], link)), atol=1e-3)
         wait_for(lambda: np.allclose(world_position(driver, [*visuals, link]), expected, atol=1e-6), timeout=10)
         _assert_pose(driver, [*visuals, link], _pose(robot, q_end, link))
+        # the ghost shows the reference configuration
+        q_ref_end = lee_run.reference[-1]
+        _assert_pose(driver, [*root, "reference", "visuals", link], _pose(robot, q_ref_end, link))
         # and a jump to a time in the middle
         k = 400
         player.seek(lee_run.time[k])
@@ -185,13 +256,7 @@ def test_live_page_shows_the_robot_and_follows_the_playback(lee_run):
 def test_recording_plays_offline_with_the_runs_duration_and_poses(lee_run, tmp_path):
     robot = smcpin.load_robot("lee1991")
     path, _ = record_html(lee_run, tmp_path / "run.html", fps=25.0)
-    with MeshcatServer() as server:  # an empty scene, to compare the rendering with
-        empty_path = tmp_path / "empty.html"
-        empty_path.write_text(server.visualizer().static_html())
     with chromium(offline=True) as driver:
-        driver.get(empty_path.as_uri())
-        time.sleep(2.0)
-        empty = screenshot(driver)
         driver.get(path.as_uri())
         visuals = ["meshcat", "smcpin", "ctm", "robot", "visuals"]
         assert sorted(wait_for(lambda: node_children(driver, visuals))) == sorted(
@@ -200,12 +265,33 @@ def test_recording_plays_offline_with_the_runs_duration_and_poses(lee_run, tmp_p
         duration = wait_for(lambda: driver.execute_script("return viewer.animator.duration"))
         assert duration == pytest.approx(lee_run.time[-1], abs=1 / 25.0)
         time.sleep(1.0)
-        assert changed_fraction(screenshot(driver), empty) > 0.003  # the robot is drawn
+        assert _robot_drawn_fraction(driver) > 0.003  # the robot is drawn
         link = "link2_0"
         for t in (0.4, 0.8):  # key frames at 25 fps
             driver.execute_script("viewer.animator.pause(); viewer.animator.seek(arguments[0]);", t)
             k = int(np.searchsorted(lee_run.time, t + 1e-9)) - 1
             _assert_pose(driver, [*visuals, link], _pose(robot, lee_run.q[k], link))
+
+
+@pytest.mark.browser
+def test_recording_of_a_mesh_arm_renders_offline(tmp_path):
+    """UR5: meshes embedded in the file load (asynchronously) with no network."""
+    robot = smcpin.load_robot("ur5")
+    run = smcpin.simulate(robot, "ctm", duration=0.5)
+    path, size = record_html(run, tmp_path / "ur5.html", fps=10.0)
+    assert size > 1_000_000  # the meshes are in the file
+    with chromium(offline=True) as driver:
+        driver.get(path.as_uri())
+        visuals = ["meshcat", "smcpin", "ctm", "robot", "visuals"]
+        names = sorted(obj.name for obj in robot.visual_model.geometryObjects)
+        assert sorted(wait_for(lambda: node_children(driver, visuals))) == names
+        count = "let c = 0; viewer.scene.traverse(o => { if (o.isMesh) c++; }); return c;"
+        wait_for(lambda: driver.execute_script(count) >= len(names), timeout=60)
+        time.sleep(1.0)
+        assert _robot_drawn_fraction(driver) > 0.003
+        driver.execute_script("viewer.animator.pause(); viewer.animator.seek(0.3);")
+        link = names[-1]
+        _assert_pose(driver, [*visuals, link], _pose(robot, run.q[300], link))
 
 
 def _start_play(npz, tmp_path):

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from smcpin._io import make_folder
 from smcpin.references import Cycloidal
 from smcpin.result import Result
 from smcpin.robots import load_robot
@@ -248,7 +249,7 @@ def figures(rep: Reproduction, folder: Path) -> list[Path]:
     sliding surfaces, the three cases overlaid."""
     from smcpin.plotting import plot_quantity, save_figure
 
-    folder.mkdir(parents=True, exist_ok=True)
+    make_folder(folder)
     written = []
     for fig_no, name in ((2, "ctm"), (3, "smc-thm1"), (4, "smc-thm2")):
         runs = [rep.runs[f"{name}/{c}"] for c in CASES if f"{name}/{c}" in rep.runs]
