@@ -7,7 +7,7 @@
   With the masses at the link ends, computed torque needs 5.48 N m at joint 1 in case 1;
   the paper prints 3.6438 and 3.7569. With the masses at mid-link, joint 1 needs 3.636 N m
   and the norm of the torque vector peaks at 3.749 N m: the paper's two figures to 0.2-0.3 %.
-  `smcpin reproduce lee1991 --robot lee1991-midmass` runs the experiment on this layout.
+  "smcpin reproduce lee1991" runs the experiment on this layout when given this robot.
 -->
 <robot name="lee1991_midmass">
   <material name="grey"><color rgba="0.6 0.6 0.65 1"/></material>

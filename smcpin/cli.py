@@ -129,6 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--delay", type=float, default=0.0, metavar="S", help="input delay [s], a multiple of the control period"
     )
+    sim.add_argument(
+        "--settle",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="hold the start for S seconds before t = 0 (not logged), so observers start converged",
+    )
     sim.add_argument("--no-saturation", action="store_true", help="do not clip torques at the URDF effort limits")
     sim.add_argument("--noise-q", type=float, default=0.0, metavar="STD", help="position measurement noise [rad]")
     sim.add_argument("--noise-v", type=float, default=0.0, metavar="STD", help="velocity measurement noise [rad/s]")
@@ -310,6 +317,7 @@ def _simulate(args: argparse.Namespace) -> int:
             uncertainty=uncertainty,
             plant=options,
             delay=args.delay,
+            settle=args.settle,
             q0=args.q0,
             progress=progress,
         )

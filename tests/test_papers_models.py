@@ -97,3 +97,35 @@ def test_ferrara2007_B0_is_the_papers(ferrara):
     nominal = smcpin.NominalModel(ferrara.model)
     B0 = nominal.constant_inertia(np.array([0.0, np.pi / 2]))
     np.testing.assert_allclose(B0, [[200.01, 23.5], [23.5, 122.5]], rtol=1e-12)
+
+
+def test_every_bundled_robot_loads():
+    from smcpin.robots import BUNDLED
+
+    for name in BUNDLED:
+        robot = smcpin.load_robot(name)
+        assert robot.nv == 2 and robot.end_effector == "tip"
+
+
+def test_lee1991_midmass_is_eq46_with_the_masses_at_mid_link(rng):
+    """The variant that matches the paper's torques: the same closed form with the masses'
+    distance from their joints halved (point masses at l/2; the next link still starts at l)."""
+    robot = smcpin.load_robot("lee1991-midmass")
+    model, data = robot.model, robot.model.createData()
+    m, l, g = 0.782, 0.23, 9.8
+    for q, qd in random_states(rng, n=10):
+        c1, c2, s2, c12 = np.cos(q[0]), np.cos(q[1]), np.sin(q[1]), np.cos(q.sum())
+        r = l / 2  # centre of each mass
+        M11 = m * r**2 + m * (l**2 + r**2 + 2 * l * r * c2)
+        M12 = m * (r**2 + l * r * c2)
+        M22 = m * r**2
+        h = -m * l * r * s2
+        nle = np.array(
+            [
+                2 * h * qd[0] * qd[1] + h * qd[1] ** 2 + (m * r + m * l) * g * c1 + m * r * g * c12,
+                -h * qd[0] ** 2 + m * r * g * c12,
+            ]
+        )
+        M = pin.crba(model, data, q)
+        np.testing.assert_allclose(M, [[M11, M12], [M12, M22]], rtol=RTOL, atol=1e-12)
+        np.testing.assert_allclose(pin.nonLinearEffects(model, data, q, qd), nle, rtol=RTOL, atol=1e-12)
