@@ -23,3 +23,14 @@ def test_ruff_is_clean():
         cwd=ROOT,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_every_package_is_installed():
+    """pyproject.toml lists the packages explicitly (robots/ is mapped in as package data):
+    a new subpackage must be listed, or an installed copy would miss it."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for top in ("smcpin", "controllers")
+             for p in (ROOT / top).rglob("__init__.py")}
+    assert found <= listed, f"not installed: {sorted(found - listed)}"
