@@ -1,20 +1,28 @@
 """Output maps ``Z = Gamma(q)``: what a controller tracks.
 
-An output map knows its dimension and channel names and evaluates ``Z`` on any model, so
-the simulator can report the true output (the true arm's) beside the reference while the
-controller works with the nominal one. Joint-space control uses :class:`JointOutput`.
+An output map knows its dimension and channel names and evaluates, on any model, ``Z``,
+its Jacobian ``L1 = dGamma/dq`` and the drift ``L2 qd = (d/dt L1) qd`` (Ferrara &
+Magnani 2007, eqs. 6-7: ``Zd = L1 qd``, ``Zdd = L1 qdd + L2 qd``). A controller evaluates
+them on its nominal model; the simulator reports the true output beside the reference.
+
+- :class:`JointOutput`: ``Z = q`` (joint coordinates), ``L1 = I``, ``L2 = 0``.
+- :class:`LinearJointOutput`: ``Z = L q`` (e.g. the paper's ``[theta1, theta1 + theta2]``).
+- :class:`FrameOutput`: a frame's world position (or a subset of its axes), ``L1`` its
+  Jacobian and ``L2 qd`` its drift acceleration, from Pinocchio.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from smcpin.robots import continuous_mask, dof_names, joint_coordinates
+from smcpin.errors import InputError, ShapeError
+from smcpin.robots import continuous_mask, dof_names, frame_id, joint_coordinates
 
 FloatArray = NDArray[np.float64]
 
@@ -33,8 +41,22 @@ class Output(ABC):
         """Channel names, for tables and figures."""
 
     @abstractmethod
+    def value(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
+        """``Z = Gamma(q)`` (r,)."""
+
+    @abstractmethod
+    def jacobian(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
+        """``L1 = dGamma/dq`` (r x nv)."""
+
+    @abstractmethod
+    def drift(self, model: pin.Model, data: pin.Data, q: FloatArray, v: FloatArray) -> FloatArray:
+        """``L2 qd = (d/dt L1) qd`` (r,): the output acceleration at zero joint acceleration."""
+
     def evaluate(self, model: pin.Model, configurations: FloatArray) -> FloatArray:
         """``Z`` for each row of ``configurations`` (shape ``(N, nq)``) -> ``(N, dim)``."""
+        data = model.createData()
+        Q = np.asarray(configurations, dtype=float)
+        return np.array([self.value(model, data, q) for q in Q]).reshape(len(Q), self.dim(model))
 
     unit: str = "rad"
 
@@ -60,6 +82,15 @@ class JointOutput(Output):
     def continuous(self, model: pin.Model) -> NDArray[np.bool_]:
         return continuous_mask(model)
 
+    def value(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
+        return joint_coordinates(model, q)
+
+    def jacobian(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
+        return np.eye(model.nv)
+
+    def drift(self, model: pin.Model, data: pin.Data, q: FloatArray, v: FloatArray) -> FloatArray:
+        return np.zeros(model.nv)
+
     def evaluate(self, model: pin.Model, configurations: FloatArray) -> FloatArray:
         Q = np.asarray(configurations, dtype=float)
         if model.nq == model.nv:
@@ -69,3 +100,109 @@ class JointOutput(Output):
         mask = continuous_mask(model)
         X[:, mask] = np.unwrap(X[:, mask], axis=0)
         return X
+
+
+class LinearJointOutput(Output):
+    """``Z = L x(q)`` with ``x`` the joint coordinates: constant ``L1 = L``, ``L2 = 0``.
+
+    Ferrara & Magnani (2007) section 5: ``L = [[1, 0], [1, 1]]`` gives
+    ``Z = [theta1, theta1 + theta2]``, the absolute angles of the two links.
+    """
+
+    kind = "linear"
+
+    def __init__(self, L: ArrayLike, names: Sequence[str] | None = None) -> None:
+        matrix = np.asarray(L, dtype=float)
+        if matrix.ndim != 2 or matrix.shape[0] == 0 or not np.all(np.isfinite(matrix)):
+            raise InputError(f"L must be a finite (r, n) matrix, got {matrix.tolist()}")
+        if np.linalg.matrix_rank(matrix) < matrix.shape[0]:
+            raise InputError(f"L must have full row rank (independent outputs), got {matrix.tolist()}")
+        self.L = matrix
+        self._names = list(names) if names is not None else [f"z{i + 1}" for i in range(matrix.shape[0])]
+        if len(self._names) != matrix.shape[0]:
+            raise InputError(f"{len(self._names)} names for {matrix.shape[0]} outputs")
+
+    def _check(self, model: pin.Model) -> None:
+        if self.L.shape[1] != model.nv:
+            raise ShapeError("L", f"(r, {model.nv}) for a robot with {model.nv} joints", self.L.shape)
+
+    def dim(self, model: pin.Model) -> int:
+        self._check(model)
+        return int(self.L.shape[0])
+
+    def names(self, model: pin.Model) -> list[str]:
+        return list(self._names)
+
+    def value(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
+        return self.L @ joint_coordinates(model, q)  # type: ignore[no-any-return]
+
+    def jacobian(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
+        return self.L
+
+    def drift(self, model: pin.Model, data: pin.Data, q: FloatArray, v: FloatArray) -> FloatArray:
+        return np.zeros(self.L.shape[0])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "L": self.L.tolist(), "names": self._names}
+
+
+class FrameOutput(Output):
+    """The world position of a frame, or some of its axes: ``Z = p(q)[axes]``.
+
+    ``L1`` is the linear part of the frame Jacobian (world-aligned axes at the frame) and
+    ``L2 qd`` the classical acceleration of the frame origin at zero joint acceleration.
+    Planar arms in the x-z plane use ``axes=(0, 2)``.
+    """
+
+    kind = "frame"
+    unit = "m"
+
+    def __init__(self, frame: str, axes: Sequence[int] = (0, 1, 2)) -> None:
+        if not isinstance(frame, str) or not frame:
+            raise InputError(f"frame must be a frame name, got {frame!r}")
+        idx = [int(a) for a in axes]
+        if not idx or any(a not in (0, 1, 2) for a in idx) or len(set(idx)) != len(idx):
+            raise InputError(f"axes must be distinct values among 0, 1, 2 (x, y, z), got {list(axes)}")
+        self.frame = frame
+        self.axes = idx
+
+    def _fid(self, model: pin.Model) -> int:
+        return frame_id(model, self.frame)
+
+    def dim(self, model: pin.Model) -> int:
+        self._fid(model)
+        return len(self.axes)
+
+    def names(self, model: pin.Model) -> list[str]:
+        return [f"{self.frame}.{'xyz'[a]}" for a in self.axes]
+
+    def value(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
+        fid = self._fid(model)
+        pin.forwardKinematics(model, data, q)
+        return np.array(pin.updateFramePlacement(model, data, fid).translation[self.axes])
+
+    def jacobian(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
+        J = pin.computeFrameJacobian(model, data, q, self._fid(model), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return np.array(J[self.axes])
+
+    def drift(self, model: pin.Model, data: pin.Data, q: FloatArray, v: FloatArray) -> FloatArray:
+        fid = self._fid(model)
+        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+        acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return np.array(acc.linear[self.axes])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "frame": self.frame, "axes": self.axes}
+
+
+def parse_output(text: str) -> Output:
+    """The command line form: ``joints``, ``frame:NAME`` or ``frame:NAME:xz`` (axes)."""
+    if text == "joints":
+        return JointOutput()
+    kind, _, rest = text.partition(":")
+    if kind == "frame" and rest:
+        name, _, axes = rest.partition(":")
+        if axes and not set(axes) <= set("xyz"):
+            raise InputError(f"output {text!r}: axes must be letters among x, y, z")
+        return FrameOutput(name, ["xyz".index(a) for a in axes] if axes else (0, 1, 2))
+    raise InputError(f"output {text!r}: expected 'joints', 'frame:NAME' or 'frame:NAME:AXES' (e.g. frame:tip:xz)")
