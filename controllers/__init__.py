@@ -10,6 +10,16 @@ from typing import Any
 
 from controllers.base import Controller, ControllerParams
 from controllers.computed_torque import ComputedTorque, ComputedTorqueParams
+from controllers.ferrara import (
+    FerraraParams,
+    FirstOrderSMC,
+    FOSMCParams,
+    InverseDynamics,
+    SmoothFirstOrderSMC,
+    SmoothFOSMCParams,
+    SOSMCParams,
+    SubOptimalSOSMC,
+)
 from controllers.lee_smc import LeeSMCParams, LeeSMCTheorem1, LeeSMCTheorem2
 from smcpin.errors import UnknownNameError
 
@@ -18,6 +28,10 @@ REGISTRY: dict[str, type[Controller]] = {
     ComputedTorque.name: ComputedTorque,
     LeeSMCTheorem1.name: LeeSMCTheorem1,
     LeeSMCTheorem2.name: LeeSMCTheorem2,
+    InverseDynamics.name: InverseDynamics,
+    FirstOrderSMC.name: FirstOrderSMC,
+    SmoothFirstOrderSMC.name: SmoothFirstOrderSMC,
+    SubOptimalSOSMC.name: SubOptimalSOSMC,
 }
 
 
@@ -39,9 +53,17 @@ __all__ = [
     "ComputedTorqueParams",
     "Controller",
     "ControllerParams",
+    "FOSMCParams",
+    "FerraraParams",
+    "FirstOrderSMC",
+    "InverseDynamics",
     "LeeSMCParams",
     "LeeSMCTheorem1",
     "LeeSMCTheorem2",
+    "SOSMCParams",
+    "SmoothFOSMCParams",
+    "SmoothFirstOrderSMC",
+    "SubOptimalSOSMC",
     "list_controllers",
     "make_controller",
 ]

@@ -1,0 +1,78 @@
+"""Ferrara & Magnani (2007): the sub-optimal second order algorithm alone, and the laws'
+qualitative behaviour on the paper's arm under its 50 kg load."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import smcpin
+from controllers import make_controller
+from controllers.ferrara import SubOptimal
+from smcpin.outputs import LinearJointOutput
+
+
+def test_sub_optimal_algorithm_steers_a_double_integrator_to_zero():
+    """y1' = y2, y2' = F + eta, |F| <= F_bar, V_M > max(F_bar/alpha*, 4 F_bar/(3 - alpha*))."""
+    F_bar, alpha_star = 1.0, 0.5
+    V_M = 1.1 * max(F_bar / alpha_star, 4 * F_bar / (3 - alpha_star))
+    law = SubOptimal(1, V_M, alpha_star)
+    dt, y1, y2 = 1e-4, np.array([1.0]), np.array([0.0])
+    law.nu = np.zeros(1)
+    history = []
+    for k in range(int(8.0 / dt)):
+        t = k * dt
+        nu_before = law.nu.copy()
+        law.step(y1, dt)
+        eta = (law.nu - nu_before) / dt  # the discontinuous control: y2' = F + eta
+        F = F_bar * 0.9 * np.sin(3 * t)
+        y2 = y2 + dt * (F + eta)
+        y1 = y1 + dt * y2
+        history.append((t, abs(y1[0]), abs(y2[0])))
+    h = np.array(history)
+    # converges: from y1 = 1 to the discretisation's residual, and stays there
+    late = h[h[:, 0] > 6.0]
+    assert late[:, 1].max() < 1e-3 and late[:, 2].max() < 5e-2
+    # and it does so in finite time: the envelope contracts geometrically (each extremum
+    # at most half the previous, as the algorithm's y1M / 2 rule enforces)
+    assert h[h[:, 0] > 3.0][:, 1].max() < 0.05
+
+
+def _ferrara_run(name, **params):
+    robot = smcpin.load_robot("ferrara2007")
+    out = LinearJointOutput([[1, 0], [1, 1]], names=["theta1", "theta1+theta2"])
+    ref = smcpin.CriticallyDampedExponential(amplitude=[1.6, 3.2], rate=8.0)
+    unc = smcpin.Uncertainty(payloads=(smcpin.Payload(50.0, "tip"),))
+    ctrl = make_controller(name, output=out, B0_configuration=[0.0, np.pi / 2], **params)
+    return smcpin.simulate(robot, ctrl, ref, duration=10.0, q0=[np.pi / 4, -np.pi / 2], v0=[0.0, 0.0], uncertainty=unc)
+
+
+@pytest.fixture(scope="module")
+def ferrara_runs():
+    return {name: _ferrara_run(name) for name in ("inverse-dynamics", "fosmc", "fosmc-smooth", "sosmc")}
+
+
+def test_inverse_dynamics_does_not_converge_under_the_load(ferrara_runs):
+    tail = ferrara_runs["inverse-dynamics"].metrics()["error_tail_max"]
+    assert min(tail) > 0.03  # rad: a steady error remains (the paper's Fig. 2)
+
+
+def test_sliding_modes_track_and_second_order_is_continuous(ferrara_runs):
+    m = {k: r.metrics() for k, r in ferrara_runs.items()}
+    for name in ("fosmc", "fosmc-smooth", "sosmc"):
+        assert max(m[name]["error_tail_max"]) < 0.01, name
+    # the first order law chatters; the second order one's nu2 is continuous (its total
+    # variation far below)
+    assert max(m["sosmc"]["nu2_tv"]) < max(m["fosmc"]["nu2_tv"]) / 10
+    assert max(m["sosmc"]["S_tail_max"]) < max(m["fosmc"]["S_tail_max"])
+
+
+def test_bad_ferrara_parameters():
+    with pytest.raises(smcpin.GainError, match="alpha_star must be in"):
+        make_controller("sosmc", alpha_star=1.5)
+    with pytest.raises(smcpin.GainError, match="rho must be positive"):
+        make_controller("fosmc", rho=0.0)
+    with pytest.raises(smcpin.InputError, match="output"):
+        make_controller("fosmc", output="tasks")
+    with pytest.raises(smcpin.GainError, match="T2 must be finite and positive"):
+        make_controller("fosmc-smooth", T2=-1.0)
