@@ -11,7 +11,7 @@ This tutorial rebuilds the paper's section 5 through smcpin's Python API:
 Run it:
 
     python examples/lee1991.py                  # table, then the figures in a window (if any)
-    python examples/lee1991.py --headless       # table only, figures written to files
+    python examples/lee1991.py --headless       # table only, no windows (figures with --save)
     python examples/lee1991.py --save out/      # also keep every run (.npz) and the figures
 """
 
@@ -30,7 +30,7 @@ from controllers.lee_smc import check_switching_gain, lemma1
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--headless", action="store_true", help="no windows: print, and write figures to --save")
+    parser.add_argument("--headless", action="store_true", help="no windows (figures are written with --save)")
     parser.add_argument("--save", type=Path, default=None, help="folder for the runs and the figures")
     args = parser.parse_args()
 
@@ -94,10 +94,9 @@ def main() -> None:
             extra = f"{max(m['s_max']):>11.2e}{N:>12.3f}"
         print(f"{run_id:<16}{err:>17.5f}{ctl:>19.3f}{extra}")
     # Theorem 1 needs kx2 > N - kx1 delta (28); Theorem 2 kx2 >= N_inf - delta kx1 (39).
-    worst = runs["smc-thm2/case3"].metrics()
-    conditions = check_switching_gain(
-        gains["kx1"], gains["kx2"], gains["delta"], N=worst["N"][0], N_inf=worst["N_inf"][0]
-    )
+    N = runs["smc-thm1/case3"].metrics()["N"][0]  # Theorem 1 with its own run's N
+    N_inf = runs["smc-thm2/case3"].metrics()["N_inf"][0]  # Theorem 2 with its own run's N_inf
+    conditions = check_switching_gain(gains["kx1"], gains["kx2"], gains["delta"], N=N, N_inf=N_inf)
     for theorem, c in conditions.items():
         print(
             f"{theorem}: {c['condition']}: bound {c['bound']:.3f}, kx2 = {gains['kx2']:g} -> "

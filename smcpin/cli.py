@@ -400,6 +400,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     html = None if args.html is None else Path(args.html or out / f"{args.experiment}.html")
     if html is not None and html.is_dir():
         raise InputError(f"--html {html} is a folder, expected an .html file name")
+    if args.play is not None and hasattr(module, "run_ids"):
+        known = module.run_ids()
+        if args.play not in known and not any(i.endswith("/" + args.play) for i in known):
+            raise InputError(f"--play {args.play!r}: expected a run id ({', '.join(known)}) or a case")
     options: dict[str, Any] = {"error": args.error}
     if args.robot:
         options["robot"] = args.robot

@@ -35,21 +35,72 @@ def test_eq19_estimate_is_the_true_disturbance_with_exact_acceleration(lee, rng)
         np.testing.assert_allclose(tau_D, D + (J - J_N) @ qdd, rtol=1e-9, atol=1e-9)
 
 
+def _lee_step_by_hand(
+    name, J_N, h, r, rd, rdd, q, v, v_prev, tau_prev, int_e, Kp=400.0, Kv=40.0, kx1=50.0, kx2=10.0, delta=0.05
+):
+    """Eqs. (18)-(22) / (34)-(35) written out independently of the controller."""
+    e, ed = r - q, rd - v
+    s = ed + Kv * e + Kp * int_e
+    phi = s / (np.linalg.norm(s) + delta) if name == "smc-thm1" else s / (np.abs(s) + delta)
+    qdd_hat = (v - v_prev) / h
+    tau_D = tau_prev - J_N @ qdd_hat
+    tau_eq = J_N @ (rdd + Kv * ed + Kp * e)
+    tau_x = J_N @ (kx1 * s + kx2 * phi)
+    return tau_D + tau_eq + tau_x, s, tau_D
+
+
+@pytest.mark.parametrize("name", ["smc-thm1", "smc-thm2"])
+def test_one_sample_of_the_law_is_eqs_18_to_22(lee, name, rng):
+    """Two samples of the controller against the equations written out by hand, with the
+    surface large against delta so that the two switching functions differ."""
+    nominal = smcpin.NominalModel(lee.model, q_start=lee.q_start)
+    ctrl = make_controller(name)
+    h = 1e-3
+    q0, v0 = np.array([0.1, -0.2]), np.array([0.3, 0.1])
+    ref = exp.reference().evaluate(np.arange(5) * h)
+    ctrl.reset(nominal, h, q0, v0, ref)
+    J_N = ctrl.J_N
+    np.testing.assert_allclose(J_N, nominal.mass_matrix(lee.q_start))
+    r0, rd0, rdd0 = np.array([0.5, 0.2]), np.array([1.0, -2.0]), np.array([3.0, 1.0])
+    tau0 = ctrl.compute(0.0, q0, v0, r0, rd0, rdd0)
+    expected0, s0, _ = _lee_step_by_hand(name, J_N, h, r0, rd0, rdd0, q0, v0, v0, np.zeros(2), np.zeros(2))
+    np.testing.assert_allclose(tau0, expected0, rtol=1e-12)
+    assert np.abs(s0).min() > 0.5  # >> delta: Theorem 1 and 2 differ here
+    # second sample: the integral of e (trapezoidal), the Euler acceleration, tau(t - h)
+    q1, v1 = q0 + h * v0, v0 + np.array([0.05, -0.02])
+    r1, rd1, rdd1 = r0 + h * rd0, rd0 + h * rdd0, rdd0
+    tau1 = ctrl.compute(h, q1, v1, r1, rd1, rdd1)
+    int_e = 0.5 * h * ((r0 - q0) + (r1 - q1))
+    expected1, s1, tau_D1 = _lee_step_by_hand(name, J_N, h, r1, rd1, rdd1, q1, v1, v0, tau0, int_e)
+    np.testing.assert_allclose(tau1, expected1, rtol=1e-12)
+    np.testing.assert_allclose(ctrl.signals["s"], s1, rtol=1e-12)
+    np.testing.assert_allclose(ctrl.signals["tau_D"], tau_D1, rtol=1e-12)
+    # the residual of eq. (24) from consecutive surfaces
+    phi0 = s0 / (np.linalg.norm(s0) + 0.05) if name == "smc-thm1" else s0 / (np.abs(s0) + 0.05)
+    np.testing.assert_allclose(ctrl.signals["n"], (s1 - s0) / h + 50.0 * s0 + 10.0 * phi0, rtol=1e-12)
+    other = "smc-thm2" if name == "smc-thm1" else "smc-thm1"
+    wrong, _, _ = _lee_step_by_hand(other, J_N, h, r0, rd0, rdd0, q0, v0, v0, np.zeros(2), np.zeros(2))
+    assert not np.allclose(tau0, wrong, rtol=1e-6)  # the test tells the two theorems apart
+
+
 def test_controller_logs_the_observer_estimate(lee):
-    """In closed loop, tau_D tracks D + (J - J_N) qdd of the true arm up to the one-sample lag."""
+    """In closed loop, tau_D tracks D + (J - J_N) qdd of the true arm (the disturbance it
+    estimates) to within a small fraction of the inertia-error part it has to learn."""
     unc = smcpin.Uncertainty(payloads=(smcpin.Payload(1.0, "tip"),), model_error=smcpin.ModelError(0.1, 0.1))
     ctrl = make_controller("smc-thm2")
-    res = smcpin.simulate(lee, ctrl, duration=1.0, uncertainty=unc, settle=0.2)
+    res = smcpin.simulate(lee, ctrl, exp.reference(), duration=2.0, uncertainty=unc, settle=0.2)
     true = smcpin.true_model(lee.model, unc.resolved("tip").payloads)
     data = true.createData()
     J_N = ctrl.J_N
-    errors = []
-    for k in range(100, 1000, 50):
+    errors, inertia_part = [], []
+    for k in range(100, 2000, 25):
         q, v = res.q[k], res.v[k]
-        qdd = (res.v[k] - res.v[k - 1]) / 1e-3
-        expected = pin.nonLinearEffects(true, data, q, v) + (pin.crba(true, data, q) - J_N) @ qdd
+        qdd = pin.aba(true, data, q, v, res.torque[k - 1])  # the acceleration over the last sample
+        inertia = (pin.crba(true, data, q) - J_N) @ qdd
+        expected = pin.nonLinearEffects(true, data, q, v) + inertia
         errors.append(np.abs(res.signals["tau_D"][k] - expected).max())
-    assert max(errors) < 0.02 * np.abs(res.signals["tau_D"]).max()
+        inertia_part.append(np.abs(inertia).max())
+    assert max(errors) < 0.05 * max(inertia_part)
 
 
 def test_lemma1_constants_match_the_paper():
@@ -58,10 +109,16 @@ def test_lemma1_constants_match_the_paper():
     assert L.eps1(1.0) == pytest.approx(1.47, rel=0.01)
     assert L.eps2(1.0) == pytest.approx(592.0, rel=0.01)
     assert L.gamma_for(0.01) == pytest.approx(0.0068, rel=0.01)  # the paper's gamma (in deg)
+
     # closed form of the supremum for the double pole: ||exp(A t)|| e^{lambda t} peaks near t = 0.1
-    t = L.t_sup
-    M = np.exp(-20 * t) * np.array([[1 + 20 * t, t], [-400 * t, 1 - 20 * t]])
-    assert np.linalg.norm(M, 2) * math.exp(10 * t) == pytest.approx(L.K, rel=1e-6)
+    def weighted(t):
+        M = np.exp(-20 * t) * np.array([[1 + 20 * t, t], [-400 * t, 1 - 20 * t]])
+        return np.linalg.norm(M, 2) * math.exp(10 * t)
+
+    assert weighted(L.t_sup) == pytest.approx(L.K, rel=1e-6)
+    # the supremum over a fine grid of the closed form: K is the sup, not just a value
+    brute = max(weighted(t) for t in np.linspace(0.0, 2.0, 20001))
+    assert L.K == pytest.approx(brute, rel=1e-6)
     with pytest.raises(smcpin.InputError, match="below the slowest pole"):
         lemma1(lam=25.0)
 
@@ -97,6 +154,28 @@ def test_the_papers_table_relations_hold(reproduction):
     assert not failing, failing
 
 
+#: today's Table 1 (deg, N m), confirmed by an independent simulation of eq. (46) with
+#: scipy's DOP853 at rtol 1e-12 (zero-order hold, 2 ms CTM delay, 0.5 s SMC settle)
+PINNED = {
+    "ctm/case1": {"error_max": 0.02588, "control_max": 5.480},
+    "ctm/case2": {"error_max": 5.792, "control_max": 8.400},
+    "ctm/case3": {"error_max": 9.966, "control_max": 11.42},
+    "smc-thm1/case1": {"error_max": 0.0001435, "s_max": 0.0004689, "N": 0.1298},
+    "smc-thm1/case2": {"error_max": 0.0002651, "s_max": 0.0008549, "N": 0.2355},
+    "smc-thm1/case3": {"error_max": 0.0003309, "s_max": 0.001063, "N": 0.2920},
+    "smc-thm2/case1": {"error_max": 0.0001434, "s_max": 0.0004685, "N": 0.1163},
+    "smc-thm2/case2": {"error_max": 0.0002647, "s_max": 0.0008535, "N": 0.2105},
+    "smc-thm2/case3": {"error_max": 0.0003303, "s_max": 0.001061, "N": 0.2609},
+}
+
+
+def test_reproduction_matches_the_pinned_table(reproduction):
+    for run_id, pinned in PINNED.items():
+        row = reproduction.summary(run_id)
+        for key, value in pinned.items():
+            assert row[key] == pytest.approx(value, rel=0.01), (run_id, key)
+
+
 def test_reproduction_numbers(reproduction):
     s = {run_id: reproduction.summary(run_id) for run_id in reproduction.runs}
     assert len(s) == 9
@@ -107,9 +186,6 @@ def test_reproduction_numbers(reproduction):
     for name in ("smc-thm1", "smc-thm2"):
         errs = [s[f"{name}/{c}"]["error_max"] for c in exp.CASES]
         assert max(errs) < 0.01 and errs[2] < 5 * errs[0]
-        # the switching gain satisfies Theorem 1's (28) / Theorem 2's (39) with the measured N
-        N = [s[f"{name}/{c}"]["N"] for c in exp.CASES]
-        assert all(check_switching_gain(50.0, 10.0, 0.05, N=x, N_inf=x)[f"thm{name[-1]}"]["satisfied"] for x in N)
     # the same torque is needed, without chattering: SMC's command is as smooth as CTM's
     for c in exp.CASES:
         assert s[f"smc-thm2/{c}"]["control_tv"] < 1.5 * s[f"ctm/{c}"]["control_tv"]
@@ -153,7 +229,7 @@ def test_smc_tracks_n_link_chains_10x_better_than_ctm(n):
     for name in (f"chain-{n}", f"chain-{n}-spatial"):
         robot = smcpin.load_robot(name)
         unc = smcpin.Uncertainty(payloads=(smcpin.Payload(0.3),), model_error=smcpin.ModelError(0.1, 0.1))
-        ctm = max(smcpin.simulate(robot, "ctm", duration=1.0, uncertainty=unc).metrics()["error_max"])
+        ctm = max(smcpin.simulate(robot, "ctm", duration=1.0, uncertainty=unc, settle=0.2).metrics()["error_max"])
         for law in ("smc-thm1", "smc-thm2"):
             smc = max(smcpin.simulate(robot, law, duration=1.0, uncertainty=unc, settle=0.2).metrics()["error_max"])
             assert smc < ctm / 10, (name, law, smc, ctm)
@@ -161,7 +237,7 @@ def test_smc_tracks_n_link_chains_10x_better_than_ctm(n):
 
 def test_smc_tracks_the_panda_under_payload_and_model_error(panda):
     unc = smcpin.Uncertainty(payloads=(smcpin.Payload(2.0, "panda_hand"),), model_error=smcpin.ModelError(0.1, 0.1))
-    ctm = smcpin.simulate(panda, "ctm", duration=2.0, uncertainty=unc)
+    ctm = smcpin.simulate(panda, "ctm", duration=2.0, uncertainty=unc, settle=0.2)
     for law in ("smc-thm1", "smc-thm2"):
         smc = smcpin.simulate(panda, law, duration=2.0, uncertainty=unc, settle=0.2)
         assert max(smc.metrics()["error_max"]) < max(ctm.metrics()["error_max"]) / 10

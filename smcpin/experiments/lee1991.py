@@ -8,9 +8,10 @@ cycloid of eq. (47) for 2 s with the paper's gains.
 Choices where the paper is silent (SPEC.md part A): the nominal model has 0.9 x the true
 masses and lengths; the payload is a point mass at the tip (on m2); the SMC sample period
 h is the control period, 1 ms; ``J_N`` is the nominal M at the start. Every run starts on
-the reference at rest; the SMC runs first hold the start configuration for 0.5 s
-(``settle``), so their observer starts converged, as the paper's ``||s(t0)|| < gamma``
-assumes (computed torque keeps no history and needs none).
+the reference at rest. The observer needs ``tau(t0 - h)``, the torque that held the arm
+just before the start, which the paper takes for granted: the SMC runs first hold the
+start configuration for 0.5 s (``settle``) so that it exists (computed torque keeps no
+history and needs none).
 """
 
 from __future__ import annotations
@@ -134,6 +135,11 @@ class Reproduction:
                 N=m["N"][0] if r.controller == "smc-thm1" else m["N_inf"][0],
             )
         return row
+
+
+def run_ids() -> list[str]:
+    """The ids of the runs, ``controller/case``."""
+    return [f"{name}/{case}" for name in CONTROLLERS for case in CASES]
 
 
 def uncertainty(case: str, error: float = 0.1) -> Uncertainty:
