@@ -404,7 +404,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         known = module.run_ids()
         if args.play not in known and not any(i.endswith("/" + args.play) for i in known):
             raise InputError(f"--play {args.play!r}: expected a run id ({', '.join(known)}) or a case")
-    options: dict[str, Any] = {"error": args.error}
+    options: dict[str, Any] = {"error": args.error} if args.experiment == "lee1991" else {}
     if args.robot:
         options["robot"] = args.robot
     start = time.perf_counter()
@@ -431,7 +431,8 @@ def _reproduce(args: argparse.Namespace) -> int:
         docs = []
         for run_id, result in rep.runs.items():
             doc = result.to_json_run(run_id)
-            doc["case"] = result.settings.get("case")
+            if "case" in result.settings:
+                doc["case"] = result.settings["case"]
             docs.append(doc)
         size = write_json(args.json, docs)
         print(f"wrote {args.json} ({size} bytes)")

@@ -76,3 +76,29 @@ def test_bad_ferrara_parameters():
         make_controller("fosmc", output="tasks")
     with pytest.raises(smcpin.GainError, match="T2 must be finite and positive"):
         make_controller("fosmc-smooth", T2=-1.0)
+
+
+def test_reproduce_ferrara2007_command_line(tmp_path, capsys):
+    import json
+
+    from smcpin.cli import main
+
+    code = main(["reproduce", "ferrara2007", "--out", str(tmp_path / "out"), "--json", str(tmp_path / "runs.json")])
+    assert code == 0
+    assert "FAILS" not in capsys.readouterr().out
+    runs = json.loads((tmp_path / "runs.json").read_text())["runs"]
+    assert [r["id"] for r in runs] == ["inverse-dynamics", "fosmc", "fosmc-smooth", "sosmc"]
+    for r in runs:
+        assert {
+            "S_max",
+            "S_rms",
+            "S_tv",
+            "S_tail_max",
+            "nu2_max",
+            "nu2_rms",
+            "nu2_tv",
+            "nu2_tail_max",
+            "error_tail_max",
+        } <= set(r["metrics"])
+        assert r["settings"]["output"]["kind"] == "linear" and r["timing"]["steps"] == 10001
+    assert len(list((tmp_path / "out").glob("fig*.png"))) == 10

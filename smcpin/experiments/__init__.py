@@ -9,6 +9,7 @@ from smcpin.errors import UnknownNameError
 #: name -> module path; each module has ``DESCRIPTION``, ``run(...)`` and ``report(...)``
 EXPERIMENTS: dict[str, str] = {
     "lee1991": "smcpin.experiments.lee1991",
+    "ferrara2007": "smcpin.experiments.ferrara2007",
 }
 
 

@@ -1,0 +1,183 @@
+"""Ferrara & Magnani (2007) section 5: compensated inverse dynamics with sliding modes.
+
+The geared two-link arm (Table 1) carries an unknown 50 kg load at the tip of link 2 and
+tracks the critically damped reference of eq. (22) on the outputs
+``Z = [theta1, theta1 + theta2]`` from ``(pi/4, -pi/2)`` (an initial error), for 10 s,
+with the paper's gains, under four laws: inverse dynamics (Fig. 2), first order sliding
+mode (Figs. 3-6), its smoothed version (Figs. 7-8) and the sub-optimal second order
+algorithm (Figs. 9-11). ``B0`` is the nominal M at theta2 = pi/2 (the paper's B0).
+Control period 1 ms (the paper does not say).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from smcpin._io import make_folder
+from smcpin.outputs import LinearJointOutput
+from smcpin.references import CriticallyDampedExponential
+from smcpin.result import Result
+from smcpin.robots import load_robot
+from smcpin.simulate import simulate
+from smcpin.uncertainty import Payload, Uncertainty
+
+DESCRIPTION = "Ferrara & Magnani (2007): inverse dynamics vs. first, smoothed and second order sliding modes"
+
+CONTROLLERS = ("inverse-dynamics", "fosmc", "fosmc-smooth", "sosmc")
+DURATION = 10.0  # [s]
+LOAD = 50.0  # [kg] the unknown load on link 2 (a point mass at its tip)
+Q0 = (math.pi / 4, -math.pi / 2)  # [rad] the initial configuration
+B0_CONFIGURATION = (0.0, math.pi / 2)  # B0 = M(theta2 = pi/2), the paper's [[200, 23.5], [23.5, 122.5]]
+
+
+def run_ids() -> list[str]:
+    return list(CONTROLLERS)
+
+
+def output() -> LinearJointOutput:
+    """``Z = [theta1, theta1 + theta2]``: L1 = [[1, 0], [1, 1]], L2 = 0."""
+    return LinearJointOutput([[1.0, 0.0], [1.0, 1.0]], names=["theta1", "theta1+theta2"])
+
+
+def reference() -> CriticallyDampedExponential:
+    """Eq. (22): ``Z_r1 = 1.6 (1 - e^-8t - 8t e^-8t)``, ``Z_r2 = 3.2 (1 - ...)`` [rad]."""
+    return CriticallyDampedExponential(amplitude=[1.6, 3.2], rate=8.0)
+
+
+@dataclass
+class Reproduction:
+    robot: str
+    runs: dict[str, Result] = field(default_factory=dict)
+
+    def summary(self, run_id: str) -> dict[str, float]:
+        r = self.runs[run_id]
+        m = r.metrics()
+        S, nu2 = r.signals["S"], r.signals["nu2"]
+        return {
+            "error_max": float(np.abs(r.error).max()),
+            "error_end": float(np.abs(r.error[-1]).max()),
+            "error_tail_max": float(max(m["error_tail_max"])),
+            "S_end": float(np.abs(S[-1]).max()),
+            "nu2_min": float(nu2.min()),
+            "nu2_max": float(nu2.max()),
+            "nu2_tv": float(max(m["nu2_tv"])),
+            "control_tv": float(max(m["control_tv"])),
+        }
+
+
+def run(
+    *,
+    robot: str = "ferrara2007",
+    controllers: Sequence[str] = CONTROLLERS,
+    control_dt: float = 1e-3,
+    progress: Any = None,
+    **_: Any,
+) -> Reproduction:
+    from controllers import make_controller
+
+    arm = load_robot(robot)
+    uncertainty = Uncertainty(payloads=(Payload(LOAD, "tip"),))
+    out = Reproduction(robot=robot)
+    for name in controllers:
+        if progress is not None:
+            progress(name)
+        law = make_controller(name, output=output(), B0_configuration=list(B0_CONFIGURATION))
+        out.runs[name] = simulate(
+            arm,
+            law,
+            reference(),
+            duration=DURATION,
+            control_dt=control_dt,
+            q0=list(Q0),
+            v0=[0.0, 0.0],
+            uncertainty=uncertainty,
+        )
+    return out
+
+
+def table(rep: Reproduction) -> str:
+    cols = ("error_max", "error_end", "error_tail_max", "S_end", "nu2_min", "nu2_max", "nu2_tv")
+    heads = ("err max", "err end", "err tail", "|S| end", "nu2 min", "nu2 max", "nu2 tv")
+    lines = [
+        f"Ferrara & Magnani (2007) on {rep.robot}, 50 kg load, 10 s (rad, rad/s^2; tv per second)",
+        f"{'run':<18}" + "".join(f"{h:>11}" for h in heads),
+    ]
+    for run_id in rep.runs:
+        row = rep.summary(run_id)
+        lines.append(f"{run_id:<18}" + "".join(f"{row[c]:>11.4g}" for c in cols))
+    return "\n".join(lines)
+
+
+def checks(rep: Reproduction) -> list[tuple[str, bool, str]]:
+    """What the paper's figures show (SPEC.md part B)."""
+    s = {k: rep.summary(k) for k in rep.runs}
+    out: list[tuple[str, bool, str]] = []
+    if "inverse-dynamics" in s:
+        x = s["inverse-dynamics"]["error_tail_max"]
+        out.append(("inverse dynamics does not converge under the load (Fig. 2)", x > 0.01, f"tail error {x:.3g} rad"))
+    for name in ("fosmc", "fosmc-smooth", "sosmc"):
+        if name in s:
+            x = s[name]["error_tail_max"]
+            out.append((f"{name} tracks", x < 0.01, f"tail error {x:.3g} rad"))
+    if "fosmc" in s and "sosmc" in s:
+        a, b = s["fosmc"]["nu2_tv"], s["sosmc"]["nu2_tv"]
+        out.append(
+            (
+                "fosmc's nu2 chatters, sosmc's is continuous (Figs. 6, 11)",
+                b < a / 10,
+                f"total variation {b:.3g} vs {a:.3g}",
+            )
+        )
+        a, b = s["fosmc"]["S_end"], s["sosmc"]["S_end"]
+        out.append(("sosmc reaches S = 0 closer than fosmc", b < a, f"|S| at the end {b:.3g} vs {a:.3g}"))
+    if "fosmc" in s and "fosmc-smooth" in s:
+        a, b = s["fosmc"]["nu2_tv"], s["fosmc-smooth"]["nu2_tv"]
+        out.append(("smoothing reduces the chattering of nu2 (Fig. 7)", b < a, f"{b:.3g} vs {a:.3g}"))
+    return out
+
+
+FIGURES = (
+    (2, "inverse-dynamics", "output", "links' trajectories, inverse dynamics"),
+    (3, "fosmc", "output", "links' trajectories, first order SMC"),
+    (4, "fosmc", "error", "tracking errors, first order SMC"),
+    (5, "fosmc", "S", "sliding manifold, first order SMC"),
+    (6, "fosmc", "nu2", "nu2, first order SMC"),
+    (7, "fosmc-smooth", "nu2", "nu2, smoothed first order SMC"),
+    (8, "fosmc-smooth", "S", "sliding manifold, smoothed first order SMC"),
+    (9, "sosmc", "output", "links' trajectories, second order SMC"),
+    (10, "sosmc", "error", "tracking errors, second order SMC"),
+    (11, "sosmc", "nu2", "nu2, second order SMC"),
+)
+
+
+def figures(rep: Reproduction, folder: Path) -> list[Path]:
+    """Figures like the paper's Figs. 2-11 (trajectories drawn with the reference dashed)."""
+    from smcpin.plotting import plot_quantity, save_figure
+
+    make_folder(folder)
+    written = []
+    for number, name, quantity, what in FIGURES:
+        if name not in rep.runs:
+            continue
+        run = rep.runs[name]
+        fig = plot_quantity(run, quantity, [name], title=f"Ferrara & Magnani (2007) Fig. {number}: {what}")
+        if quantity == "output":
+            for i, ax in enumerate(fig.axes):
+                ax.plot(run.time, run.reference[:, i], "--", color="grey", linewidth=1.0, label="reference")
+                ax.legend(loc="best", fontsize="small")
+        written.append(save_figure(fig, folder / f"fig{number}_{name}_{quantity}.png"))
+    return written
+
+
+def recording(rep: Reproduction, path: Path) -> tuple[Path, int]:
+    from smcpin.viewer import record_html
+
+    ids = [i for i in CONTROLLERS if i in rep.runs]
+    title = f"Ferrara & Magnani (2007), 50 kg load, left to right: {', '.join(ids)}; grey ghost: reference"
+    return record_html([rep.runs[i] for i in ids], path, ids, title=title)
