@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.base import Controller, ControllerParams
-from smcpin._validate import gain_matrix
+from smcpin._validate import check_gain, gain_matrix
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
 
@@ -35,8 +35,8 @@ class ComputedTorqueParams(ControllerParams):
 
     def __post_init__(self) -> None:
         # shape-free checks here; the shapes are checked against the robot in setup()
-        gain_matrix("Kp", self.Kp, np.asarray(self.Kp).shape[0] if np.ndim(self.Kp) else 1)
-        gain_matrix("Kv", self.Kv, np.asarray(self.Kv).shape[0] if np.ndim(self.Kv) else 1)
+        check_gain("Kp", self.Kp)
+        check_gain("Kv", self.Kv)
 
 
 class ComputedTorque(Controller):

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.base import Controller, ControllerParams
-from smcpin._validate import gain_matrix, nonnegative_gain, positive_gain, vector
+from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain, vector
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.outputs import Output, parse_output
@@ -77,9 +77,8 @@ class FerraraParams(ControllerParams):
 
     def __post_init__(self) -> None:
         for name in ("Kp", "Kv", "Ki"):
-            value = getattr(self, name)
-            if value is not None:
-                gain_matrix(name, value, np.asarray(value).shape[0] if np.ndim(value) else 1)
+            if getattr(self, name) is not None:
+                check_gain(name, getattr(self, name))
         if self.B0 is not None:
             B0 = np.asarray(self.B0, dtype=float)
             if B0.ndim != 2 or B0.shape[0] != B0.shape[1]:
@@ -235,12 +234,29 @@ class InverseDynamics(CompensatedInverseDynamics):
 
 
 @dataclass(frozen=True)
-class FOSMCParams(FerraraParams):
-    """First order sliding mode, eq. (16) (gains: None = the paper's)."""
+class SurfaceParams(FerraraParams):
+    """The sliding manifold ``S = T x = T1 int(e) + T2 e + T3 ed`` (15); the paper's
+    ``T = [I I I]``. Each ``Ti`` is a positive scalar or one value per output."""
 
-    T1: Any = 1.0  # [1/s^2] S = T1 int(e) + T2 e + T3 ed, eq. (15); the paper's T = [I I I]
+    T1: Any = 1.0  # [1/s^2]
     T2: Any = 1.0  # [1/s]
     T3: Any = 1.0  # [1]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("T1", "T2", "T3"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if not np.all(np.isfinite(value)) or np.any(value <= 0):
+                raise GainError(f"gain {name} must be finite and positive, got {value.tolist()}")
+
+    def surface_gains(self, r: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return vector("T1", self.T1, r), vector("T2", self.T2, r), vector("T3", self.T3, r)
+
+
+@dataclass(frozen=True)
+class FOSMCParams(SurfaceParams):
+    """First order sliding mode, eq. (16) (gains: None = the paper's)."""
+
     rho: float = 10.0  # [1] gain of the discontinuous term, condition (17)
     Gamma_s: Any = None  # [1/s] linear feedback of S; paper diag(5, 10)
     M: Any = None  # [N m] the known part of eq. (13); None: the paper's (100, 100) on a 2-joint arm, else 0
@@ -248,10 +264,6 @@ class FOSMCParams(FerraraParams):
     def __post_init__(self) -> None:
         super().__post_init__()
         object.__setattr__(self, "rho", positive_gain("rho", self.rho))
-        for name in ("T1", "T2", "T3"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if not np.all(np.isfinite(value)) or np.any(value <= 0):
-                raise GainError(f"gain {name} must be finite and positive, got {value.tolist()}")
 
 
 class FirstOrderSMC(CompensatedInverseDynamics):
@@ -264,7 +276,7 @@ class FirstOrderSMC(CompensatedInverseDynamics):
 
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         p, r = self.params, self.r
-        self._T = (vector("T1", p.T1, r), vector("T2", p.T2, r), vector("T3", p.T3, r))
+        self._T = p.surface_gains(r)
         self._Gamma = _paper_gain("Gamma_s", p.Gamma_s, r)
         if p.M is None:
             self._M = np.array(PAPER_M) if self.n == 2 else np.zeros(self.n)
@@ -316,7 +328,7 @@ class SmoothFirstOrderSMC(FirstOrderSMC):
 
 
 @dataclass(frozen=True)
-class SOSMCParams(FerraraParams):
+class SOSMCParams(SurfaceParams):
     """The sub-optimal second order algorithm, eqs. (18)-(21).
 
     Convergence needs ``V_M > max(F_bar / alpha*, 4 F_bar / (3 - alpha*))`` with ``F_bar`` a
@@ -326,9 +338,6 @@ class SOSMCParams(FerraraParams):
     load's gravity and inertia seen through ``L1 B0^-1`` vary at a few tens of rad/s^3.
     """
 
-    T1: Any = 1.0  # [1/s^2] S = T1 int(e) + T2 e + T3 ed; the paper's T = [I I I]
-    T2: Any = 1.0  # [1/s]
-    T3: Any = 1.0  # [1]
     V_M: float = 400.0  # [rad/s^3] amplitude of eta = d(nu2)/dt
     alpha_star: float = 0.5  # in (0, 1]: the reduced gain while y1 moves away from y1M / 2
 
@@ -339,10 +348,6 @@ class SOSMCParams(FerraraParams):
         if a > 1.0:
             raise GainError(f"gain alpha_star must be in (0, 1], got {a}")
         object.__setattr__(self, "alpha_star", a)
-        for name in ("T1", "T2", "T3"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if not np.all(np.isfinite(value)) or np.any(value <= 0):
-                raise GainError(f"gain {name} must be finite and positive, got {value.tolist()}")
 
 
 class SubOptimalSOSMC(CompensatedInverseDynamics):
@@ -356,7 +361,7 @@ class SubOptimalSOSMC(CompensatedInverseDynamics):
 
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         p, r = self.params, self.r
-        self._T = (vector("T1", p.T1, r), vector("T2", p.T2, r), vector("T3", p.T3, r))
+        self._T = p.surface_gains(r)
         self._integrator = SubOptimal(r, p.V_M, p.alpha_star)
 
     def nu2(

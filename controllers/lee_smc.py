@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.base import Controller, ControllerParams
-from smcpin._validate import gain_matrix, nonnegative_gain, positive_gain
+from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
@@ -63,8 +63,8 @@ class LeeSMCParams(ControllerParams):
     J_N: Any = None  # [kg m^2] explicit constant nominal inertia (overrides `inertia`)
 
     def __post_init__(self) -> None:
-        gain_matrix("Kp", self.Kp, np.asarray(self.Kp).shape[0] if np.ndim(self.Kp) else 1)
-        gain_matrix("Kv", self.Kv, np.asarray(self.Kv).shape[0] if np.ndim(self.Kv) else 1)
+        check_gain("Kp", self.Kp)
+        check_gain("Kv", self.Kv)
         object.__setattr__(self, "kx1", nonnegative_gain("kx1", self.kx1))
         object.__setattr__(self, "kx2", nonnegative_gain("kx2", self.kx2))
         object.__setattr__(self, "delta", positive_gain("delta", self.delta))

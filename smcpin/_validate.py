@@ -77,6 +77,12 @@ def gain_matrix(name: str, value: ArrayLike, n: int) -> FloatArray:
     return np.array(arr, dtype=float)
 
 
+def check_gain(name: str, value: Any) -> None:
+    """Validate a gain before the robot is known: finite, positive, square if a matrix
+    (its size is checked against the robot later, with :func:`gain_matrix`)."""
+    gain_matrix(name, value, np.asarray(value).shape[0] if np.ndim(value) else 1)
+
+
 def positive_gain(name: str, value: Any) -> float:
     """A scalar gain that must be finite and positive."""
     try:
