@@ -146,7 +146,13 @@ class CompensatedInverseDynamics(Controller):
     def _pseudo_inverse(self, L1: FloatArray) -> tuple[FloatArray, FloatArray | None]:
         """``G^+ = G^T (G G^T)^-1`` with ``G = L1 B0^-1`` (9), and the null-space projector."""
         G = L1 @ self._B0_inv
-        G_pinv = G.T @ np.linalg.inv(G @ G.T)
+        try:
+            G_pinv = G.T @ np.linalg.inv(G @ G.T)
+        except np.linalg.LinAlgError:
+            raise InputError(
+                f"the output map is singular here (L1 = {np.round(L1, 4).tolist()} has rank "
+                f"{np.linalg.matrix_rank(L1)} < {self.r}): start the arm away from the singularity"
+            ) from None
         null = np.eye(self.n) - G_pinv @ G if self.r < self.n else None
         return G_pinv, null
 

@@ -7,6 +7,7 @@ status 1 (after saving the partial result when ``--save`` was given).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import sys
@@ -75,6 +76,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--robot", default="lee1991", help="bundled name, example-robot-data name, chain-N or a .urdf path"
     )
     sim.add_argument("--controller", default="ctm", help="registered controller name (see 'smcpin controllers')")
+    sim.add_argument(
+        "--output",
+        default=None,
+        metavar="joints|frame:NAME[:AXES]",
+        help="what the controller tracks, for laws with an output map (fosmc, sosmc, ...): the joints, or a "
+        "frame's position (e.g. frame:panda_hand, frame:tip:xz); the reference is then in output space",
+    )
     sim.add_argument(
         "--gain",
         action="append",
@@ -284,7 +292,15 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.lock_joints is not None:
         locks = [] if args.lock_joints.strip().lower() == "none" else [j for j in args.lock_joints.split(",") if j]
     robot = load_robot(args.robot, lock_joints=locks, package_dirs=args.package_dir)
-    controller = make_controller(args.controller, **_key_values(args.gain, "gain"))
+    params = _key_values(args.gain, "gain")
+    if args.output is not None:
+        from controllers import REGISTRY
+
+        cls = REGISTRY.get(args.controller)
+        if cls is not None and "output" not in {f.name for f in dataclasses.fields(cls.Params)}:
+            raise InputError(f"controller {args.controller!r} tracks the joints only: it takes no --output")
+        params["output"] = args.output
+    controller = make_controller(args.controller, **params)
     if args.random_error is not None:
         error = ModelError.random(args.random_error, len(link_joints(robot.model)), seed=args.seed)
     else:
@@ -303,7 +319,9 @@ def _simulate(args: argparse.Namespace) -> int:
     _writable(args.html, "--html")
     reference = None
     if args.reference is not None:
-        start = robot.default_reference(args.duration).evaluate(0.0).position[0]
+        start = controller.output.value(robot.model, robot.model.createData(), robot.q_start)
+        if controller.output.kind == "joints":
+            start = robot.default_reference(args.duration).evaluate(0.0).position[0]
         reference = parse_reference(args.reference, defaults={"start": start, "offset": start})
     n_steps = args.duration / args.control_dt if args.control_dt > 0 else 0
     progress = args.progress if args.progress is not None else (sys.stderr.isatty() and n_steps >= 20000)

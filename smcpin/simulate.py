@@ -111,7 +111,11 @@ def simulate(
             "shorten the run or lengthen the control period"
         )
     if reference is None:
-        reference = robot.default_reference(duration)
+        if isinstance(controller.output, JointOutput):
+            reference = robot.default_reference(duration)
+        else:
+            start = robot.q_start if q0 is None else vector("q0", q0, robot.nq, broadcast=False)
+            reference = task_reference(controller.output, robot, start)
 
     true = true_model(robot.model, uncertainty.payloads)
     the_plant = Plant(true, control_dt, options, disturbance)
@@ -203,6 +207,26 @@ def simulate(
         raise error from failure
     check(checked, N - 1, loop_s)
     return finish(N, "completed", loop_s)
+
+
+def task_reference(
+    output: Output, robot: Robot, q: FloatArray | None = None, radius: float = 0.05, frequency: float = 0.5
+) -> Reference:
+    """The default reference of an output map other than the joints: a circle of ``radius``
+    [output units] in its first two channels at ``frequency`` [Hz], starting at the output
+    of ``q`` (default the robot's start; further channels are held there)."""
+    from smcpin.references import Sinusoid
+
+    z0 = output.value(robot.model, robot.model.createData(), robot.q_start if q is None else q)
+    r = len(z0)
+    amplitude = np.zeros(r)
+    phase = np.zeros(r)
+    offset = z0.copy()
+    amplitude[: min(r, 2)] = radius
+    if r >= 2:  # second channel: (z0 + radius) + radius sin(w t - pi/2) starts at z0
+        phase[1] = -np.pi / 2
+        offset[1] = z0[1] + radius
+    return Sinusoid(amplitude=amplitude, frequency=frequency, phase=phase, offset=offset)
 
 
 def _settle(

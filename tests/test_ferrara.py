@@ -102,3 +102,59 @@ def test_reproduce_ferrara2007_command_line(tmp_path, capsys):
         } <= set(r["metrics"])
         assert r["settings"]["output"]["kind"] == "linear" and r["timing"]["steps"] == 10001
     assert len(list((tmp_path / "out").glob("fig*.png"))) == 10
+
+
+def test_task_space_output_from_the_command_line(tmp_path, capsys):
+    import json
+
+    from smcpin.cli import main
+
+    js = tmp_path / "run.json"
+    assert (
+        main(
+            [
+                "simulate",
+                "--robot",
+                "chain-3",
+                "--controller",
+                "sosmc",
+                "--output",
+                "frame:tip:xz",
+                "--duration",
+                "0.5",
+                "--json",
+                str(js),
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "tip.x" in out and "tip.z" in out and "error_max [m]" in out
+    run = json.loads(js.read_text())["runs"][0]
+    assert run["settings"]["output"] == {
+        "kind": "frame",
+        "frame": "tip",
+        "axes": [0, 2],
+        "names": ["tip.x", "tip.z"],
+        "unit": "m",
+        "continuous": [False, False],
+    }
+    assert run["settings"]["reference"]["kind"] == "sinusoid"  # the default task-space circle
+    assert main(["simulate", "--controller", "ctm", "--output", "frame:tip"]) == 2
+    assert "tracks the joints only" in capsys.readouterr().err
+    # a stretched arm is singular for its tip position: said, not a linear-algebra traceback
+    assert main(["simulate", "--robot", "lee1991", "--controller", "sosmc", "--output", "frame:tip:xz"]) == 1
+    assert "the output map is singular" in capsys.readouterr().err
+
+
+def test_default_task_reference_starts_at_the_start_output(lee):
+    from smcpin.outputs import FrameOutput
+    from smcpin.simulate import task_reference
+
+    out = FrameOutput("tip", axes=(0, 2))
+    ref = task_reference(out, lee, radius=0.05, frequency=0.5)
+    z0 = out.value(lee.model, lee.model.createData(), lee.q_start)
+    s = ref.evaluate(np.linspace(0.0, 2.0, 201))
+    np.testing.assert_allclose(s.position[0], z0, atol=1e-12)
+    radius = np.linalg.norm(s.position - (z0 + [0.0, 0.05]), axis=1)
+    np.testing.assert_allclose(radius, 0.05, rtol=1e-12)  # a circle of 5 cm
