@@ -114,8 +114,8 @@ def simulate(
         if isinstance(controller.output, JointOutput):
             reference = robot.default_reference(duration)
         else:
-            start = robot.q_start if q0 is None else vector("q0", q0, robot.nq, broadcast=False)
-            reference = task_reference(controller.output, robot, start)
+            q_first = robot.q_start if q0 is None else vector("q0", q0, robot.nq, broadcast=False)
+            reference = task_reference(controller.output, robot, q_first)
 
     true = true_model(robot.model, uncertainty.payloads)
     the_plant = Plant(true, control_dt, options, disturbance)
