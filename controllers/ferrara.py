@@ -166,6 +166,7 @@ class CompensatedInverseDynamics(Controller):
         self, t: float, q: FloatArray, v: FloatArray, r: FloatArray, rd: FloatArray, rdd: FloatArray
     ) -> FloatArray:
         model, data = self.nominal.model, self._data  # type: ignore[union-attr]
+        self._q, self._v = q, v  # for the laws' known-part compensation
         out = self.output
         Z = out.value(model, data, q)
         L1 = out.jacobian(model, data, q)
@@ -185,6 +186,11 @@ class CompensatedInverseDynamics(Controller):
         """Eq. (9): ``u = G^+ nu``, plus the null-space term when r < n."""
         G_pinv, null = (self._G_pinv, self._null) if self._constant_map else self._pseudo_inverse(L1)
         u = G_pinv @ nu
+        known = getattr(self, "_known", None)
+        if null is not None and known is not None:
+            # r < n: G^+ cancels the known part only where it moves the outputs; cancel the
+            # rest in the null space too, so that u cancels all of M
+            u = u - null @ known
         if null is not None and (self.params.null_damping or self.params.null_stiffness):
             posture = (
                 self.params.null_damping * v + self.params.null_stiffness * (q - self._q_posture)
@@ -265,7 +271,10 @@ class FOSMCParams(SurfaceParams):
 
     rho: float = 10.0  # [1] gain of the discontinuous term, condition (17)
     Gamma_s: Any = None  # [1/s] linear feedback of S; paper diag(5, 10)
-    M: Any = None  # [N m] the known part of eq. (13); None: the paper's (100, 100) on a 2-joint arm, else 0
+    # [N m] the known part of eq. (13): a constant vector, or "nominal" for the nominal
+    # model's non-inertial torques -h_hat(q, qd) each sample; None: the paper's (100, 100)
+    # on a 2-joint arm, "nominal" on any other
+    M: Any = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -284,10 +293,19 @@ class FirstOrderSMC(CompensatedInverseDynamics):
         p, r = self.params, self.r
         self._T = p.surface_gains(r)
         self._Gamma = _paper_gain("Gamma_s", p.Gamma_s, r)
-        if p.M is None:
-            self._M = np.array(PAPER_M) if self.n == 2 else np.zeros(self.n)
+        M = p.M if p.M is not None else (PAPER_M if self.n == 2 else "nominal")
+        if isinstance(M, str):
+            if M != "nominal":
+                raise GainError(f"M must be a vector of {self.n} torques or 'nominal', got {M!r}")
+            self._M: FloatArray | None = None
         else:
-            self._M = vector("M", p.M, self.n)
+            self._M = vector("M", M, self.n)
+
+    def known_part(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """``M`` of eq. (13): the part of ``(B0 - B) qdd - C qd - Fv qd - g`` the law cancels."""
+        if self._M is not None:
+            return self._M
+        return -self.nominal.nonlinear_effects(q, v)  # type: ignore[union-attr]
 
     def switch(self, t: float, y: float) -> float:
         """``sign(S^T T A x)`` of eq. (16)."""
@@ -300,8 +318,9 @@ class FirstOrderSMC(CompensatedInverseDynamics):
         S = self.surface(x, self._T)
         TAx = self.surface_rate(x, self._T)
         # eq. (16): cancel the known part, then the discontinuous and the linear reaching terms
+        M = self._known = self.known_part(self._q, self._v)
         return (
-            -L1 @ (self._B0_inv @ self._M)
+            -L1 @ (self._B0_inv @ M)
             - L2qd
             - self.params.rho * TAx / T3 * self.switch(t, float(S @ TAx))
             - self._Gamma * S / T3

@@ -158,3 +158,33 @@ def test_default_task_reference_starts_at_the_start_output(lee):
     np.testing.assert_allclose(s.position[0], z0, atol=1e-12)
     radius = np.linalg.norm(s.position - (z0 + np.array([0.0, 0.05])), axis=1)
     np.testing.assert_allclose(radius, 0.05, rtol=1e-12)  # a circle of 5 cm
+
+
+def test_exact_known_part_gives_the_designed_third_order_error_dynamics():
+    """One link with constant inertia (so B0 = B exactly) and the exact known part M:
+    then edd + Kv ed + Kp e + Ki int(e) = 0 (eq. 12 with nu2 cancelling the rest), whose
+    solution for x = [int e, e, ed] is exp(A t) x0 with A of eq. (14)."""
+    from scipy.linalg import expm
+
+    from controllers.ferrara import FirstOrderSMC
+
+    robot = smcpin.make_chain(1, masses=2.0, lengths=0.5, damping=0.3)
+    true = robot.model  # no payload, no model error: the nominal model is the true one
+
+    class ExactKnownPart(FirstOrderSMC):
+        def known_part(self, q, v):
+            # (B0 - B) qdd - C qd - Fv qd - g with B0 = B: minus the exact non-inertial torques
+            return -self.nominal.nonlinear_effects(q, v)
+
+    Kp, Kv, Ki = 35.0, 7.0, 20.0
+    law = ExactKnownPart(Kp=Kp, Kv=Kv, Ki=Ki, rho=1e-9, Gamma_s=1e-9, M=[0.0])
+    ref = smcpin.Quintic(start=[0.2], end=[0.8], duration=2.0)
+    e0 = 0.05
+    dt = 1e-4
+    res = smcpin.simulate(robot, law, ref, duration=2.0, control_dt=dt, q0=[0.2 + e0], v0=[0.0])
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-Ki, -Kp, -Kv]])
+    x0 = np.array([0.0, e0, 0.0])
+    designed = np.array([(expm(A * t) @ x0)[1] for t in res.time])
+    e = -res.error[:, 0]  # Ferrara's e = Z - Z_r
+    assert true.nv == 1
+    assert np.abs(e - designed).max() < 2e-3 * e0  # the zero-order hold at 0.1 ms is all that is left
