@@ -214,7 +214,8 @@ def task_reference(
 ) -> Reference:
     """The default reference of an output map other than the joints: a circle of ``radius``
     [output units] in its first two channels at ``frequency`` [Hz], starting at the output
-    of ``q`` (default the robot's start; further channels are held there)."""
+    of ``q`` (default the robot's start) with its centre towards the base, so it stays
+    inside the workspace of an arm that starts stretched; further channels are held."""
     from smcpin.references import Sinusoid
 
     z0 = output.value(robot.model, robot.model.createData(), robot.q_start if q is None else q)
@@ -222,10 +223,18 @@ def task_reference(
     amplitude = np.zeros(r)
     phase = np.zeros(r)
     offset = z0.copy()
-    amplitude[: min(r, 2)] = radius
-    if r >= 2:  # second channel: (z0 + radius) + radius sin(w t - pi/2) starts at z0
-        phase[1] = -np.pi / 2
-        offset[1] = z0[1] + radius
+    if r == 1:
+        amplitude[0] = radius
+        return Sinusoid(amplitude=amplitude, frequency=frequency, phase=phase, offset=offset)
+    planar = z0[:2]
+    norm = float(np.linalg.norm(planar))
+    inward = -planar / norm if norm > 1e-9 else np.array([1.0, 0.0])
+    centre = planar + radius * inward
+    start_angle = float(np.arctan2(-inward[1], -inward[0]))  # where z0 sits on the circle
+    amplitude[:2] = radius
+    # z_0 = c_0 + R cos(w t + a) = c_0 + R sin(w t + a + pi/2); z_1 = c_1 + R sin(w t + a)
+    phase[0], phase[1] = start_angle + np.pi / 2, start_angle
+    offset[:2] = centre
     return Sinusoid(amplitude=amplitude, frequency=frequency, phase=phase, offset=offset)
 
 

@@ -156,8 +156,9 @@ def test_default_task_reference_starts_at_the_start_output(lee):
     z0 = out.value(lee.model, lee.model.createData(), lee.q_start)
     s = ref.evaluate(np.linspace(0.0, 2.0, 201))
     np.testing.assert_allclose(s.position[0], z0, atol=1e-12)
-    radius = np.linalg.norm(s.position - (z0 + np.array([0.0, 0.05])), axis=1)
-    np.testing.assert_allclose(radius, 0.05, rtol=1e-12)  # a circle of 5 cm
+    centre = z0 - 0.05 * z0 / np.linalg.norm(z0)  # towards the base: inside the workspace
+    np.testing.assert_allclose(np.linalg.norm(s.position - centre, axis=1), 0.05, rtol=1e-12)  # a 5 cm circle
+    assert np.linalg.norm(s.position, axis=1).max() <= np.linalg.norm(z0) + 1e-12
 
 
 def test_exact_known_part_gives_the_designed_third_order_error_dynamics():
