@@ -189,3 +189,18 @@ def test_exact_known_part_gives_the_designed_third_order_error_dynamics():
     e = -res.error[:, 0]  # Ferrara's e = Z - Z_r
     assert true.nv == 1
     assert np.abs(e - designed).max() < 2e-3 * e0  # the zero-order hold at 0.1 ms is all that is left
+
+
+def test_task_space_tracking_on_the_panda_under_payload_and_mass_error(panda):
+    """The hand follows a 5 cm circle; fosmc-smooth removes most of what the payload and the
+    mass error leave to inverse dynamics. (A length error would bias any task-space law that
+    reads its output through the nominal kinematics: not part of this check.)"""
+    unc = smcpin.Uncertainty(payloads=(smcpin.Payload(2.0, "panda_hand"),), model_error=smcpin.ModelError(0.1, 0.0))
+    gains = dict(output="frame:panda_hand", Kp=400.0, Kv=40.0, Ki=800.0)
+    tails = {}
+    for name in ("inverse-dynamics", "fosmc-smooth"):
+        res = smcpin.simulate(panda, make_controller(name, **gains), duration=3.0, uncertainty=unc)
+        assert res.output.shape == (3001, 3) and res.settings["output"]["unit"] == "m"
+        tails[name] = max(res.metrics()["error_tail_max"])
+    assert tails["fosmc-smooth"] < 2e-3  # [m]
+    assert tails["fosmc-smooth"] < tails["inverse-dynamics"] / 5
