@@ -1,0 +1,102 @@
+"""Ferrara & Magnani (2007): compensated inverse dynamics with sliding modes, step by step.
+
+1. the geared arm (rotors as mimic joints) and the outputs Z = [theta1, theta1 + theta2];
+2. the reference of eq. (22) and the unknown 50 kg load;
+3. four laws: inverse dynamics (PD, eqs. 3-5), first order sliding mode (16), its smoothed
+   version (23) and the sub-optimal second order algorithm (18)-(21);
+4. what the paper's figures show: convergence, the sliding manifold S, the chattering of nu2.
+
+Run it:
+
+    python examples/ferrara2007.py               # table, then figures in windows (if any)
+    python examples/ferrara2007.py --headless    # no windows (figures with --save)
+    python examples/ferrara2007.py --save out/   # keep the runs (.npz) and the figures
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+import smcpin
+from controllers import make_controller
+from smcpin.outputs import LinearJointOutput
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--headless", action="store_true", help="no windows (figures are written with --save)")
+    parser.add_argument("--save", type=Path, default=None, help="folder for the runs and the figures")
+    args = parser.parse_args()
+
+    # -- 1. The arm and its outputs --------------------------------------------------------
+    # Sciavicco-Siciliano's two-link arm with geared motors (k_r = 100): each rotor is a
+    # URDF joint that mimics its link joint, so Pinocchio's M(q) is the paper's b11, b12, b22.
+    robot = smcpin.load_robot("ferrara2007")
+    # The outputs are the links' absolute angles: Z = L q with L = [[1, 0], [1, 1]], so the
+    # output Jacobian L1 = L is constant and L2 = 0.
+    output = LinearJointOutput([[1.0, 0.0], [1.0, 1.0]], names=["theta1", "theta1+theta2"])
+
+    # -- 2. Reference and load -------------------------------------------------------------
+    # Eq. (22): Z_r = A (1 - e^{-8t} - 8t e^{-8t}) with A = (1.6, 3.2) rad. The arm starts at
+    # (pi/4, -pi/2), away from the reference, and carries 50 kg at the tip that no law knows.
+    reference = smcpin.CriticallyDampedExponential(amplitude=[1.6, 3.2], rate=8.0)
+    uncertainty = smcpin.Uncertainty(payloads=(smcpin.Payload(50.0, "tip"),))
+
+    # -- 3. The laws -----------------------------------------------------------------------
+    # All use a constant B0 = M(theta2 = pi/2) = [[200, 23.5], [23.5, 122.5]] and the paper's
+    # gains: Kv = diag(7, 10) [1/s], Kp = diag(35, 70) [1/s^2], Ki = diag(20, 45) [1/s^3],
+    # Gamma_s = diag(5, 10), rho = 10, M = (100, 100) N m, alpha = 0.03, beta = 0.05.
+    common = dict(output=output, B0_configuration=[0.0, math.pi / 2])
+    laws = {name: make_controller(name, **common) for name in ("inverse-dynamics", "fosmc", "fosmc-smooth", "sosmc")}
+    print("B0 =", np.round(smcpin.NominalModel(robot.model).constant_inertia(np.array([0.0, math.pi / 2])), 2).tolist())
+
+    runs = {}
+    for name, law in laws.items():
+        runs[name] = smcpin.simulate(
+            robot,
+            law,
+            reference,
+            duration=10.0,
+            control_dt=1e-3,
+            q0=[math.pi / 4, -math.pi / 2],
+            v0=[0.0, 0.0],
+            uncertainty=uncertainty,
+        )
+
+    # -- 4. What the figures show ----------------------------------------------------------
+    print(f"\n{'law':<18}{'error at 10 s [rad]':>21}{'|S| at 10 s':>13}{'nu2 range':>20}{'nu2 variation':>15}")
+    for name, result in runs.items():
+        m = result.metrics()
+        nu2 = result.signals["nu2"]
+        print(
+            f"{name:<18}{np.abs(result.error[-1]).max():>21.2e}{np.abs(result.signals['S'][-1]).max():>13.2e}"
+            f"{f'{nu2.min():.0f} .. {nu2.max():.0f}':>20}{max(m['nu2_tv']):>15.3g}"
+        )
+    print("\nInverse dynamics keeps an error under the load; the sliding mode laws track. The first")
+    print("order law's nu2 switches (large variation); the second order law integrates a switching")
+    print("signal, so its nu2 and the torque are continuous.")
+
+    if args.save is not None:
+        args.save.mkdir(parents=True, exist_ok=True)
+        from smcpin.plotting import plot_quantity, save_figure
+
+        for name, result in runs.items():
+            result.save(args.save / f"{name}.npz")
+            for quantity in ("error", "S", "nu2"):
+                save_figure(plot_quantity(result, quantity), args.save / f"{name}_{quantity}.png")
+        print(f"runs and figures saved in {args.save}")
+    if not args.headless:
+        import matplotlib.pyplot as plt
+
+        from smcpin.plotting import plot_quantity
+
+        plot_quantity(list(runs.values()), "nu2", list(runs))
+        plt.show()
+
+
+if __name__ == "__main__":
+    main()
