@@ -133,6 +133,7 @@ class CompensatedInverseDynamics(Controller):
         self._q_posture = np.array(q0, dtype=float)
         self._int_e = np.zeros(r)
         self._e_prev: FloatArray | None = None
+        self._known: FloatArray | None = None  # the known part M a law cancelled this sample
         self._S = self.add_signal("S", r, self.output.unit + " (S = T x)")
         self._nu2 = self.add_signal("nu2", r, f"{self.output.unit}/s^2")
         self.setup_law(nominal, q0, v0, reference)
@@ -186,7 +187,7 @@ class CompensatedInverseDynamics(Controller):
         """Eq. (9): ``u = G^+ nu``, plus the null-space term when r < n."""
         G_pinv, null = (self._G_pinv, self._null) if self._constant_map else self._pseudo_inverse(L1)
         u = G_pinv @ nu
-        known = getattr(self, "_known", None)
+        known = self._known
         if null is not None and known is not None:
             # r < n: G^+ cancels the known part only where it moves the outputs; cancel the
             # rest in the null space too, so that u cancels all of M

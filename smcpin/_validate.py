@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -97,15 +96,6 @@ def nonnegative_gain(name: str, value: Any) -> float:
         return finite_float(name, value, nonnegative=True)
     except InputError as err:
         raise GainError(f"gain {err}") from None
-
-
-def names_in(kind: str, names: Sequence[str], known: Sequence[str]) -> None:
-    """Refuse names that are not among ``known``."""
-    from smcpin.errors import UnknownNameError
-
-    for name in names:
-        if name not in known:
-            raise UnknownNameError(kind, name, list(known))
 
 
 def _short(arr: FloatArray) -> str:

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smcpin import __version__
 from smcpin._validate import finite_float, vector
-from smcpin.errors import InputError, ShapeError, SimulationDiverged, SimulationError
+from smcpin.errors import InputError, SimulationDiverged, SimulationError
 from smcpin.nominal import NominalModel
 from smcpin.outputs import JointOutput, Output
 from smcpin.plant import Disturbance, Plant, PlantOptions
@@ -130,9 +130,6 @@ def simulate(
     n_settle = _multiple("settle", finite_float("settle", settle, nonnegative=True), control_dt) if settle else 0
     controller.reset(nominal, control_dt, *the_plant.measure(qi, vi), samples)
     qi, vi, early = _settle(controller, the_plant, samples, qi, vi, n_settle, n_delay, control_dt)
-    m = controller.output.dim(nominal.model)
-    if reference.dim != m:
-        raise ShapeError("reference", f"{m} channels for controller {controller.name!r}", (reference.dim,))
     nu = controller.command_dim
 
     # every log is preallocated; the reference rows are views made once, outside the loop

@@ -97,7 +97,7 @@ def test_bad_host_is_refused():
 
 # -- recordings -----------------------------------------------------------------------------
 def test_recording_is_self_contained_and_written_atomically(lee_run, tmp_path):
-    path, size = record_html(lee_run, tmp_path / "run.html")
+    path, size = lee_run.to_html(tmp_path / "run.html")
     assert path.stat().st_size == size > 100_000
     text = path.read_text()
     assert 'src="http' not in text and "src='http" not in text  # nothing to fetch
