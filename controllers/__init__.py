@@ -1,16 +1,24 @@
-"""Control laws for smcpin, looked up by name.
+"""Control laws for smcpin (installed as ``smcpin.controllers``), found by name.
 
-Adding a controller is one module with a :class:`~controllers.base.Controller` subclass
-and one line in :data:`REGISTRY`.
+A law is a :class:`~smcpin.controllers.base.Controller` subclass written once on rollout
+columns. It is found by
+
+- a registered name: the laws below, and any class given to :func:`register`;
+- an installed package's entry point in the group ``smcpin.controllers``
+  (``[project.entry-points."smcpin.controllers"] pd-gravity = "mypkg.laws:PDGravity"``);
+- its import path ``module:Class`` (``mypkg.laws:PDGravity``), which is also how worker
+  processes and Dask workers find a law: they import its module.
 """
 
 from __future__ import annotations
 
+import importlib
+from importlib import metadata
 from typing import Any
 
-from controllers.base import Controller, ControllerParams
-from controllers.computed_torque import ComputedTorque, ComputedTorqueParams
-from controllers.ferrara import (
+from smcpin.controllers.base import Controller, ControllerParams
+from smcpin.controllers.computed_torque import ComputedTorque, ComputedTorqueParams
+from smcpin.controllers.ferrara import (
     FerraraParams,
     FirstOrderSMC,
     FOSMCParams,
@@ -20,37 +28,155 @@ from controllers.ferrara import (
     SOSMCParams,
     SubOptimalSOSMC,
 )
-from controllers.jezernik import DecentralizedVSC, LinearObserverVSC, PIObserverVSC, PIParams, VSCParams
-from controllers.lee_smc import LeeSMCParams, LeeSMCTheorem1, LeeSMCTheorem2
-from smcpin.errors import UnknownNameError
+from smcpin.controllers.jezernik import DecentralizedVSC, LinearObserverVSC, PIObserverVSC, PIParams, VSCParams
+from smcpin.controllers.lee_smc import LeeSMCParams, LeeSMCTheorem1, LeeSMCTheorem2
+from smcpin.errors import InputError, UnknownNameError
 
-#: name -> controller class; the command line and the contract tests read this.
+#: the entry point group an installed package registers its laws in
+ENTRY_POINT_GROUP = "smcpin.controllers"
+
+#: name -> controller class: the built-in laws and those given to :func:`register`; the
+#: command line and the contract tests read this (with :func:`available`).
 REGISTRY: dict[str, type[Controller]] = {
-    ComputedTorque.name: ComputedTorque,
-    LeeSMCTheorem1.name: LeeSMCTheorem1,
-    LeeSMCTheorem2.name: LeeSMCTheorem2,
-    InverseDynamics.name: InverseDynamics,
-    FirstOrderSMC.name: FirstOrderSMC,
-    SmoothFirstOrderSMC.name: SmoothFirstOrderSMC,
-    SubOptimalSOSMC.name: SubOptimalSOSMC,
-    PIObserverVSC.name: PIObserverVSC,
-    LinearObserverVSC.name: LinearObserverVSC,
+    cls.name: cls
+    for cls in (
+        ComputedTorque,
+        LeeSMCTheorem1,
+        LeeSMCTheorem2,
+        InverseDynamics,
+        FirstOrderSMC,
+        SmoothFirstOrderSMC,
+        SubOptimalSOSMC,
+        PIObserverVSC,
+        LinearObserverVSC,
+    )
 }
 
 
+def register(cls: type[Controller], name: str | None = None) -> type[Controller]:
+    """Register a law under ``name`` (default ``cls.name``); usable as a class decorator.
+
+    A law registered this way is known to this process only: a sweep on worker processes
+    or Dask workers finds it by its import path, so its module must be importable there.
+    """
+    _check_law(cls, f"{cls!r}")
+    key = name or cls.name
+    if not isinstance(key, str) or not key or ":" in key:
+        raise InputError(f"a controller name must be a non-empty string without ':', got {key!r}")
+    known = REGISTRY.get(key)
+    if known is not None and known is not cls:
+        raise InputError(f"controller name {key!r} is taken by {import_path(known)}; register under another name")
+    REGISTRY[key] = cls
+    return cls
+
+
+def entry_points() -> dict[str, Any]:
+    """The laws installed packages declare (group ``smcpin.controllers``): name -> entry point."""
+    return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def available() -> dict[str, str]:
+    """Every law that can be named: registered ones and installed entry points, name ->
+    where it comes from (``module:Class``)."""
+    out = {name: import_path(cls) for name, cls in REGISTRY.items()}
+    for name, ep in entry_points().items():
+        out.setdefault(name, ep.value)
+    return out
+
+
+def find(spec: str | type[Controller]) -> type[Controller]:
+    """The law class named by ``spec``: a registered name, an entry point's name or an
+    import path ``module:Class``."""
+    if isinstance(spec, type):
+        _check_law(spec, repr(spec))
+        return spec
+    if not isinstance(spec, str) or not spec:
+        raise InputError(f"a controller is a registered name or module:Class, got {spec!r}")
+    if spec in REGISTRY:
+        return REGISTRY[spec]
+    if ":" in spec:
+        return _import(spec)
+    points = entry_points()
+    if spec in points:
+        try:
+            cls = points[spec].load()
+        except Exception as err:
+            raise InputError(
+                f"controller {spec!r}: its entry point {points[spec].value} failed to load: {type(err).__name__}: {err}"
+            ) from None
+        _check_law(cls, f"entry point {spec!r} ({points[spec].value})")
+        return cls  # type: ignore[no-any-return]
+    raise UnknownNameError("controller", spec, [*sorted(available()), "module:Class"])
+
+
+def _import(path: str) -> type[Controller]:
+    module_name, _, qualname = path.partition(":")
+    if not module_name or not qualname:
+        raise InputError(f"controller {path!r}: expected module:Class, e.g. mypkg.laws:PDGravity")
+    try:
+        obj: Any = importlib.import_module(module_name)
+    except ImportError as err:
+        raise InputError(
+            f"controller {path!r}: cannot import module {module_name!r} ({err}); is it installed or on PYTHONPATH?"
+        ) from None
+    except Exception as err:
+        raise InputError(
+            f"controller {path!r}: importing {module_name!r} failed: {type(err).__name__}: {err}"
+        ) from None
+    for part in qualname.split("."):
+        if not hasattr(obj, part):
+            raise InputError(f"controller {path!r}: module {module_name!r} has no {qualname!r}")
+        obj = getattr(obj, part)
+    _check_law(obj, repr(path))
+    return obj  # type: ignore[no-any-return]
+
+
+def _check_law(cls: Any, what: str) -> None:
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise InputError(f"controller {what} is not a smcpin.controllers.Controller subclass")
+    if getattr(cls, "__abstractmethods__", None):
+        missing = ", ".join(sorted(cls.__abstractmethods__))
+        raise InputError(f"controller {what} does not implement {missing}")
+
+
+def import_path(cls: type[Controller] | Controller) -> str:
+    """``module:Class`` of a law: how another process imports it."""
+    klass = cls if isinstance(cls, type) else type(cls)
+    return f"{klass.__module__}:{klass.__qualname__}"
+
+
 def list_controllers() -> dict[str, str]:
-    """Registered controllers, name -> one-line description."""
-    return {name: cls.description for name, cls in REGISTRY.items()}
+    """Every law that can be named, name -> one-line description (an entry point that
+    fails to load says so)."""
+    out = {name: cls.description for name, cls in REGISTRY.items()}
+    for name, ep in entry_points().items():
+        if name not in out:
+            try:
+                out[name] = find(name).description or ep.value
+            except InputError as err:
+                out[name] = f"(cannot load: {err})"
+    return out
 
 
-def make_controller(name: str, **params: Any) -> Controller:
-    """A controller by registry name, with keyword gains (validated)."""
-    if name not in REGISTRY:
-        raise UnknownNameError("controller", name, sorted(REGISTRY))
-    return REGISTRY[name](**params)
+def make_controller(spec: str | type[Controller], **params: Any) -> Controller:
+    """A law by registered name, entry point or ``module:Class``, with keyword gains (validated)."""
+    return find(spec)(**params)
+
+
+def law_class(name: str, path: str | None = None) -> type[Controller] | None:
+    """The class of a run's law, from its result's settings (name, then import path), or
+    None where it cannot be found here (a result from a law not installed here)."""
+    for spec in (name, path):
+        if spec:
+            try:
+                return find(spec)
+            except (InputError, UnknownNameError):
+                continue
+    return None
 
 
 __all__ = [
+    "ENTRY_POINT_GROUP",
     "REGISTRY",
     "ComputedTorque",
     "ComputedTorqueParams",
@@ -72,6 +198,12 @@ __all__ = [
     "SmoothFirstOrderSMC",
     "SubOptimalSOSMC",
     "VSCParams",
+    "available",
+    "entry_points",
+    "find",
+    "import_path",
+    "law_class",
     "list_controllers",
     "make_controller",
+    "register",
 ]

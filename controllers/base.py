@@ -3,6 +3,12 @@
 A controller sees only what it is entitled to: the :class:`~smcpin.nominal.NominalModel`
 (a model with the designer's errors and without the payload), the measured ``q`` and
 ``v``, the reference, the time and its own past commands. It never imports the plant.
+
+A law is written once, on rollout columns (:mod:`smcpin.columns`): ``compute`` gets ``q``
+``(nq, B)`` and ``v`` ``(nv, B)`` for the ``B`` rollouts a run steps together, the
+reference sample as ``(m, 1)`` columns, and returns the command ``(nv, B)``. A single run is
+``B = 1``; the same ``compute`` serves a batch, a sweep and the command line. Column ``b``
+must depend on column ``b`` of the inputs alone (the rollouts do not interact).
 """
 
 from __future__ import annotations
@@ -34,17 +40,22 @@ class Controller(ABC):
     """Base of all control laws.
 
     Subclasses set ``name`` (the registry name), ``Params`` (a frozen dataclass of gains)
-    and implement :meth:`setup` and :meth:`compute`. Internal signals to be logged (a
-    sliding variable, a disturbance estimate) are declared in :meth:`setup` with
-    :meth:`add_signal`; ``compute`` updates those arrays in place and the simulator copies
-    them into preallocated logs after each sample.
+    and implement :meth:`setup` and :meth:`compute`, both on rollout columns. Internal
+    signals to be logged (a sliding variable, a disturbance estimate) are declared in
+    :meth:`setup` with :meth:`add_signal`, which returns a ``(size, B)`` buffer; ``compute``
+    writes into it (``buf[:] = s``) or replaces ``self.signals[name]`` with an array of that
+    shape, and the simulator copies the current value into preallocated logs after each
+    sample (a value of another shape is an error, never a silent zero).
 
     Attributes:
         params: the validated parameters.
         nominal: the nominal model (after :meth:`reset`).
         dt: the control period [s] (after :meth:`reset`).
-        signals: name -> current value of each logged signal.
+        size: the number of rollouts ``B`` (after :meth:`reset`).
+        signals: name -> current value of each logged signal, ``(size, B)``.
         signal_units: name -> unit string, for tables and figures.
+        current: with ``measures_current``: the measured motor current ``(nv, B)`` [A],
+            written by the simulator before every :meth:`compute`.
     """
 
     name: ClassVar[str] = ""
@@ -79,6 +90,7 @@ class Controller(ABC):
         self.signal_units: dict[str, str] = {}
         self.nominal: NominalModel | None = None
         self.dt = 0.0
+        self.size = 0
         self.current: FloatArray | None = None
 
     # -- lifecycle ------------------------------------------------------------------------
@@ -91,13 +103,15 @@ class Controller(ABC):
         reference: ReferenceSamples,
     ) -> None:
         """Prepare for a run: take the nominal model, the control period, the initial
-        measurement and the tabulated reference, and clear the internal state."""
+        measurement (columns ``(nq, B)`` and ``(nv, B)``, ``B = nominal.size``) and the
+        tabulated reference, and clear the internal state."""
         q0 = np.asarray(q0, dtype=float)
         v0 = np.asarray(v0, dtype=float)
-        if q0.shape != (nominal.nq,):
-            raise ShapeError("q0", f"({nominal.nq},)", q0.shape)
-        if v0.shape != (nominal.nv,):
-            raise ShapeError("v0", f"({nominal.nv},)", v0.shape)
+        B = nominal.size
+        if q0.shape != (nominal.nq, B):
+            raise ShapeError("q0", f"({nominal.nq}, {B}) columns", q0.shape)
+        if v0.shape != (nominal.nv, B):
+            raise ShapeError("v0", f"({nominal.nv}, {B}) columns", v0.shape)
         if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(v0))):
             raise InputError("the initial measurement q0, v0 must be finite")
         if not dt > 0 or not np.isfinite(dt):
@@ -107,21 +121,24 @@ class Controller(ABC):
             raise ShapeError("reference", f"(k, {m}) samples for controller {self.name!r}", reference.position.shape)
         self.nominal = nominal
         self.dt = float(dt)
+        self.size = B
         self.signals = {}
         self.signal_units = {}
-        self.current = np.zeros(nominal.nv) if self.measures_current else None
+        self.current = np.zeros((nominal.nv, B)) if self.measures_current else None
         self.setup(nominal, q0, v0, reference)
 
     @abstractmethod
     def setup(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
-        """Validate the gains against the model's dimensions and build the internal state."""
+        """Validate the gains against the model's dimensions and build the internal state
+        (``q0`` ``(nq, B)``, ``v0`` ``(nv, B)``: the first measurement of each rollout)."""
 
     @abstractmethod
     def compute(
         self, t: float, q: FloatArray, v: FloatArray, r: FloatArray, rd: FloatArray, rdd: FloatArray
     ) -> FloatArray:
-        """The command for the measured ``q, v`` at time ``t`` and the reference sample
-        (position, velocity, acceleration) in the controller's output space.
+        """The command ``(nv, B)`` for the measured ``q`` ``(nq, B)``, ``v`` ``(nv, B)`` at time
+        ``t`` and the reference sample (position, velocity, acceleration, each ``(m, 1)``) in
+        the controller's output space.
 
         This is the hot path: shapes were checked in :meth:`reset` and the simulator passes
         arrays of those shapes, so nothing is validated here. Return a new array (the
@@ -129,14 +146,16 @@ class Controller(ABC):
 
     @classmethod
     def derived_metrics(cls, signals: dict[str, FloatArray]) -> dict[str, list[float]]:
-        """Metrics a law defines beyond the standard ones, from its logged signals (e.g.
-        Lee's N and N_inf). Called by :meth:`smcpin.result.Result.metrics`."""
+        """Metrics a law defines beyond the standard ones, from one rollout's logged signals
+        (name -> ``(N, size)``; e.g. Lee's N and N_inf). Called by
+        :meth:`smcpin.result.Result.metrics`."""
         return {}
 
-    def evaluation_signals(self, result: Any) -> dict[str, tuple[FloatArray, str]]:
-        """Signals computed after a run from the plant's logs, for evaluation only (e.g. the
-        true disturbance a law estimated, to compare with its estimate): name -> (values,
-        unit). They never reach the law while it runs. Default: none."""
+    def evaluation_signals(self, result: Any, rollout: int = 0) -> dict[str, tuple[FloatArray, str]]:
+        """Signals computed after a run from the plant's logs of one rollout's ``result``, for
+        evaluation only (e.g. the true disturbance a law estimated, to compare with its
+        estimate): name -> (values ``(N, k)``, unit). They never reach the law while it runs.
+        Default: none."""
         return {}
 
     # -- helpers --------------------------------------------------------------------------
@@ -150,8 +169,11 @@ class Controller(ABC):
         return 0 if self.nominal is None else self.nominal.nv
 
     def add_signal(self, name: str, size: int, unit: str) -> FloatArray:
-        """Declare a logged signal of ``size`` channels and return its (zeroed) buffer."""
-        buf = np.zeros(size)
+        """Declare a logged signal of ``size`` channels and return its zeroed ``(size, B)``
+        buffer (one column per rollout)."""
+        if not isinstance(name, str) or not name or ":" in name:
+            raise InputError(f"a signal name must be a non-empty string without ':', got {name!r}")
+        buf = np.zeros((int(size), self.size))
         self.signals[name] = buf
         self.signal_units[name] = unit
         return buf

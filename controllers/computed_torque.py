@@ -3,8 +3,8 @@
 .. math:: \\tau = \\hat M(q)\\,(\\ddot q_r + K_v \\dot e + K_p e) + \\hat h(q, \\dot q),
           \\qquad e = q_r - q
 
-evaluated as one RNEA pass of the nominal model at the commanded acceleration. On an
-exact model the error obeys ``edd + Kv ed + Kp e = 0``.
+evaluated as one RNEA pass of the nominal model at the commanded acceleration, per rollout
+column. On an exact model the error obeys ``edd + Kv ed + Kp e = 0``.
 """
 
 from __future__ import annotations
@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.base import Controller, ControllerParams
 from smcpin._validate import check_gain, gain_matrix
+from smcpin.columns import matvec
+from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
 
@@ -54,7 +55,8 @@ class ComputedTorque(Controller):
         self._diagonal = bool(
             np.count_nonzero(Kp - np.diag(np.diag(Kp))) == 0 and np.count_nonzero(Kv - np.diag(np.diag(Kv))) == 0
         )
-        self._Kp, self._Kv = (np.diag(Kp).copy(), np.diag(Kv).copy()) if self._diagonal else (Kp, Kv)
+        # diagonal gains as (n, 1) columns that broadcast over the rollouts, else matrices
+        self._Kp, self._Kv = (np.diag(Kp).reshape(n, 1), np.diag(Kv).reshape(n, 1)) if self._diagonal else (Kp, Kv)
         self._joint_space = nominal.nq == nominal.nv
         self._rnea = nominal.inverse_dynamics
         self._error = nominal.coordinate_error
@@ -66,5 +68,5 @@ class ComputedTorque(Controller):
         if self._diagonal:
             a = rdd + self._Kv * (rd - v) + self._Kp * e
         else:
-            a = rdd + self._Kv @ (rd - v) + self._Kp @ e
+            a = rdd + matvec(self._Kv, rd - v) + matvec(self._Kp, e)
         return self._rnea(q, v, a)

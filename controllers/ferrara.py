@@ -31,8 +31,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.base import Controller, ControllerParams
 from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain, vector
+from smcpin.columns import dot, matvec
+from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.outputs import Output, parse_output
@@ -47,14 +48,19 @@ PAPER_M = (100.0, 100.0)
 
 
 def _paper_gain(name: str, value: Any, r: int) -> FloatArray:
-    """The diagonal of a gain for r outputs: the given value (scalar or per channel), or
-    the paper's (its first entry for every channel when r != 2)."""
+    """The diagonal of a gain for r outputs as an (r, 1) column: the given value (scalar or
+    per channel), or the paper's (its first entry for every channel when r != 2)."""
     if value is None:
         paper = PAPER_GAINS[name]
         value = paper if r == 2 else paper[0]
     if np.ndim(value) > 1:
         raise GainError(f"gain {name} must be a scalar or one value per output (diagonal), got shape {np.shape(value)}")
-    return np.diag(gain_matrix(name, value, r)).copy()
+    return np.diag(gain_matrix(name, value, r)).reshape(r, 1).copy()
+
+
+def _transpose(A: FloatArray) -> FloatArray:
+    """The transpose of a matrix or of each matrix of a stack."""
+    return np.swapaxes(A, -1, -2)
 
 
 @dataclass(frozen=True)
@@ -126,12 +132,13 @@ class CompensatedInverseDynamics(Controller):
                 else vector("B0_configuration", p.B0_configuration, nominal.nq, broadcast=False)
             )
             B0 = nominal.constant_inertia(q_B0)
+        #: the constant nominal inertia: (n, n), or (B, n, n) with one nominal model per rollout
         self.B0 = B0
         self._B0_inv = np.linalg.inv(B0)
         self._data = nominal.model.createData()
         self._constant_map = self.output.kind in ("joints", "linear")  # L1 constant: G^+ once
         self._q_posture = np.array(q0, dtype=float)
-        self._int_e = np.zeros(r)
+        self._int_e = np.zeros((r, self.size))
         self._e_prev: FloatArray | None = None
         self._known: FloatArray | None = None  # the known part M a law cancelled this sample
         self._rate_coefficients: tuple[Any, ...] | None = None
@@ -139,10 +146,10 @@ class CompensatedInverseDynamics(Controller):
         self._nu2 = self.add_signal("nu2", r, f"{self.output.unit}/s^2")
         self._fast: str | None = None  # a constant map on plain joint coordinates: no output calls per step
         if self._constant_map:
-            L1 = self.output.jacobian(nominal.model, self._data, q0)
+            L1 = self.output.jacobian(nominal.model, self._data, q0[:, 0])  # the same at every q
             self._G_pinv, self._null = self._pseudo_inverse(L1)
             if nominal.nq == nominal.nv:
-                self._L1_const, self._no_drift = L1, np.zeros(r)
+                self._L1_const, self._no_drift = L1, np.zeros((r, 1))
                 self._fast = "identity" if self.output.kind == "joints" else "linear"
         self.setup_law(nominal, q0, v0, reference)
 
@@ -150,14 +157,17 @@ class CompensatedInverseDynamics(Controller):
         """Validate the law's own parameters and build its state."""
 
     def _pseudo_inverse(self, L1: FloatArray) -> tuple[FloatArray, FloatArray | None]:
-        """``G^+ = G^T (G G^T)^-1`` with ``G = L1 B0^-1`` (9), and the null-space projector."""
+        """``G^+ = G^T (G G^T)^-1`` with ``G = L1 B0^-1`` (9), and the null-space projector;
+        for one ``L1`` (r, n) or a stack (B, r, n), with ``B0`` shared or per rollout."""
         G = L1 @ self._B0_inv
+        Gt = _transpose(G)
         try:
-            G_pinv = G.T @ np.linalg.inv(G @ G.T)
+            G_pinv = Gt @ np.linalg.inv(G @ Gt)
         except np.linalg.LinAlgError:
+            first = L1 if L1.ndim == 2 else L1[0]
             raise InputError(
-                f"the output map is singular here (L1 = {np.round(L1, 4).tolist()} has rank "
-                f"{np.linalg.matrix_rank(L1)} < {self.r}): start the arm away from the singularity"
+                f"the output map is singular here (L1 = {np.round(first, 4).tolist()} has rank "
+                f"{np.linalg.matrix_rank(first)} < {self.r}): start the arm away from the singularity"
             ) from None
         null = np.eye(self.n) - G_pinv @ G if self.r < self.n else None
         return G_pinv, null
@@ -165,7 +175,8 @@ class CompensatedInverseDynamics(Controller):
     def nu2(
         self, t: float, x: tuple[FloatArray, FloatArray, FloatArray], L1: FloatArray, L2qd: FloatArray
     ) -> FloatArray:
-        """The sliding mode term; ``x = (int e, e, ed)``."""
+        """The sliding mode term ``(r, B)``; ``x = (int e, e, ed)``, each ``(r, B)``; ``L1`` is
+        one (r, n) map or a (B, r, n) stack, ``L2qd`` ``(r, B)``."""
         raise NotImplementedError
 
     def compute(
@@ -175,13 +186,10 @@ class CompensatedInverseDynamics(Controller):
         fast = self._fast
         if fast is not None:  # Z = L q: L1 = L constant, L2 qd = 0 (eqs. 6-7)
             L1, L2qd = self._L1_const, self._no_drift
-            Z, Zd = (q, v) if fast == "identity" else (L1 @ q, L1 @ v)
-        else:
-            model, data, out = self.nominal.model, self._data, self.output  # type: ignore[union-attr]
-            Z = out.value(model, data, q)
-            L1 = out.jacobian(model, data, q)
-            L2qd = out.drift(model, data, q, v)
-            Zd = L1 @ v
+            Z, Zd = (q, v) if fast == "identity" else (matvec(L1, q), matvec(L1, v))
+        else:  # the output map on each rollout's nominal model
+            Z, L1, L2qd = self.nominal.output_terms(self.output, q, v)  # type: ignore[union-attr]
+            Zd = matvec(L1, v)
         # Ferrara & Magnani (2007) eq. (10): e = Z - Z_r (actual minus reference)
         e = Z - r
         ed = Zd - rd
@@ -196,20 +204,20 @@ class CompensatedInverseDynamics(Controller):
     def command(self, q: FloatArray, v: FloatArray, L1: FloatArray, L2qd: FloatArray, nu: FloatArray) -> FloatArray:
         """Eq. (9): ``u = G^+ nu``, plus the null-space term when r < n."""
         G_pinv, null = (self._G_pinv, self._null) if self._constant_map else self._pseudo_inverse(L1)
-        u = G_pinv @ nu
+        u = matvec(G_pinv, nu)
         known = self._known
         if null is not None and known is not None:
             # r < n: G^+ cancels the known part only where it moves the outputs; cancel the
             # rest in the null space too, so that u cancels all of M
-            u = u - null @ known
+            u = u - matvec(null, known)
         if null is not None and (self.params.null_damping or self.params.null_stiffness):
             posture = (
                 self.params.null_damping * v + self.params.null_stiffness * (q - self._q_posture)
                 if q.shape == v.shape
                 else self.params.null_damping * v
             )
-            u = u - null @ (self.B0 @ posture)
-        return u  # type: ignore[no-any-return]
+            u = u - matvec(null, matvec(self.B0, posture))
+        return u
 
     def surface(
         self, x: tuple[FloatArray, FloatArray, FloatArray], T: tuple[FloatArray, FloatArray, FloatArray]
@@ -239,8 +247,9 @@ class InverseDynamics(CompensatedInverseDynamics):
     description = "Ferrara & Magnani (2007) classical inverse dynamics on the nominal model, eqs. (3)-(5)"
 
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
-        self._T = (np.ones(self.r), np.ones(self.r), np.ones(self.r))
-        self._Ki = np.zeros(self.r)  # eq. (5) is PD
+        ones = np.ones((self.r, 1))
+        self._T = (ones, ones, ones)
+        self._Ki = np.zeros((self.r, 1))  # eq. (5) is PD
         self._L1_pinv: FloatArray | None = None
         if self._fast is not None:  # a constant L1: its pseudo-inverse and null projector once
             pinv = np.asarray(np.linalg.pinv(self._L1_const), dtype=float)
@@ -250,20 +259,20 @@ class InverseDynamics(CompensatedInverseDynamics):
         self, t: float, x: tuple[FloatArray, FloatArray, FloatArray], L1: FloatArray, L2qd: FloatArray
     ) -> FloatArray:
         self.surface(x, self._T)  # logged for comparison with the sliding mode laws
-        return np.zeros(self.r)
+        return np.zeros_like(x[1])
 
     def command(self, q: FloatArray, v: FloatArray, L1: FloatArray, L2qd: FloatArray, nu: FloatArray) -> FloatArray:
         if self._L1_pinv is not None:
             L1_pinv, null = self._L1_pinv, self._L1_null
-        else:
+        else:  # one pseudo-inverse per rollout
             L1_pinv = np.asarray(np.linalg.pinv(L1), dtype=float)
             null = np.eye(self.n) - L1_pinv @ L1
-        a = L1_pinv @ (nu - L2qd)  # (5): the joint acceleration that gives the output acceleration nu
+        a = matvec(L1_pinv, nu - L2qd)  # (5): the joint acceleration that gives the output acceleration nu
         if self.r < self.n and (self.params.null_damping or self.params.null_stiffness):
             posture = self.params.null_damping * v
             if q.shape == v.shape:
                 posture = posture + self.params.null_stiffness * (q - self._q_posture)
-            a = a - null @ posture
+            a = a - matvec(null, posture)
         return self.nominal.inverse_dynamics(q, v, a)  # type: ignore[union-attr]
 
 
@@ -284,7 +293,8 @@ class SurfaceParams(FerraraParams):
                 raise GainError(f"gain {name} must be finite and positive, got {value.tolist()}")
 
     def surface_gains(self, r: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-        return vector("T1", self.T1, r), vector("T2", self.T2, r), vector("T3", self.T3, r)
+        """``T1, T2, T3`` as (r, 1) columns."""
+        return tuple(vector(name, getattr(self, name), r).reshape(r, 1) for name in ("T1", "T2", "T3"))  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -321,12 +331,12 @@ class FirstOrderSMC(CompensatedInverseDynamics):
                 raise GainError(f"M must be a vector of {self.n} torques or 'nominal', got {M!r}")
             self._M: FloatArray | None = None
         else:
-            self._M = vector("M", M, self.n)
+            self._M = vector("M", M, self.n).reshape(self.n, 1)
         T3 = self._T[2]
         self._rho_T3, self._Gamma_T3 = p.rho / T3, self._Gamma / T3
         # a constant M on a constant map: its cancellation -L1 B0^-1 M of (16) once
         constant = self._M is not None and self._fast and type(self).known_part is FirstOrderSMC.known_part
-        self._cancel = -self._L1_const @ (self._B0_inv @ self._M) if constant else None
+        self._cancel = -matvec(self._L1_const, matvec(self._B0_inv, self._M)) if constant else None
 
     def known_part(self, q: FloatArray, v: FloatArray) -> FloatArray:
         """``M`` of eq. (13): the part of ``(B0 - B) qdd - C qd - Fv qd - g`` the law cancels."""
@@ -334,9 +344,9 @@ class FirstOrderSMC(CompensatedInverseDynamics):
             return self._M
         return -self.nominal.nonlinear_effects(q, v)  # type: ignore[union-attr]
 
-    def switch(self, t: float, y: float) -> float:
-        """``sign(S^T T A x)`` of eq. (16)."""
-        return float(np.sign(y))
+    def switch(self, t: float, y: FloatArray) -> FloatArray:
+        """``sign(S^T T A x)`` of eq. (16), one value per rollout ``(B,)``."""
+        return np.sign(y)
 
     def nu2(
         self, t: float, x: tuple[FloatArray, FloatArray, FloatArray], L1: FloatArray, L2qd: FloatArray
@@ -344,12 +354,13 @@ class FirstOrderSMC(CompensatedInverseDynamics):
         S = self.surface(x, self._T)
         TAx = self.surface_rate(x, self._T)
         # eq. (16): cancel the known part, then the discontinuous and the linear reaching terms
-        reaching = self._rho_T3 * TAx * self.switch(t, float(S @ TAx)) + self._Gamma_T3 * S
+        y = dot(S, TAx)  # S^T T A x per rollout
+        reaching = self._rho_T3 * TAx * self.switch(t, y) + self._Gamma_T3 * S
         if self._cancel is not None:  # constant M, constant map (L2 qd = 0)
             self._known = self._M
             return self._cancel - reaching  # type: ignore[no-any-return]
         M = self._known = self.known_part(self._q, self._v)
-        return -L1 @ (self._B0_inv @ M) - L2qd - reaching  # type: ignore[no-any-return]
+        return -matvec(L1, matvec(self._B0_inv, M)) - L2qd - reaching  # type: ignore[no-any-return]
 
 
 @dataclass(frozen=True)
@@ -373,8 +384,8 @@ class SmoothFirstOrderSMC(FirstOrderSMC):
     Params = SmoothFOSMCParams
     params: SmoothFOSMCParams
 
-    def switch(self, t: float, y: float) -> float:
-        return y / (abs(y) + self.params.alpha * float(np.exp(-self.params.beta * t)))
+    def switch(self, t: float, y: FloatArray) -> FloatArray:
+        return y / (np.abs(y) + self.params.alpha * float(np.exp(-self.params.beta * t)))  # type: ignore[no-any-return]
 
 
 @dataclass(frozen=True)
@@ -412,7 +423,7 @@ class SubOptimalSOSMC(CompensatedInverseDynamics):
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         p, r = self.params, self.r
         self._T = p.surface_gains(r)
-        self._integrator = SubOptimal(r, p.V_M, p.alpha_star)
+        self._integrator = SubOptimal((r, self.size), p.V_M, p.alpha_star)
 
     def nu2(
         self, t: float, x: tuple[FloatArray, FloatArray, FloatArray], L1: FloatArray, L2qd: FloatArray
@@ -426,14 +437,15 @@ class SubOptimal:
     ``d(nu)/dt = eta``, ``eta_i = -alpha_i V_M sign(y1_i - y1M_i / 2)`` with ``y1M_i`` the last
     extremal value of ``y1_i`` (a change of sign of its sample-to-sample difference; at first
     ``y1_i(0)``), and ``alpha_i = alpha*`` when ``(y1_i - y1M_i / 2)(y1M_i - y1_i) > 0``, else 1.
-    ``step`` returns ``nu`` (the integral of ``eta``, held over the sample)."""
+    ``step`` returns ``nu`` (the integral of ``eta``, held over the sample). ``shape`` is the
+    channels' shape: ``r``, or ``(r, B)`` for rollout columns (every entry independent)."""
 
-    def __init__(self, r: int, V_M: float, alpha_star: float) -> None:
+    def __init__(self, shape: int | tuple[int, ...], V_M: float, alpha_star: float) -> None:
         self.V_M, self.alpha_star = V_M, alpha_star
-        self.nu = np.zeros(r)
+        self.nu = np.zeros(shape)
         self.y1M: FloatArray | None = None
         self._y_prev: FloatArray | None = None
-        self._dy_prev = np.zeros(r)
+        self._dy_prev = np.zeros(shape)
 
     def step(self, y1: FloatArray, dt: float) -> FloatArray:
         if self.y1M is None:

@@ -46,8 +46,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.base import Controller, ControllerParams
-from smcpin._validate import check_gain, positive_gain, vector
+from smcpin._validate import check_gain, positive_gain
+from smcpin.columns import column
+from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.errors import GainError, InputError
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
@@ -114,32 +115,33 @@ class DecentralizedVSC(Controller):
     def setup(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         p, n = self.params, nominal.nv
         self._error = nominal.coordinate_error  # r - q, wrapped on continuous joints
-        self._Kv, self._Kp = vector("Kv", p.Kv, n), vector("Kp", p.Kp, n)
+        # every gain an (n, 1) column that broadcasts over the rollouts
+        self._Kv, self._Kp = column("Kv", p.Kv, n), column("Kp", p.Kp, n)
         motors = nominal.motors
         if (p.torque_constant is None or p.voltage is None) and motors is None:
             raise InputError(
                 f"controller {self.name!r} needs the motors' torque constants and voltage: simulate with "
                 "actuator='dc-motor' or give torque_constant= and voltage="
             )
-        self._Kt = (
-            vector("torque_constant", p.torque_constant, n)
-            if p.torque_constant is not None
-            else np.array([m.gear * m.torque_constant for m in motors])  # type: ignore[union-attr]
+        self._Kt = column(
+            "torque_constant",
+            p.torque_constant if p.torque_constant is not None else [m.gear * m.torque_constant for m in motors],  # type: ignore[union-attr]
+            n,
         )
-        self._U = (
-            vector("voltage", p.voltage, n) if p.voltage is not None else np.array([m.voltage_limit for m in motors])  # type: ignore[union-attr]
-        )
-        if p.J is None:
-            J = np.diag(nominal.constant_inertia(q0))
+        self._U = column("voltage", p.voltage if p.voltage is not None else [m.voltage_limit for m in motors], n)  # type: ignore[union-attr]
+        if p.J is None:  # the diagonal of each rollout's nominal M at its start, (n, B)
+            J = np.einsum("bii->ib", nominal.mass_matrix(q0))
         elif isinstance(p.J, str):
-            J = np.diag(nominal.mean_inertia(reference.position))
+            mean = nominal.mean_inertia(reference.position)
+            J = np.diag(mean).reshape(n, 1).copy() if mean.ndim == 2 else np.einsum("bii->ib", mean)
         else:
-            J = vector("J", p.J, n)
+            J = column("J", p.J, n)
         if not np.all(J > 0):
-            raise GainError(f"the nominal inertia J must be positive, got {J.tolist()}")
+            raise GainError(f"the nominal inertia J must be positive, got {J[:, 0].tolist()}")
+        #: the constant nominal inertia per joint: (n, 1), or (n, B) with one per rollout
         self.J = J
         self._l = p.observer_pole
-        self._qdd_hat = np.zeros(n)  # the last estimated acceleration (10)
+        self._qdd_hat = np.zeros((n, self.size))  # the last estimated acceleration (10)
         self._sigma = self.add_signal("sigma", n, "rad/s^2 (sigma*)")
         self._h_hat = self.add_signal("h_hat", n, "N m")
         self.setup_observer(q0, v0)
@@ -162,14 +164,15 @@ class DecentralizedVSC(Controller):
         self._sigma[:] = sigma
         return self._U * np.sign(sigma)  # type: ignore[no-any-return]  # (14)
 
-    def evaluation_signals(self, result: Any) -> dict[str, tuple[FloatArray, str]]:
+    def evaluation_signals(self, result: Any, rollout: int = 0) -> dict[str, tuple[FloatArray, str]]:
         """The true disturbance of (5) with this law's J, ``h = tau - J qdd`` (the motors'
         torque and the true acceleration the plant logged), and the estimate's error."""
         acceleration = result.signals.get("acceleration")
         h_hat = result.signals.get("h_hat")
         if acceleration is None or h_hat is None:
             return {}
-        h_true = result.torque - self.J * acceleration
+        J = self.J[:, rollout] if self.J.shape[1] > 1 else self.J[:, 0]
+        h_true = result.torque - J * acceleration
         return {"h_true": (h_true, "N m"), "h_error": (h_hat - h_true, "N m")}
 
 
@@ -184,9 +187,9 @@ class PIObserverVSC(DecentralizedVSC):
     def setup_observer(self, q0: FloatArray, v0: FloatArray) -> None:
         n, l = self.nominal.nv, self._l  # type: ignore[union-attr]
         p = self.params
-        self._lP = vector("l_P", p.l_P, n) if p.l_P is not None else np.full(n, 2.0 * l)
-        self._lI = vector("l_I", p.l_I, n) if p.l_I is not None else np.full(n, l * l)
-        radius = sampled_pi_radius(self._lP, self._lI, self.dt)
+        self._lP = column("l_P", p.l_P if p.l_P is not None else 2.0 * l, n)
+        self._lI = column("l_I", p.l_I if p.l_I is not None else l * l, n)
+        radius = sampled_pi_radius(self._lP.ravel(), self._lI.ravel(), self.dt)
         if radius >= 1.0:
             raise GainError(
                 f"the PI estimator sampled at {self.dt:g} s is unstable with l_P = {self._lP.max():g}, "
@@ -194,7 +197,7 @@ class PIObserverVSC(DecentralizedVSC):
                 f"below 0.83, here observer_pole x control_dt = {l * self.dt:.3g}): lower observer_pole or the period"
             )
         self._v_hat = np.array(v0, dtype=float)
-        self._int = np.zeros(n)
+        self._int = np.zeros((n, self.size))
 
     def estimate(self, tau: FloatArray, v: FloatArray) -> FloatArray:
         # the model speed integrated with the last estimated acceleration (13), which compute keeps

@@ -34,8 +34,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.base import Controller, ControllerParams
 from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain
+from smcpin.columns import dot, matvec
+from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
@@ -99,26 +100,30 @@ class LeeSMC(Controller):
         self._diagonal = not (
             np.count_nonzero(Kp - np.diag(np.diag(Kp))) or np.count_nonzero(Kv - np.diag(np.diag(Kv)))
         )
-        self._Kp, self._Kv = (np.diag(Kp).copy(), np.diag(Kv).copy()) if self._diagonal else (Kp, Kv)
+        # diagonal gains as (n, 1) columns that broadcast over the rollouts, else matrices
+        self._Kp, self._Kv = (np.diag(Kp).reshape(n, 1), np.diag(Kv).reshape(n, 1)) if self._diagonal else (Kp, Kv)
+        #: the constant nominal inertia: (n, n), or (B, n, n) with one nominal model per rollout
         self.J_N = self.nominal_inertia(nominal, reference)
         self._kx1, self._kx2, self._delta = p.kx1, p.kx2, p.delta
         self._joint_space = nominal.nq == nominal.nv
         self._error = nominal.coordinate_error
         h = self.dt
         self._h, self._inv_h = h, 1.0 / h
-        # internal state: the integral of e, the last e, s, v and command
-        self._int_e = np.zeros(n)
+        # internal state, one column per rollout: the integral of e, the last e, s, v and command
+        B = self.size
+        self._int_e = np.zeros((n, B))
         self._e_prev: FloatArray | None = None
         self._s_prev: FloatArray | None = None
-        self._phi_prev = np.zeros(n)
+        self._phi_prev = np.zeros((n, B))
         self._v_prev = np.array(v0, dtype=float)  # so that qdd_hat(0) = 0
-        self._tau_prev = np.zeros(n)  # tau(-h): nothing was applied before the start
+        self._tau_prev = np.zeros((n, B))  # tau(-h): nothing was applied before the start
         self._s = self.add_signal("s", n, "rad/s")
         self._tau_D = self.add_signal("tau_D", n, "N m")
         self._n = self.add_signal("n", n, "rad/s^2")
 
     def nominal_inertia(self, nominal: NominalModel, reference: ReferenceSamples) -> FloatArray:
-        """The constant ``J_N`` chosen by the parameters (validated against the model)."""
+        """The constant ``J_N`` chosen by the parameters (validated against the model):
+        ``(n, n)``, or ``(B, n, n)`` when each rollout has its own nominal model."""
         p, n = self.params, nominal.nv
         if p.J_N is not None:
             J = np.asarray(p.J_N, dtype=float)
@@ -135,7 +140,7 @@ class LeeSMC(Controller):
         return nominal.constant_inertia(diagonal=p.inertia == "diagonal")
 
     def switching(self, s: FloatArray) -> FloatArray:
-        """``phi(s)`` of eq. (22) or (34)."""
+        """``phi(s)`` of eq. (22) or (34), per column."""
         raise NotImplementedError
 
     def compute(
@@ -152,15 +157,15 @@ class LeeSMC(Controller):
             feedback = self._Kv * ed + self._Kp * e  # K_v X2 + K_p X1 of eq. (21)
             s = ed + self._Kv * e + self._Kp * self._int_e  # eq. (6)
         else:
-            feedback = self._Kv @ ed + self._Kp @ e
-            s = ed + self._Kv @ e + self._Kp @ self._int_e
+            feedback = matvec(self._Kv, ed) + matvec(self._Kp, e)
+            s = ed + matvec(self._Kv, e) + matvec(self._Kp, self._int_e)
         phi = self.switching(s)
         # eq. (19): the acceleration estimate by Euler, from the measured speed, and the
         # disturbance estimate tau_D = tau(t - h) - J_N qdd_hat (logged)
-        J_qdd = self.J_N @ ((v - self._v_prev) * self._inv_h)
+        J_qdd = matvec(self.J_N, (v - self._v_prev) * self._inv_h)
         tau_D = self._tau_prev - J_qdd
         # eqs. (18)-(22): tau = tau_D + J_N (qdd_r + Kv ed + Kp e + kx1 s + kx2 phi)
-        tau = tau_D + self.J_N @ (rdd + feedback + self._kx1 * s + self._kx2 * phi)
+        tau = tau_D + matvec(self.J_N, rdd + feedback + self._kx1 * s + self._kx2 * phi)
         self._tau_D[:] = tau_D
         if self._s_prev is not None:  # the residual n of (24), from the last sample's s and phi
             self._n[:] = (s - self._s_prev) * self._inv_h + self._kx1 * self._s_prev + self._kx2 * self._phi_prev
@@ -187,7 +192,7 @@ class LeeSMCTheorem1(LeeSMC):
     theorem = 1
 
     def switching(self, s: FloatArray) -> FloatArray:
-        return s / (math.sqrt(float(s @ s)) + self._delta)  # type: ignore[no-any-return]
+        return s / (np.sqrt(dot(s, s)) + self._delta)  # type: ignore[no-any-return]  # ||s|| per column
 
 
 class LeeSMCTheorem2(LeeSMC):

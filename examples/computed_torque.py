@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 
 import smcpin
-from controllers import make_controller
+from smcpin.controllers import make_controller
 
 
 def main() -> None:

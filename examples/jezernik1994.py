@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import smcpin
-from controllers import make_controller
+from smcpin.controllers import make_controller
 
 
 def main() -> None:

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 import smcpin
-from controllers import make_controller
-from controllers.lee_smc import check_switching_gain, lemma1
+from smcpin.controllers import make_controller
+from smcpin.controllers.lee_smc import check_switching_gain, lemma1
 
 
 def main() -> None:

@@ -1,14 +1,16 @@
 """smcpin: robust tracking control of robot manipulators on Pinocchio.
 
-Load an arm (:func:`load_robot`), pick a controller from :mod:`controllers`, and
-:func:`simulate` it against the true plant, with payloads and model errors the controller
-does not know about.
+Load an arm (:func:`load_robot`), pick a controller from :mod:`smcpin.controllers`, and
+:func:`simulate` it against the true plant (or :func:`simulate_many` rollouts together),
+with payloads and model errors the controller does not know about.
 """
 
 from __future__ import annotations
 
 __version__ = "0.1.0"
 
+
+from smcpin import _checkout  # noqa: F401  (in a source checkout: finds smcpin.controllers)
 from smcpin.actuators import DCMotor, DCMotors, IdealTorque, load_motor_table, size_motors
 from smcpin.errors import (
     GainError,
@@ -35,7 +37,7 @@ from smcpin.references import (
 )
 from smcpin.result import Result, load_result
 from smcpin.robots import Robot, list_robots, load_robot, load_urdf, make_chain
-from smcpin.simulate import simulate
+from smcpin.simulate import simulate, simulate_many
 from smcpin.uncertainty import ModelError, Payload, Uncertainty, nominal_model, true_model
 
 __all__ = [
@@ -77,6 +79,7 @@ __all__ = [
     "nominal_model",
     "parse_reference",
     "simulate",
+    "simulate_many",
     "size_motors",
     "true_model",
 ]

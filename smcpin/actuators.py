@@ -111,22 +111,29 @@ class DCMotors:
         self.torque_gain = self.gear * self.Km  # tau = N K_m i
         self.emf_gain = self.Ke * self.gear  # back EMF = K_e N qd
         self.inv_L = 1.0 / self.L
+        # the same as (n, 1) columns: the plant's state is rollout columns (n, B)
+        self._U, self._R = self.U[:, None], self.R[:, None]
+        self._torque_gain, self._emf_gain, self._inv_L = (
+            self.torque_gain[:, None],
+            self.emf_gain[:, None],
+            self.inv_L[:, None],
+        )
 
     def check(self, nv: int) -> None:
         if self.n != nv:
             raise ShapeError("motor table", f"({nv},): {nv} motors, one per joint", (self.n,))
 
     def voltage(self, u: FloatArray) -> FloatArray:
-        """The armature voltage a command gives: clipped at the voltage limit."""
-        return np.minimum(np.maximum(u, -self.U), self.U)  # type: ignore[no-any-return]
+        """The armature voltage a command ``(n, B)`` gives: clipped at the voltage limit."""
+        return np.minimum(np.maximum(u, -self._U), self._U)  # type: ignore[no-any-return]
 
     def torque(self, i: FloatArray) -> FloatArray:
-        """Joint torque ``N K_m i`` [N m]."""
-        return self.torque_gain * i  # type: ignore[no-any-return]
+        """Joint torque ``N K_m i`` [N m] for currents ``(n, B)``."""
+        return self._torque_gain * i  # type: ignore[no-any-return]
 
     def current_rate(self, i: FloatArray, u: FloatArray, v: FloatArray) -> FloatArray:
-        """``di/dt = (u - R i - K_e N qd) / L`` [A/s]."""
-        return (u - self.R * i - self.emf_gain * v) * self.inv_L  # type: ignore[no-any-return]
+        """``di/dt = (u - R i - K_e N qd) / L`` [A/s], on columns ``(n, B)``."""
+        return (u - self._R * i - self._emf_gain * v) * self._inv_L  # type: ignore[no-any-return]
 
     @property
     def time_constants(self) -> FloatArray:

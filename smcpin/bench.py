@@ -14,6 +14,9 @@ median and min-max over the rounds:
   that counts;
 - each law's ``compute`` alone, replayed over the states of a run, so that a step's cost
   splits into law, plant and bookkeeping;
+- 64 rollouts stepped together by :func:`smcpin.simulate_many` on the Panda, per law (the
+  out-of-tree example law of ``examples/custom_law.py`` included) and per way the rollouts
+  share their models (:data:`BATCH_CASES`), against the same law's single run;
 - the raw cost of the Pinocchio calls a step makes;
 - ``smcpin reproduce lee1991 --no-figures`` end to end, in a fresh interpreter.
 """
@@ -114,7 +117,7 @@ def hand_written_ctm(robot: Robot, duration: float, dt: float = 1e-3, Kp: float 
 
 
 def _simulate_loop(robot: Robot, name: str, duration: float) -> tuple[float, int, Any]:
-    from controllers import make_controller
+    from smcpin.controllers import make_controller
     from smcpin.simulate import simulate
 
     # a voltage law drives the robot's DC motors (simulate picks the actuator from the law)
@@ -125,8 +128,8 @@ def _simulate_loop(robot: Robot, name: str, duration: float) -> tuple[float, int
 def law_cost(robot: Robot, name: str, result: Any, repeat: int = 1) -> tuple[float, Any]:
     """Microseconds per ``compute`` of a fresh law replayed over the states of ``result``
     (best of ``repeat``), and the commands of the replay (those of the run)."""
-    from controllers import make_controller
     from smcpin.actuators import dc_motors
+    from smcpin.controllers import make_controller
     from smcpin.nominal import NominalModel
 
     law = make_controller(name)
@@ -139,11 +142,12 @@ def law_cost(robot: Robot, name: str, result: Any, repeat: int = 1) -> tuple[flo
     samples = robot.default_reference(result.duration).evaluate(result.time)
     if not law.output.kind == "joints":
         return float("nan"), None
-    T, Q, V = result.time, result.q, result.v
-    R, RD, RDD = samples.position, samples.velocity, samples.acceleration
-    current = result.signals.get("current")
+    # the run's states and reference as (n, 1) columns, views made before the clock starts
+    T, Q, V = result.time, list(result.q[:, :, None]), list(result.v[:, :, None])
+    R, RD, RDD = (list(x[:, :, None]) for x in (samples.position, samples.velocity, samples.acceleration))
+    current = None if "current" not in result.signals else list(result.signals["current"][:, :, None])
     best = float("inf")
-    U = np.empty_like(result.command)
+    U = np.empty((*result.command.shape, 1))
     for _ in range(repeat):
         law.reset(nominal, 1e-3, Q[0], V[0], samples)
         compute = law.compute
@@ -157,7 +161,7 @@ def law_cost(robot: Robot, name: str, result: Any, repeat: int = 1) -> tuple[flo
             for k in range(len(T)):
                 U[k] = compute(T[k], Q[k], V[k], R[k], RD[k], RDD[k])
         best = min(best, (time.perf_counter() - start) / len(T))
-    return best * 1e6, U
+    return best * 1e6, U[:, :, 0]
 
 
 def pinocchio_calls(robot: Robot, calls: int = 2000) -> dict[str, float]:
@@ -208,36 +212,66 @@ def reproduce_lee1991_seconds() -> float:
 
 
 BATCH_ROLLOUTS = 64
-BATCH_CASES = ("1 kg, 64 friction draws", "1 kg, 64 mass-error draws", "64 payloads")
+BATCH_ROBOT = "panda"
+#: the rollouts' uncertainty: what they share decides how much of Pinocchio's pool serves them
+BATCH_CASES = {
+    "shared models (friction draws)": "one true and one nominal model (1 kg, 10 % mass error), 64 friction draws",
+    "nominal per rollout": "one true model (1 kg), 64 mass-error draws: a nominal model each",
+    "8 payloads x 8": "8 payloads (0.25-2 kg) of 8 rollouts each: rollouts of equal true models pooled",
+    "payload per rollout": "64 payloads: a true model each",
+}
+#: the out-of-tree example law of examples/custom_law.py, batched like the built-in laws
+EXAMPLE_LAW = "custom_law:SuperTwisting"
 
 
-def batch_step_us(robot: Robot, name: str, case: str, duration: float) -> float:
-    """Microseconds per rollout-step of :func:`smcpin.batch.simulate_batch` for 64 rollouts:
-    one 1 kg payload and 10 % mass error with 64 draws of extra friction (one true and one
-    nominal model: Pinocchio's pool serves the plant and the law), 64 draws of mass error
-    (one true model, a nominal model each), or 64 payloads (a true model each)."""
-    from smcpin.batch import simulate_batch
+def batch_rollouts(robot: Robot, case: str) -> tuple[list[Any], list[Any]]:
+    """The 64 uncertainties and plant options of a batch case (see :data:`BATCH_CASES`)."""
+    from smcpin.plant import PlantOptions
     from smcpin.robots import link_joints
     from smcpin.uncertainty import ModelError, Payload, Uncertainty
 
-    links = len(link_joints(robot.model))
+    links, B = len(link_joints(robot.model)), BATCH_ROLLOUTS
     rng = np.random.default_rng(0)
-    damping = None
-    if case == BATCH_CASES[0]:
-        uncs = [Uncertainty(payloads=(Payload(1.0),), model_error=ModelError(0.1, 0.0))] * BATCH_ROLLOUTS
-        damping = rng.uniform(0.0, 0.5, (BATCH_ROLLOUTS, robot.nv))
-    elif case == BATCH_CASES[1]:
+    options = [PlantOptions()] * B
+    if case == "shared models (friction draws)":
+        uncs = [Uncertainty(payloads=(Payload(1.0),), model_error=ModelError(0.1, 0.0))] * B
+        options = [PlantOptions(damping=rng.uniform(0.0, 0.5, robot.nv)) for _ in range(B)]
+    elif case == "nominal per rollout":
+        error = [ModelError.random(0.1, links, seed=i, length=False) for i in range(B)]
+        uncs = [Uncertainty(payloads=(Payload(1.0),), model_error=e) for e in error]
+    elif case == "8 payloads x 8":
         uncs = [
-            Uncertainty(payloads=(Payload(1.0),), model_error=ModelError.random(0.1, links, seed=i, length=False))
-            for i in range(BATCH_ROLLOUTS)
+            Uncertainty(payloads=(Payload(0.25 * (1 + i // 8)),), model_error=ModelError(0.1, 0.0)) for i in range(B)
         ]
     else:
-        uncs = [
-            Uncertainty(payloads=(Payload(0.05 + 0.05 * i),), model_error=ModelError(0.1, 0.0))
-            for i in range(BATCH_ROLLOUTS)
-        ]
-    result = simulate_batch(robot, name, uncs, damping=damping, duration=duration)
-    return result.loop_s / (len(result.time) * BATCH_ROLLOUTS) * 1e6
+        uncs = [Uncertainty(payloads=(Payload(0.05 + 0.03 * i),), model_error=ModelError(0.1, 0.0)) for i in range(B)]
+    return uncs, options
+
+
+def batch_step_us(robot: Robot, name: str, case: str, duration: float) -> float:
+    """Microseconds per rollout-step of :func:`smcpin.simulate_many` for the 64 rollouts of
+    ``case``, law ``name`` (a registered name or ``module:Class``)."""
+    from smcpin.controllers import make_controller
+    from smcpin.simulate import simulate_many
+
+    uncs, options = batch_rollouts(robot, case)
+    results = simulate_many(robot, make_controller(name), uncertainties=uncs, plant=options, duration=duration)
+    return float(results[0].timing["loop_s"]) / (len(results[0].time) * BATCH_ROLLOUTS) * 1e6
+
+
+def _example_law() -> str | None:
+    """The example law's import path, with examples/ put on the path (that of a source
+    checkout, or of the working directory); None where the examples are not there."""
+    from pathlib import Path
+
+    for folder in (Path(__file__).resolve().parents[1] / "examples", Path.cwd() / "examples"):
+        if (folder / "custom_law.py").is_file():
+            break
+    else:
+        return None
+    if str(folder) not in sys.path:
+        sys.path.append(str(folder))
+    return EXAMPLE_LAW
 
 
 def _stats(values: list[float]) -> dict[str, float]:
@@ -246,14 +280,16 @@ def _stats(values: list[float]) -> dict[str, float]:
 
 def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Every measurement; ``quick``: fewer rounds and shorter runs (a smoke run)."""
-    from controllers import REGISTRY
+    from smcpin.controllers import REGISTRY
 
     rounds, duration = (2, 0.3) if quick else (5, 2.0)
-    names = [HAND, *REGISTRY]
+    example = _example_law()
+    names = [HAND, *REGISTRY, *([example] if example else [])]
     robots = {name: load_robot(name) for name in ROBOTS}
     steps: dict[tuple[str, str], list[float]] = {(r, n): [] for r in robots for n in names}
+    batch_names = [n for n in names if n != HAND]
     batched: dict[tuple[str, str, str], list[float]] = {
-        (r, n, c): [] for r in robots for n in ("ctm", "smc-thm1") for c in BATCH_CASES
+        (BATCH_ROBOT, n, c): [] for n in batch_names for c in BATCH_CASES
     }
     last: dict[tuple[str, str], Any] = {}
     for k in range(rounds):
@@ -292,6 +328,12 @@ def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> d
                 "ratio_to_single": statistics.median(values) / single,
             }
         )
+    for entries in batch_report.values():  # what pooling equal true models gains over a model each
+        per_rollout = {e["controller"]: e for e in entries if e["case"] == "payload per rollout"}
+        for e in entries:
+            if e["case"] == "8 payloads x 8":
+                own = per_rollout[e["controller"]]["us_per_rollout_step"]["median"]
+                e["gain_over_payload_per_rollout"] = own / e["us_per_rollout_step"]["median"]
     if progress is not None:
         progress("pinocchio calls")
     raw = {rname: pinocchio_calls(robot, 500 if quick else 2000) for rname, robot in robots.items()}
@@ -329,15 +371,17 @@ def table(report: dict[str, Any]) -> str:
             )
         lines.append("")
     lines.append(
-        f"batched rollouts (smcpin.batch, {BATCH_ROLLOUTS} together, one core): us per rollout-step, "
-        "and the ratio to the same law's single run above"
+        f"rollouts stepped together (smcpin.simulate_many, {BATCH_ROLLOUTS} rollouts, one core): us per "
+        "rollout-step, and the ratio to the same law's single run above"
     )
     for rname, entries in report["batch"].items():
         for e in entries:
             s = e["us_per_rollout_step"]
+            gain = e.get("gain_over_payload_per_rollout")
             lines.append(
-                f"  {rname:<8} {e['controller']:<9} {e['case']:<34}{s['median']:>8.2f}  "
-                f"[{s['min']:.2f} - {s['max']:.2f}]{e['ratio_to_single']:>8.2f}"
+                f"  {rname:<6} {e['controller']:<26} {e['case']:<31}{s['median']:>7.2f}  "
+                f"[{s['min']:.2f} - {s['max']:.2f}]{e['ratio_to_single']:>7.2f}"
+                + (f"  ({gain:.2f}x faster than a true model each)" if gain else "")
             )
     lines.append("")
     lines.append("Pinocchio calls, us per call:")

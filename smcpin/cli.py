@@ -79,7 +79,11 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--robot", default="lee1991", help="bundled name, example-robot-data name, chain-N or a .urdf path"
     )
-    sim.add_argument("--controller", default="ctm", help="registered controller name (see 'smcpin controllers')")
+    sim.add_argument(
+        "--controller",
+        default="ctm",
+        help="a registered controller or entry point (see 'smcpin controllers'), or a law's import path module:Class",
+    )
     sim.add_argument(
         "--output",
         default=None,
@@ -251,7 +255,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller",
         action="append",
         required=True,
-        help="registered controller, repeatable (compared on the same draws)",
+        help="registered controller, entry point or module:Class, repeatable (compared on the same draws)",
+    )
+    sw.add_argument(
+        "--gain",
+        action="append",
+        default=[],
+        metavar="[CONTROLLER.]K=V",
+        help="a gain, repeatable: K=V for every controller of the sweep (each must have K), CONTROLLER.K=V for one "
+        "(e.g. ctm.Kp=100, mypkg.laws:PD.Kv=30)",
+    )
+    sw.add_argument(
+        "--reference",
+        default=None,
+        help="the reference of every sample, as for simulate (default: the robot's); in each law's output space",
     )
     sw.add_argument("--payload", default="0", metavar="A:B:N", help="payloads at the end effector [kg], A:B:N or V1,V2")
     sw.add_argument("--mass-error", type=float, default=0.0, metavar="X", help="mass error (bound of the draws)")
@@ -265,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--control-dt", type=float, default=None, metavar="S", help="control period (default: the law's)")
     sw.add_argument("--workers", type=int, default=1, metavar="W", help="processes (or Dask workers) to use")
     sw.add_argument(
-        "--no-batch", action="store_true", help="one simulation per sample even for laws with a batched form"
+        "--no-batch", action="store_true", help="one run per sample (default: a task's samples stepped together)"
     )
     sw.add_argument(
         "--scheduler",
@@ -346,7 +363,7 @@ def _robots() -> int:
 
 
 def _controllers() -> int:
-    from controllers import list_controllers
+    from smcpin.controllers import list_controllers
 
     ctrls = list_controllers()
     width = max(map(len, ctrls))
@@ -356,12 +373,11 @@ def _controllers() -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from controllers import make_controller
+    from smcpin.controllers import make_controller
     from smcpin.plant import PlantOptions
-    from smcpin.references import parse_reference
     from smcpin.result import write_json
     from smcpin.robots import link_joints, load_robot
-    from smcpin.simulate import simulate
+    from smcpin.simulate import reference_from_text, simulate
     from smcpin.uncertainty import ModelError, Uncertainty, parse_payload
 
     locks = None
@@ -370,10 +386,10 @@ def _simulate(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot, lock_joints=locks, package_dirs=args.package_dir)
     params = _key_values(args.gain, "gain")
     if args.output is not None:
-        from controllers import REGISTRY
+        from smcpin.controllers import find
 
-        cls = REGISTRY.get(args.controller)
-        if cls is not None and "output" not in {f.name for f in dataclasses.fields(cls.Params)}:
+        cls = find(args.controller)
+        if "output" not in {f.name for f in dataclasses.fields(cls.Params)}:
             raise InputError(f"controller {args.controller!r} tracks the joints only: it takes no --output")
         params["output"] = args.output
     controller = make_controller(args.controller, **params)
@@ -395,10 +411,7 @@ def _simulate(args: argparse.Namespace) -> int:
     _writable(args.html, "--html")
     reference = None
     if args.reference is not None:
-        start = controller.output.value(robot.model, robot.model.createData(), robot.q_start)
-        if controller.output.kind == "joints":
-            start = robot.default_reference(args.duration).evaluate(0.0).position[0]
-        reference = parse_reference(args.reference, defaults={"start": start, "offset": start})
+        reference = reference_from_text(args.reference, robot, controller.output, args.duration)
     period = args.control_dt if args.control_dt is not None else controller.default_control_dt
     n_steps = args.duration / period if period > 0 else 0
     load = None
@@ -559,6 +572,21 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _sweep_gains(items: Sequence[str], controllers: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``--gain K=V`` for every controller, ``--gain CONTROLLER.K=V`` for one."""
+    gains: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, sep, _ = item.partition("=")
+        owner, dot, name = key.rpartition(".")
+        targets = [owner] if dot else list(controllers)
+        if dot and owner not in controllers:
+            raise InputError(f"--gain {item}: {owner!r} is not a --controller of this sweep ({', '.join(controllers)})")
+        value = _key_values([f"{name}={item.partition('=')[2]}" if sep else item], "gain")
+        for target in targets:
+            gains.setdefault(target, {}).update(value)
+    return gains
+
+
 def _sweep(args: argparse.Namespace) -> int:
     import hashlib
     import json
@@ -578,6 +606,8 @@ def _sweep(args: argparse.Namespace) -> int:
         duration=args.duration,
         control_dt=args.control_dt,
         batch=not args.no_batch,
+        gains=_sweep_gains(args.gain, args.controller),
+        reference=args.reference,
     )
     sweep.cached_robot(spec.robot)  # a bad robot name fails here, before any worker starts
     _writable(args.json, "--json")

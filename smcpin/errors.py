@@ -70,7 +70,16 @@ class StiffnessWarning(UserWarning):
 
 
 class SimulationError(SmcpinError, RuntimeError):
-    """A simulation could not be carried out."""
+    """A simulation could not be carried out.
+
+    Attributes:
+        result: the partial :class:`~smcpin.result.Result` of the samples computed before the
+            failure (of the first rollout), or None when nothing was computed.
+        results: with :func:`smcpin.simulate_many`, the partial result of every rollout.
+    """
+
+    result: Result | None = None
+    results: list[Result] | None = None
 
 
 class SimulationDiverged(SimulationError):
@@ -85,6 +94,8 @@ class SimulationDiverged(SimulationError):
         value: the offending value.
         result: the partial :class:`~smcpin.result.Result` up to (not including) that sample.
     """
+
+    result: Result
 
     def __init__(self, time: float, joint: str, quantity: str, value: float, bound: float, result: Result) -> None:
         self.time = time

@@ -1,31 +1,36 @@
 """The true plant: the arm as it really is, advanced under a held command.
 
-The plant owns the true Pinocchio model (URDF plus payloads) and its integration. It
-applies what Pinocchio's ``aba`` leaves out: the URDF's ``<dynamics damping friction>``,
-extra friction, external disturbance torques and torque saturation at the URDF effort
-limits. Controllers never see this module.
+The plant owns the true Pinocchio model (URDF plus payloads) of every rollout a run steps
+together and their integration, on rollout columns (:mod:`smcpin.columns`): ``q`` is
+``(nq, B)``, ``v`` and torques ``(nv, B)``; a single run is ``B = 1``. It applies what
+Pinocchio's ``aba`` leaves out: the URDF's ``<dynamics damping friction>``, extra friction,
+external disturbance torques and torque saturation at the URDF effort limits. Controllers
+never see this module.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.linalg.lapack import dposv
 
 from smcpin._validate import check_seed, finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, IdealTorque
-from smcpin.errors import InputError, SimulationError
+from smcpin.columns import ModelColumns, integrator
+from smcpin.errors import InputError
 from smcpin.friction import friction_torque
 
 FloatArray = NDArray[np.float64]
 
-#: ``tau_ext(t, q, v) -> (nv,)`` [N m]: external torques acting on the joints.
+#: ``tau_ext(t, q, v) -> (nv,)`` [N m]: external torques acting on the joints, called with
+#: one rollout's ``q (nq,)``, ``v (nv,)``; a function with the attribute ``columns = True``
+#: is called once with the columns ``(nq, B)``, ``(nv, B)`` and returns ``(nv, B)`` or
+#: ``(nv, 1)``.
 Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
 
 INTEGRATORS = ("euler", "rk4")
@@ -96,30 +101,90 @@ class PlantOptions:
 
 
 class Plant:
-    """The true arm, advanced one control period at a time under a zero-order hold.
+    """The true arm of ``B`` rollouts, advanced one control period at a time under a
+    zero-order hold, on rollout columns.
 
     Args:
-        model: the true Pinocchio model (use :func:`smcpin.uncertainty.true_model`).
+        model: the true Pinocchio model (use :func:`smcpin.uncertainty.true_model`), or one
+            per rollout (rollouts with the same or equal models are evaluated together).
         control_dt: control period [s].
-        options: integrator, friction, saturation, noise.
-        disturbance: external joint torques ``tau_ext(t, q, v)``.
+        options: integrator, friction, saturation, noise; one for every rollout or one per
+            rollout (the integrator, ``sim_dt`` and ``saturate`` must then agree).
+        disturbance: external joint torques ``tau_ext(t, q, v)`` (see :data:`Disturbance`).
+        actuator: ideal torque (default) or DC motors (their current is then state).
     """
 
     def __init__(
         self,
-        model: pin.Model,
+        model: pin.Model | Sequence[pin.Model],
         control_dt: float,
-        options: PlantOptions | None = None,
+        options: PlantOptions | Sequence[PlantOptions] | None = None,
         disturbance: Disturbance | None = None,
         actuator: Actuator | None = None,
     ) -> None:
-        self.options = options or PlantOptions()
-        self.model = model
-        self.data = model.createData()
-        self.nq, self.nv = int(model.nq), int(model.nv)
+        models = [model] if isinstance(model, pin.Model) else list(model)
+        per_rollout = [options or PlantOptions()] if isinstance(options, PlantOptions | None) else list(options)
+        B = max(len(models), len(per_rollout))
+        if len(models) not in (1, B) or len(per_rollout) not in (1, B) or not models or not per_rollout:
+            raise InputError(
+                f"{len(models)} true models and {len(per_rollout)} plant options: give one, or one per rollout"
+            )
+        models = models * B if len(models) == 1 else models
+        per_rollout = per_rollout * B if len(per_rollout) == 1 else per_rollout
+        first = per_rollout[0]
+        for o in per_rollout:
+            if not isinstance(o, PlantOptions):
+                raise InputError(f"plant options must be PlantOptions, got {type(o).__name__}")
+            if (o.integrator, o.sim_dt, o.saturate) != (first.integrator, first.sim_dt, first.saturate):
+                raise InputError("the rollouts of one run share the integrator, sim_dt and saturate options")
+        self.options = first
+        self.rollout_options = per_rollout
+        self.B = B
+        self.columns = ModelColumns(models)
+        self.model = models[0]
+        self.models = models
+        self.data = self.model.createData()
+        self.nq, self.nv = int(self.model.nq), int(self.model.nv)
         self.control_dt = finite_float("control_dt", control_dt, positive=True)
         self.actuator: Actuator = actuator or IdealTorque()
         self.motors = self.actuator if isinstance(self.actuator, DCMotors) else None
+        self.substeps = self._substeps()
+        self.dt = self.control_dt / self.substeps
+        nv = self.nv
+        self.damping = self._per_rollout(
+            [
+                np.array(m.damping) + vector("extra damping", o.damping, nv)
+                for m, o in zip(models, per_rollout, strict=True)
+            ]
+        )
+        self.coulomb = self._per_rollout(
+            [
+                np.array(m.friction) + vector("extra coulomb", o.coulomb, nv)
+                for m, o in zip(models, per_rollout, strict=True)
+            ]
+        )
+        limits = np.array(self.model.effortLimit, dtype=float)
+        self.effort_limit = np.where((limits > 0) & np.isfinite(limits), limits, np.inf)[:, None]
+        self._saturate = bool(first.saturate and np.isfinite(self.effort_limit).any())
+        self._lower = -self.effort_limit
+        self.disturbance = disturbance
+        self.max_position = np.array([o.max_position for o in per_rollout])
+        self.max_velocity = np.array([o.max_velocity for o in per_rollout])
+        self._integrate = integrator(self.model, B)
+        self._acceleration = self._make_acceleration()
+        self._rngs = [np.random.default_rng(o.seed) for o in per_rollout]
+        self._noise_q = np.array([o.noise_q for o in per_rollout])
+        self._noise_v = np.array([o.noise_v for o in per_rollout])
+        self.noisy = bool(self._noise_q.any() or self._noise_v.any())
+        self._advance = self._rk4 if first.integrator == "rk4" else self._euler
+        self.check_stiffness()
+        # DC motors: the armature current is state; the plant measures it
+        self.current = np.zeros((nv, B))
+        self.sample_acceleration = np.zeros((nv, B))  # the true qdd at the last sample
+        if self.motors is not None:
+            self._motor_advance = self._rk4_motor if first.integrator == "rk4" else self._euler_motor
+
+    def _substeps(self) -> int:
         sim_dt = self.options.sim_dt or self.control_dt
         if self.motors is not None:
             self.motors.check(self.nv)
@@ -133,58 +198,32 @@ class Plant:
                 f"the integration step sim_dt = {sim_dt:g} s must divide the control period "
                 f"{self.control_dt:g} s (e.g. {self.control_dt:g}/2 = {self.control_dt / 2:g} s)"
             )
-        self.substeps = int(substeps)
-        self.dt = self.control_dt / self.substeps
-        self.damping = np.array(model.damping, dtype=float) + vector("extra damping", self.options.damping, self.nv)
-        self.coulomb = np.array(model.friction, dtype=float) + vector("extra coulomb", self.options.coulomb, self.nv)
-        limits = np.array(model.effortLimit, dtype=float)
-        self.effort_limit = np.where((limits > 0) & np.isfinite(limits), limits, np.inf)
-        self._saturate = bool(self.options.saturate and np.isfinite(self.effort_limit).any())
-        self._lower = -self.effort_limit
-        self.disturbance = disturbance
-        self._mimic = any(model.joints[j].shortname() == "JointModelMimic" for j in range(1, model.njoints))
-        self._acceleration = self._make_acceleration()
-        self._rng = np.random.default_rng(self.options.seed)
-        self._noisy = self.options.noise_q > 0 or self.options.noise_v > 0
-        self._advance = self._rk4 if self.options.integrator == "rk4" else self._euler
-        self.check_stiffness()
-        # DC motors: the armature current is state; the plant measures it
-        self.current = np.zeros(self.nv)
-        self.sample_acceleration = np.zeros(self.nv)  # the true qdd at the last sample
-        if self.motors is not None:
-            self._motor_advance = self._rk4_motor if self.options.integrator == "rk4" else self._euler_motor
+        return int(substeps)
+
+    def _per_rollout(self, values: list[FloatArray]) -> FloatArray:
+        """Per-joint values of every rollout as ``(nv, 1)`` when they agree, else ``(nv, B)``."""
+        if all(np.array_equal(x, values[0]) for x in values):
+            return np.asarray(values[0], dtype=float).reshape(-1, 1).copy()
+        return np.stack(values, axis=1)
 
     # -- dynamics -------------------------------------------------------------------------
     def joint_torque(self, command: FloatArray) -> FloatArray:
-        """The torque the joints receive for a command: saturated at the effort limits."""
+        """The torque the joints receive for a command ``(nv, B)``: saturated at the effort limits."""
         if self._saturate:
-            # two ufuncs cost a third of one np.clip call on small vectors
+            # two ufuncs cost a third of one np.clip call on small arrays
             return np.minimum(np.maximum(command, self._lower), self.effort_limit)  # type: ignore[no-any-return]
         return command
 
     def acceleration(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-        """Forward dynamics of the true arm with friction and disturbances."""
+        """Forward dynamics of the true arms with friction and disturbances, per column."""
         return self._acceleration(t, q, v, tau)
 
     def _make_acceleration(self) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]:
         """Build the forward dynamics once, without per-call branches (it runs 4x a step in RK4)."""
-        model, data = self.model, self.data
-        damping, coulomb, disturbance = self.damping, self.coulomb, self.disturbance
+        dynamics = self.columns.aba
+        damping, coulomb = self.damping, self.coulomb
         viscous, dry = bool(damping.any()), bool(coulomb.any())
-
-        if self._mimic:
-            # Pinocchio's aba does not handle mimic joints (rotors): M^-1 (tau - h) there, with
-            # LAPACK's Cholesky solve (crba's Python binding returns the full symmetric M)
-            def dynamics(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-                M = pin.crba(model, data, q)
-                _, a, info = dposv(M, tau - pin.nonLinearEffects(model, data, q, v))
-                if info:
-                    raise SimulationError(f"the true mass matrix is not positive definite at q = {q.tolist()}")
-                return a  # type: ignore[no-any-return]
-        else:
-
-            def dynamics(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
-                return pin.aba(model, data, q, v, tau)  # type: ignore[no-any-return]
+        disturbance = None if self.disturbance is None else self.columns_of(self.disturbance)
 
         if not (viscous or dry or disturbance is not None):
             return lambda t, q, v, tau: dynamics(q, v, tau)
@@ -199,11 +238,29 @@ class Plant:
 
         return full
 
-    def energy(self, q: FloatArray, v: FloatArray) -> float:
-        """Kinetic plus potential energy [J] (Pinocchio)."""
-        kinetic = pin.computeKineticEnergy(self.model, self.data, q, v)
-        potential = pin.computePotentialEnergy(self.model, self.data, q)
-        return float(kinetic + potential)
+    def columns_of(self, fn: Disturbance) -> Callable[[float, FloatArray, FloatArray], FloatArray]:
+        """A per-rollout function of ``(t, q, v)`` evaluated on columns."""
+        if getattr(fn, "columns", False):
+            return fn
+        nv = self.nv
+
+        def per_column(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+            out = np.empty((nv, q.shape[1]))
+            for b in range(q.shape[1]):
+                out[:, b] = fn(t, q[:, b], v[:, b])
+            return out
+
+        return per_column
+
+    def energy(self, q: FloatArray, v: FloatArray, rollout: int = 0) -> float:
+        """Kinetic plus potential energy [J] of one rollout's arm (Pinocchio), at ``q (nq,)``,
+        ``v (nv,)`` or at its column of ``(nq, B)``, ``(nv, B)``."""
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        if q.ndim == 2:
+            q, v = q[:, rollout], v[:, rollout]
+        model = self.models[rollout]
+        data = model.createData()
+        return float(pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q))
 
     # -- integration ----------------------------------------------------------------------
     def step(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -220,32 +277,34 @@ class Plant:
     ) -> tuple[FloatArray, FloatArray]:
         # semi-implicit (symplectic) Euler: velocity first, then position with the new velocity
         v = v + dt * self._acceleration(t, q, v, tau)
-        return pin.integrate(self.model, q, v * dt), v
+        return self._integrate(q, v * dt), v
 
     def _rk4(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
-        # classical RK4 in the tangent space at q; stage configurations by pin.integrate
-        model, f, h = self.model, self._acceleration, 0.5 * dt
+        # classical RK4 in the tangent space at q; stage configurations by q (+) dq
+        f, integrate, h = self._acceleration, self._integrate, 0.5 * dt
         a1 = f(t, q, v, tau)
         v2 = v + h * a1
-        a2 = f(t + h, pin.integrate(model, q, v * h), v2, tau)
+        a2 = f(t + h, integrate(q, v * h), v2, tau)
         v3 = v + h * a2
-        a3 = f(t + h, pin.integrate(model, q, v2 * h), v3, tau)
+        a3 = f(t + h, integrate(q, v2 * h), v3, tau)
         v4 = v + dt * a3
-        a4 = f(t + dt, pin.integrate(model, q, v3 * dt), v4, tau)
+        a4 = f(t + dt, integrate(q, v3 * dt), v4, tau)
         dq = (dt / 6.0) * (v + 2.0 * (v2 + v3) + v4)
-        return pin.integrate(model, q, dq), v + (dt / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+        return integrate(q, dq), v + (dt / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
 
     def friction_time_constants(self, q: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
-        """Per joint, at ``q`` (default neutral): the viscous time constant ``M_jj / d_j`` and
-        that of the smoothed Coulomb friction, ``M_jj v_s / c_j`` (``v_s`` its smoothing speed)
-        [s]; inf where there is none. An explicit step much longer than either is unstable."""
+        """Per joint, at ``q`` (default neutral), for the first rollout: the viscous time
+        constant ``M_jj / d_j`` and that of the smoothed Coulomb friction, ``M_jj v_s / c_j``
+        (``v_s`` its smoothing speed) [s]; inf where there is none. An explicit step much
+        longer than either is unstable."""
         from smcpin.friction import COULOMB_SMOOTHING
 
         M = pin.crba(self.model, self.model.createData(), pin.neutral(self.model) if q is None else q)
         inertia = np.diag(M).copy()
+        damping, coulomb = self.damping.max(axis=1), self.coulomb.max(axis=1)
         with np.errstate(divide="ignore"):
-            viscous = np.where(self.damping > 0, inertia / self.damping, np.inf)
-            dry = np.where(self.coulomb > 0, inertia * COULOMB_SMOOTHING / self.coulomb, np.inf)
+            viscous = np.where(damping > 0, inertia / damping, np.inf)
+            dry = np.where(coulomb > 0, inertia * COULOMB_SMOOTHING / coulomb, np.inf)
         return viscous, dry
 
     def check_stiffness(self) -> None:
@@ -269,7 +328,7 @@ class Plant:
                 f"explicit plant may diverge or be inaccurate; pass a sim_dt below {tau[j]:.1g} s "
                 "(--sim-dt) or remove that friction",
                 StiffnessWarning,
-                stacklevel=3,
+                stacklevel=4,
             )
 
     # -- DC motors: (q, v, i) integrated together -----------------------------------------
@@ -291,24 +350,24 @@ class Plant:
     def _rk4_motor(
         self, t: float, q: FloatArray, v: FloatArray, i: FloatArray, u: FloatArray, dt: float, first: bool
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        model, f, h, m = self.model, self._acceleration, 0.5 * dt, self.motors
+        f, integrate, h, m = self._acceleration, self._integrate, 0.5 * dt, self.motors
         assert m is not None
         a1 = f(t, q, v, m.torque(i))
         if first:
             self.sample_acceleration = a1
         d1 = m.current_rate(i, u, v)
         v2, i2 = v + h * a1, i + h * d1
-        a2 = f(t + h, pin.integrate(model, q, v * h), v2, m.torque(i2))
+        a2 = f(t + h, integrate(q, v * h), v2, m.torque(i2))
         d2 = m.current_rate(i2, u, v2)
         v3, i3 = v + h * a2, i + h * d2
-        a3 = f(t + h, pin.integrate(model, q, v2 * h), v3, m.torque(i3))
+        a3 = f(t + h, integrate(q, v2 * h), v3, m.torque(i3))
         d3 = m.current_rate(i3, u, v3)
         v4, i4 = v + dt * a3, i + dt * d3
-        a4 = f(t + dt, pin.integrate(model, q, v3 * dt), v4, m.torque(i4))
+        a4 = f(t + dt, integrate(q, v3 * dt), v4, m.torque(i4))
         d4 = m.current_rate(i4, u, v4)
         s = dt / 6.0
         dq = s * (v + 2.0 * (v2 + v3) + v4)
-        return pin.integrate(model, q, dq), v + s * (a1 + 2.0 * (a2 + a3) + a4), i + s * (d1 + 2.0 * (d2 + d3) + d4)
+        return integrate(q, dq), v + s * (a1 + 2.0 * (a2 + a3) + a4), i + s * (d1 + 2.0 * (d2 + d3) + d4)
 
     def _euler_motor(
         self, t: float, q: FloatArray, v: FloatArray, i: FloatArray, u: FloatArray, dt: float, first: bool
@@ -320,14 +379,24 @@ class Plant:
             self.sample_acceleration = a
         i = i + dt * m.current_rate(i, u, v)
         v = v + dt * a
-        return pin.integrate(self.model, q, v * dt), v, i
+        return self._integrate(q, v * dt), v, i
 
     # -- sensing --------------------------------------------------------------------------
     def measure(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """What the sensors report: the state, plus seeded Gaussian noise if configured."""
-        if not self._noisy:
+        """What the sensors report: the state, plus seeded Gaussian noise if configured (each
+        rollout its own generator, seeded by its options)."""
+        if not self.noisy:
             return q, v
-        o = self.options
-        qm = pin.integrate(self.model, q, o.noise_q * self._rng.standard_normal(self.nv)) if o.noise_q else q
-        vm = v + o.noise_v * self._rng.standard_normal(self.nv) if o.noise_v else v
+        qm, vm = q, v
+        # each rollout's generator draws its q noise, then its v noise, as that rollout alone would
+        if self._noise_q.any():
+            qm = self._integrate(q, self._draw(self._noise_q))
+        if self._noise_v.any():
+            vm = v + self._draw(self._noise_v)
         return qm, vm
+
+    def _draw(self, std: FloatArray) -> FloatArray:
+        zero = np.zeros(self.nv)
+        return np.stack(
+            [s * g.standard_normal(self.nv) if s else zero for s, g in zip(std, self._rngs, strict=True)], 1
+        )

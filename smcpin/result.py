@@ -41,7 +41,9 @@ class Result:
         signal_units: name -> unit.
         settings: how the run was made (robot, controller, gains, uncertainty, plant...).
         timing: ``steps`` and ``loop_s``, the wall time of the simulation loop alone.
-        status: ``"completed"`` or ``"diverged"``.
+        status: ``"completed"``, ``"diverged"`` or ``"failed"``.
+        divergence: for a diverged run, where: ``time`` [s], ``joint``, ``quantity``
+            (``"q"``, ``"v"`` or ``"command"``), ``value`` and ``bound``; else None.
     """
 
     time: FloatArray
@@ -58,6 +60,7 @@ class Result:
     settings: dict[str, Any] = field(default_factory=dict)
     timing: dict[str, float] = field(default_factory=dict)
     status: str = "completed"
+    divergence: dict[str, Any] | None = None
 
     @property
     def error(self) -> FloatArray:
@@ -85,11 +88,9 @@ class Result:
         """Per-channel metrics (see :mod:`smcpin.metrics`), plus those the controller
         defines from its signals (``Controller.derived_metrics``)."""
         out = compute_metrics(self.time, self.error, self.command, self.signals, self.torque)
-        try:
-            from controllers import REGISTRY
-        except ImportError:  # pragma: no cover - installed together
-            return out
-        cls = REGISTRY.get(self.controller)
+        from smcpin.controllers import law_class
+
+        cls = law_class(self.controller, self.settings.get("controller", {}).get("class"))
         if cls is not None:
             out.update(cls.derived_metrics(self.signals))
         return out
@@ -126,6 +127,7 @@ class Result:
             "settings": self.settings,
             "timing": self.timing,
             "status": self.status,
+            "divergence": self.divergence,
             "signal_units": self.signal_units,
         }
         arrays["meta"] = np.array(json.dumps(meta, default=_json_default))
@@ -142,6 +144,7 @@ class Result:
             "robot": self.robot,
             "controller": self.controller,
             "status": self.status,
+            "divergence": self.divergence,
             "metrics": self.metrics(),
             "settings": self.settings,
             "timing": self.timing,
@@ -178,6 +181,7 @@ def load_result(path: str | os.PathLike[str]) -> Result:
         settings=meta["settings"],
         timing=meta.get("timing", {}),
         status=meta.get("status", "completed"),
+        divergence=meta.get("divergence"),
     )
 
 

@@ -1,10 +1,16 @@
 """The simulator: owns time (control period, integration step, hold, delay) and logging.
 
-One control sample ``k`` at ``t_k = k * control_dt``: measure the true state, compute the
-command from the tabulated reference, log it, and advance the plant over one period
-under the command computed ``delay`` earlier (zero-order hold). The reference is
-tabulated before the loop and every log is preallocated, so a step costs the control law
-and the plant, little else.
+One closed loop for every run: :func:`simulate_many` steps ``B`` rollouts together on
+rollout columns (:mod:`smcpin.columns`), the same control law, plant and bookkeeping for
+each, and :func:`simulate` is the case of one rollout. One control sample ``k`` at
+``t_k = k * control_dt``: measure the true state, compute the command from the tabulated
+reference, log it, and advance the plant over one period under the command computed
+``delay`` earlier (zero-order hold). The reference is tabulated before the loop and every
+log is preallocated, so a step costs the control law and the plant, little else.
+
+The path reads top-down: :func:`_build` makes the run (models, plant, nominal model,
+reference, logs), :func:`_settle` holds the start, :func:`_loop` steps it, and
+:func:`_results` cuts one :class:`~smcpin.result.Result` per rollout.
 """
 
 from __future__ import annotations
@@ -12,6 +18,8 @@ from __future__ import annotations
 import math
 import sys
 import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -27,13 +35,13 @@ from smcpin.loads import describe as describe_load
 from smcpin.nominal import NominalModel
 from smcpin.outputs import JointOutput, Output
 from smcpin.plant import Disturbance, Plant, PlantOptions
-from smcpin.references import Reference
+from smcpin.references import Reference, ReferenceSamples
 from smcpin.result import Result
 from smcpin.robots import Robot, configuration, dof_names, load_robot
 from smcpin.uncertainty import Uncertainty, nominal_model, true_model
 
 if TYPE_CHECKING:
-    from controllers.base import Controller
+    from smcpin.controllers.base import Controller
 
 FloatArray = NDArray[np.float64]
 
@@ -48,10 +56,51 @@ def simulate(
     controller: Controller | str,
     reference: Reference | None = None,
     *,
-    duration: float = 2.0,
-    control_dt: float | None = None,
     uncertainty: Uncertainty | None = None,
     plant: PlantOptions | None = None,
+    **options: Any,
+) -> Result:
+    """Simulate ``controller`` tracking ``reference`` on the true ``robot``: one rollout of
+    :func:`simulate_many` (every keyword of it but ``uncertainties``).
+
+    Args:
+        robot: a :class:`~smcpin.robots.Robot` or a name for :func:`~smcpin.load_robot`.
+        controller: a controller instance, a registered name or ``module:Class`` (default
+            gains).
+        reference: in the controller's output space; None: the robot's default.
+        uncertainty: payloads on the true arm, errors of the nominal model.
+        plant: integrator, integration step, friction, saturation, noise.
+        **options: ``duration``, ``control_dt``, ``delay``, ``q0``, ``v0``,
+            ``disturbance``, ``settle``, ``progress``, ``actuator``, ``motors``, ``load``:
+            see :func:`simulate_many`.
+
+    Returns:
+        The :class:`~smcpin.result.Result`.
+
+    Raises:
+        SimulationDiverged: the state left its bound or became non-finite; ``.result``
+            holds the samples before that.
+        SimulationError: the law or the plant failed; ``.result`` holds the samples before.
+        InputError: inconsistent arguments (shapes, steps that do not divide, ...).
+    """
+    if "uncertainties" in options:
+        raise InputError("simulate takes one uncertainty=...; for several rollouts use simulate_many")
+    (result,) = simulate_many(robot, controller, reference, uncertainties=[uncertainty], plant=plant, **options)
+    if result.status == "diverged":
+        d = result.divergence or {}
+        raise SimulationDiverged(d["time"], d["joint"], d["quantity"], d["value"], d["bound"], result)
+    return result
+
+
+def simulate_many(
+    robot: Robot | str,
+    controller: Controller | str,
+    reference: Reference | None = None,
+    *,
+    uncertainties: Sequence[Uncertainty | None] = (None,),
+    duration: float = 2.0,
+    control_dt: float | None = None,
+    plant: PlantOptions | Sequence[PlantOptions] | None = None,
     delay: float = 0.0,
     q0: ArrayLike | None = None,
     v0: ArrayLike | None = None,
@@ -61,25 +110,34 @@ def simulate(
     actuator: str | Actuator | None = None,
     motors: Any = None,
     load: LoadTorque | None = None,
-) -> Result:
-    """Simulate ``controller`` tracking ``reference`` on the true ``robot``.
+) -> list[Result]:
+    """Simulate ``controller`` on the true ``robot`` once per uncertainty, all rollouts
+    stepped together: the columns of one closed loop.
+
+    Rollouts whose true (or nominal) models are equal share Pinocchio's ``ModelPool``; a
+    rollout that diverges is frozen and reported (``status == "diverged"``, its time, joint
+    and quantity in ``Result.divergence``, its samples before that kept) while the others
+    go on.
 
     Args:
         robot: a :class:`~smcpin.robots.Robot` or a name for :func:`~smcpin.load_robot`.
-        controller: a controller instance or a registered name (default gains).
+        controller: a controller instance, a registered name or ``module:Class`` (default
+            gains). One instance steps every rollout (its state has a column per rollout).
         reference: in the controller's output space; None: the robot's default.
+        uncertainties: one per rollout: payloads on the true arm, errors of the nominal model.
         duration: [s], a multiple of ``control_dt``.
         control_dt: control period [s]; the command is held over it. None: the law's
             ``default_control_dt`` (1 ms; Jezernik's voltage laws 0.5 ms, the paper's).
-        uncertainty: payloads on the true arm, errors of the nominal model.
-        plant: integrator, integration step, friction, saturation, noise.
+        plant: integrator, integration step, friction, saturation, noise: one for every
+            rollout, or one per rollout (extra friction, noise seeds and bounds may differ).
         delay: input delay [s], a multiple of ``control_dt`` (e.g. a model computation
             time). Before the first delayed command arrives the plant receives the first
             command, as if the controller had been holding the arm before ``t = 0``.
-        q0, v0: initial state; default: the reference at ``t = 0`` (joint outputs), so the
-            run starts on the reference. Pass ``q0=robot.q_start`` for a paper's initial
-            configuration (Ferrara & Magnani start at (pi/4, -pi/2), off the reference).
-        disturbance: external joint torques ``tau_ext(t, q, v)`` on the true arm.
+        q0, v0: initial state of every rollout; default: the reference at ``t = 0`` (joint
+            outputs), so the run starts on the reference. Pass ``q0=robot.q_start`` for a
+            paper's initial configuration (Ferrara & Magnani start at (pi/4, -pi/2)).
+        disturbance: external joint torques ``tau_ext(t, q, v)`` on the true arm (see
+            :data:`smcpin.plant.Disturbance`).
         settle: [s] before ``t = 0``, let the controller hold the start (reference frozen at
             its ``t = 0`` position, zero velocity and acceleration) for this long, a multiple
             of ``control_dt``; not logged. A controller that learns its disturbance from its
@@ -99,182 +157,504 @@ def simulate(
     ``acceleration``, and ``torque`` is the motors' joint torque at each sample.
 
     Returns:
-        The :class:`~smcpin.result.Result`.
+        One :class:`~smcpin.result.Result` per uncertainty, in order.
 
     Raises:
-        SimulationDiverged: the state left its bound or became non-finite; ``.result``
-            holds the samples before that.
+        SimulationError: the law or the plant failed; ``.results`` holds every rollout's
+            samples before that (``.result`` the first one's).
         InputError: inconsistent arguments (shapes, steps that do not divide, ...).
     """
+    run = _build(
+        robot,
+        controller,
+        reference,
+        uncertainties,
+        duration,
+        control_dt,
+        plant,
+        delay,
+        q0,
+        v0,
+        disturbance,
+        settle,
+        actuator,
+        motors,
+        load,
+    )
+    state = _settle(run)
+    outcome = _loop(run, state, progress)
+    return _results(run, outcome)
+
+
+# -- build -------------------------------------------------------------------------------
+@dataclass
+class _Run:
+    """Everything a run needs, made once before the loop."""
+
+    robot: Robot
+    controller: Controller
+    reference: Reference
+    samples: ReferenceSamples
+    plant: Plant
+    nominal: NominalModel
+    n_steps: int
+    n_delay: int
+    n_settle: int
+    control_dt: float
+    q: FloatArray  # (nq, B) at t = 0 (before settling)
+    v: FloatArray
+    load: Callable[[float, FloatArray, FloatArray], FloatArray] | None
+    settings: list[dict[str, Any]]
+    names: list[str]
+    early: list[FloatArray] = field(default_factory=list)  # commands still in flight at t = 0
+
+    @property
+    def B(self) -> int:
+        return self.plant.B
+
+
+def _build(
+    robot: Robot | str,
+    controller: Controller | str,
+    reference: Reference | None,
+    uncertainties: Sequence[Uncertainty | None],
+    duration: float,
+    control_dt: float | None,
+    plant: PlantOptions | Sequence[PlantOptions] | None,
+    delay: float,
+    q0: ArrayLike | None,
+    v0: ArrayLike | None,
+    disturbance: Disturbance | None,
+    settle: float,
+    actuator: str | Actuator | None,
+    motors: Any,
+    load: LoadTorque | None,
+) -> _Run:
+    """Validate the arguments and make the plant, the nominal model, the tabulated
+    reference and the initial state of every rollout."""
     if isinstance(robot, str):
         robot = load_robot(robot)
     if isinstance(controller, str):
-        from controllers import make_controller
+        from smcpin.controllers import make_controller
 
         controller = make_controller(controller)
-    uncertainty = (uncertainty or Uncertainty()).resolved(robot.end_effector)
-    options = plant or PlantOptions()
+    if isinstance(uncertainties, Uncertainty) or not len(uncertainties):
+        raise InputError("uncertainties must be a non-empty list, one Uncertainty (or None) per rollout")
+    resolved = [(u or Uncertainty()).resolved(robot.end_effector) for u in uncertainties]
+    B = len(resolved)
+    options = _plant_options(plant, B)
     if control_dt is None:
         control_dt = controller.default_control_dt
     control_dt = finite_float("control_dt", control_dt, positive=True)
     duration = finite_float("duration", duration, positive=True)
     n_steps = _multiple("duration", duration, control_dt)
     n_delay = _multiple("delay", finite_float("delay", delay, nonnegative=True), control_dt) if delay else 0
-    N = n_steps + 1
+    n_settle = _multiple("settle", finite_float("settle", settle, nonnegative=True), control_dt) if settle else 0
     if n_delay >= n_steps:
         raise InputError(f"delay = {delay:g} s must be shorter than the run ({duration:g} s)")
-    row_bytes = 8 * (2 * robot.nv + robot.nq + 8 * max(robot.nv, 1))
-    if N * row_bytes > MAX_LOG_BYTES:
-        raise InputError(
-            f"{N} samples (duration {duration:g} s at control_dt {control_dt:g} s) would need about "
-            f"{N * row_bytes / 2**30:.1f} GiB of logs; the limit is {MAX_LOG_BYTES / 2**30:.0f} GiB: "
-            "shorten the run or lengthen the control period"
-        )
+    _check_log_size(robot, n_steps + 1, B, duration, control_dt)
     if reference is None:
-        if isinstance(controller.output, JointOutput):
-            reference = robot.default_reference(duration)
-        else:
-            q_first = robot.q_start if q0 is None else vector("q0", q0, robot.nq, broadcast=False)
-            reference = task_reference(controller.output, robot, q_first)
+        reference = _default_reference(robot, controller.output, duration, q0)
 
-    true = true_model(robot.model, uncertainty.payloads)
     if actuator is None and controller.command_kind == "voltage":
         actuator = "dc-motor"  # a voltage law drives motors
     if actuator == "dc-motor" and motors is None:
         motors = robot.motors  # the robot's table if it ships one, else sized from its limits
     the_actuator = make_actuator(actuator, robot.model, motors)
     _check_command_kind(controller, the_actuator)
-    if isinstance(the_actuator, DCMotors):
-        true = the_actuator.with_rotors(true)  # the rotors' reflected inertia (armature)
+    trues, nominals = _models(robot, resolved, the_actuator)
     pushes = _external_torque(disturbance, load, robot.q_start, np.zeros(robot.nv))
-    the_plant = Plant(true, control_dt, options, pushes, the_actuator)
-    motor = the_plant.motors is not None
-    designed = nominal_model(robot.model, uncertainty.model_error)
-    if isinstance(the_actuator, DCMotors):
-        designed = the_actuator.with_rotors(designed)  # catalogue data: the designer has it
-    nominal = NominalModel(designed, q_start=robot.q_start, end_effector=robot.end_effector)
-
+    the_plant = Plant(trues, control_dt, options, pushes, the_actuator)
+    nominal = NominalModel(nominals, q_start=robot.q_start, end_effector=robot.end_effector)
     if isinstance(the_actuator, DCMotors):
         nominal.motors = list(the_actuator.motors)  # the catalogue data the designer has
-    time = np.arange(N) * control_dt
-    samples = reference.evaluate(time)
+    samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
-
-    n_settle = _multiple("settle", finite_float("settle", settle, nonnegative=True), control_dt) if settle else 0
-    controller.reset(nominal, control_dt, *the_plant.measure(qi, vi), samples)
-    sense = _current_sensor(controller, the_plant)
-    advance = _advance(the_plant)
-    sense()
-    qi, vi, early = _settle(controller, the_plant, samples, qi, vi, n_settle, n_delay, control_dt, sense, advance)
-    nu = controller.command_dim
-
-    # every log is preallocated; the reference rows are views made once, outside the loop
-    Q = np.empty((N, the_plant.nq))
-    V = np.empty((N, the_plant.nv))
-    U = np.empty((N, nu))
-    TAU = np.empty((N, the_plant.nv))
-    logs = {name: np.empty((N, buf.shape[0])) for name, buf in controller.signals.items()}
-    pairs = [(logs[name], buf) for name, buf in controller.signals.items()]
-    plant_units: dict[str, str] = {}
-    taken = {"current", "acceleration"} if motor else set()
-    taken |= {"load"} if load is not None else set()
-    if taken & set(logs):
-        raise InputError(
-            f"controller {controller.name!r} logs {sorted(taken & set(logs))}, a name the plant logs: rename its signal"
-        )
-    if motor:
-        CURRENT = logs["current"] = np.empty((N, the_plant.nv))
-        ACC = logs["acceleration"] = np.empty((N, the_plant.nv))
-        plant_units.update(current="A", acceleration="rad/s^2")
-    if load is not None:
-        LOAD = logs["load"] = np.empty((N, the_plant.nv))
-        plant_units["load"] = "N m"
-    R, RD, RDD = list(samples.position), list(samples.velocity), list(samples.acceleration)
-
-    settings = _settings(
-        robot, controller, reference, uncertainty, options, duration, control_dt, the_plant, delay, qi, vi
+    q, v = np.repeat(qi[:, None], B, axis=1), np.repeat(vi[:, None], B, axis=1)
+    controller.reset(nominal, control_dt, *the_plant.measure(q, v), samples)
+    base = _settings(robot, controller, reference, duration, control_dt, the_plant, delay, qi, vi)
+    base.update(settle=n_settle * control_dt, actuator=the_actuator.to_dict(), load=describe_load(load))
+    settings = [
+        {**base, "uncertainty": u.to_dict(), "plant": o.to_dict()}
+        for u, o in zip(resolved, the_plant.rollout_options, strict=True)
+    ]
+    load_columns = None if load is None else the_plant.columns_of(load)  # validated by _external_torque
+    return _Run(
+        robot,
+        controller,
+        reference,
+        samples,
+        the_plant,
+        nominal,
+        n_steps,
+        n_delay,
+        n_settle,
+        control_dt,
+        q,
+        v,
+        load_columns,
+        settings,
+        dof_names(trues[0]),
     )
-    settings["settle"] = n_settle * control_dt
-    settings["actuator"] = the_actuator.to_dict()
-    settings["load"] = describe_load(load)
-    compute, step, measure, torque_of = controller.compute, the_plant.step, the_plant.measure, the_plant.joint_torque
-    step_motor = the_plant.step_motor
-    noisy = options.noise_q > 0 or options.noise_v > 0
-    bar = _progress_bar(N) if progress else None
 
-    def finish(n: int, status: str, loop_s: float) -> Result:
-        result = _result(
-            n, Q, V, U, TAU, logs, controller, samples, robot, settings, {"steps": n, "loop_s": loop_s}, status
+
+def _plant_options(plant: PlantOptions | Sequence[PlantOptions] | None, B: int) -> list[PlantOptions]:
+    if plant is None or isinstance(plant, PlantOptions):
+        return [plant or PlantOptions()] * B
+    options = list(plant)
+    if len(options) != B:
+        raise InputError(f"{len(options)} plant options for {B} rollouts: give one, or one per rollout")
+    return options
+
+
+def _models(robot: Robot, uncertainties: list[Uncertainty], actuator: Actuator) -> tuple[list[Any], list[Any]]:
+    """The true and nominal model of each rollout; rollouts with the same payloads (or the
+    same model errors) share one model object, so that they share Pinocchio's pool."""
+    cache: dict[str, Any] = {}
+
+    def once(key: str, make: Callable[[], Any]) -> Any:
+        if key not in cache:
+            model = make()
+            cache[key] = actuator.with_rotors(model) if isinstance(actuator, DCMotors) else model
+        return cache[key]
+
+    trues, nominals = [], []
+    for u in uncertainties:
+        d = u.to_dict()
+        # the rotors' reflected inertia (armature) on both: catalogue data, the designer has it
+        trues.append(once("true:" + repr(d["payloads"]), lambda u=u: true_model(robot.model, u.payloads)))
+        nominals.append(
+            once("nominal:" + repr(d["model_error"]), lambda u=u: nominal_model(robot.model, u.model_error))
         )
-        result.signal_units.update(plant_units)
-        for name, (values, unit) in controller.evaluation_signals(result).items():
-            result.signals[name] = values
-            result.signal_units[name] = unit
-        return result
+    return trues, nominals
 
-    def check(k0: int, k1: int, loop_s: float) -> None:
-        bad = _first_bad(Q, V, U, k0, k1, options, names)
-        if bad is not None:
-            k, label, channel, value, bound = bad
-            raise SimulationDiverged(float(time[k]), channel, label, value, bound, finish(k, "diverged", loop_s))
 
-    names = dof_names(true)
-    q, v = qi, vi
-    k = checked = 0
+def _check_log_size(robot: Robot, N: int, B: int, duration: float, control_dt: float) -> None:
+    row_bytes = 8 * B * (2 * robot.nv + robot.nq + 8 * max(robot.nv, 1))
+    if N * row_bytes > MAX_LOG_BYTES:
+        raise InputError(
+            f"{B} rollout(s) of {N} samples (duration {duration:g} s at control_dt {control_dt:g} s) would need "
+            f"about {N * row_bytes / 2**30:.1f} GiB of logs; the limit is {MAX_LOG_BYTES / 2**30:.0f} GiB: "
+            "shorten the run, lengthen the control period or use fewer rollouts"
+        )
+
+
+def _default_reference(robot: Robot, output: Output, duration: float, q0: ArrayLike | None) -> Reference:
+    if isinstance(output, JointOutput):
+        return robot.default_reference(duration)
+    q_first = robot.q_start if q0 is None else vector("q0", q0, robot.nq, broadcast=False)
+    return task_reference(output, robot, q_first)
+
+
+# -- the loop ------------------------------------------------------------------------------
+@dataclass
+class _Logs:
+    """Preallocated logs, one column per rollout: ``Q[k]`` is ``(nq, B)``."""
+
+    Q: FloatArray
+    V: FloatArray
+    U: FloatArray
+    TAU: FloatArray
+    signals: dict[str, FloatArray]
+    units: dict[str, str]
+
+
+@dataclass
+class _Outcome:
+    logs: _Logs
+    steps: list[int]  # samples kept per rollout
+    status: list[str]
+    divergence: list[dict[str, Any] | None]
+    loop_s: float
     failure: Exception | None = None
+    failed_at: float = 0.0
+
+
+def _advance(run: _Run) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+    """One control period of the plant under a command: a torque, or motor voltages."""
+    plant = run.plant
+    if plant.motors is not None:
+        return plant.step_motor
+    step, torque_of = plant.step, plant.joint_torque
+    return lambda t, q, v, u: step(t, q, v, torque_of(u))
+
+
+def _sensor(run: _Run) -> Callable[[], None]:
+    """A call that hands the measured motor current to a law that reads it."""
+    plant, buf = run.plant, run.controller.current
+    if plant.motors is None or buf is None:
+        return lambda: None
+
+    def sense() -> None:
+        buf[:] = plant.current
+
+    return sense
+
+
+@dataclass
+class _State:
+    q: FloatArray
+    v: FloatArray
+    dead: NDArray[np.bool_]
+    divergence: list[dict[str, Any] | None]
+
+
+def _settle(run: _Run) -> _State:
+    """Run the loop for ``n_settle`` samples before ``t = 0`` holding the reference's start
+    (not logged); keep the ``n_delay`` last commands (in flight at ``t = 0``). A rollout
+    whose state leaves its bounds here is frozen and reported as diverged before the run."""
+    controller, plant = run.controller, run.plant
+    q, v = run.q, run.v
+    state = _State(q, v, np.zeros(run.B, dtype=bool), [None] * run.B)
+    sense, advance = _sensor(run), _advance(run)
+    sense()
+    if run.n_settle == 0:
+        return state
+    r0 = run.samples.position[0][:, None].copy()
+    zero = np.zeros_like(r0)
+    commands: list[FloatArray] = []
+    with np.errstate(all="ignore"):
+        for k in range(run.n_settle):
+            t = (k - run.n_settle) * run.control_dt
+            u = np.array(controller.compute(t, *plant.measure(q, v), r0, zero, zero))
+            commands.append(u)
+            applied = commands[k - run.n_delay] if k >= run.n_delay else commands[0]
+            if state.dead.any():
+                applied = np.where(state.dead, 0.0, applied)
+            q, v = advance(t, q, v, applied)
+            sense()
+            bad = ~((np.abs(q) <= plant.max_position).all(axis=0) & (np.abs(v) <= plant.max_velocity).all(axis=0))
+            for b in np.flatnonzero(bad & ~state.dead):
+                state.dead[b] = True
+                state.divergence[b] = _divergence_while_settling(run, b, t, q[:, b], v[:, b])
+            if bad.any():
+                q, v = _freeze(run, q, v, state.dead)
+    state.q, state.v = q, v
+    run.early = commands[len(commands) - run.n_delay :] if run.n_delay else []
+    return state
+
+
+def _divergence_while_settling(run: _Run, b: int, t: float, q: FloatArray, v: FloatArray) -> dict[str, Any]:
+    for label, x, bound in (("q", q, run.plant.max_position[b]), ("v", v, run.plant.max_velocity[b])):
+        bad = ~(np.abs(x) <= bound)
+        if bad.any():
+            j = int(np.flatnonzero(bad)[0])
+            channel = run.names[j] if len(x) == len(run.names) else f"{label}[{j}]"
+            return {
+                "time": float(t),
+                "joint": channel,
+                "quantity": label,
+                "value": float(x[j]),
+                "bound": float(bound),
+                "while": "settling",
+            }
+    return {"time": float(t), "joint": "", "quantity": "q", "value": math.nan, "bound": math.inf}
+
+
+def _freeze(run: _Run, q: FloatArray, v: FloatArray, dead: NDArray[np.bool_]) -> tuple[FloatArray, FloatArray]:
+    """Hold the diverged rollouts at their initial state, at rest and without current, so
+    that the batch goes on harmlessly; their logs are cut before the divergence."""
+    q, v = q.copy(), v.copy()
+    q[:, dead], v[:, dead] = run.q[:, dead], 0.0
+    if run.plant.motors is not None:
+        run.plant.current[:, dead] = 0.0
+    return q, v
+
+
+def _make_logs(run: _Run) -> _Logs:
+    N, B, plant, controller = run.n_steps + 1, run.B, run.plant, run.controller
+    nu = controller.command_dim
+    signals = {name: np.empty((N, *buf.shape)) for name, buf in controller.signals.items()}
+    units = dict(controller.signal_units)
+    plant_logs = (["current", "acceleration"] if plant.motors is not None else []) + (["load"] if run.load else [])
+    taken = sorted(set(plant_logs) & set(signals))
+    if taken:
+        raise InputError(f"controller {controller.name!r} logs {taken}, a name the plant logs: rename its signal")
+    for name, unit in (("current", "A"), ("acceleration", "rad/s^2"), ("load", "N m")):
+        if name in plant_logs:
+            signals[name] = np.empty((N, plant.nv, B))
+            units[name] = unit
+    return _Logs(
+        np.empty((N, plant.nq, B)),
+        np.empty((N, plant.nv, B)),
+        np.empty((N, nu, B)),
+        np.empty((N, plant.nv, B)),
+        signals,
+        units,
+    )
+
+
+def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
+    """Step every rollout from ``t = 0`` to the end; a rollout found diverged is frozen."""
+    controller, plant, logs = run.controller, run.plant, _make_logs(run)
+    Q, V, U, TAU = logs.Q, logs.V, logs.U, logs.TAU
+    col = lambda x: x[:, :, None]  # noqa: E731  # reference rows as (m, 1) columns, views made once
+    R, RD, RDD = (list(col(x)) for x in (run.samples.position, run.samples.velocity, run.samples.acceleration))
+    law_signals = controller.signals
+    pairs = [(name, logs.signals[name], logs.signals[name].shape[1:]) for name in law_signals]
+    compute, measure, advance, sense = controller.compute, plant.measure, _advance(run), _sensor(run)
+    motor, load, noisy, dt = plant.motors is not None, run.load, plant.noisy, run.control_dt
+    CURRENT, ACC, LOAD = (logs.signals.get(name) for name in ("current", "acceleration", "load"))
+    n_steps, n_delay, early = run.n_steps, run.n_delay, run.early
+    out = _Outcome(logs, [n_steps + 1] * run.B, ["completed"] * run.B, list(state.divergence), 0.0)
+    for b in np.flatnonzero(state.dead):
+        out.steps[b], out.status[b] = 0, "diverged"
+    dead = state.dead
+    frozen = bool(dead.any())  # a Python flag: an array's .any() per step would cost a microsecond
+    q, v = state.q, state.v
+    bar = _progress_bar(n_steps + 1) if progress else None
+    k = checked = 0
     start = _time.perf_counter()
-    try:
-        for k in range(N):
-            Q[k] = q
-            V[k] = v
-            t = k * control_dt
-            if noisy:
-                qm, vm = measure(q, v)
-                u = compute(t, qm, vm, R[k], RD[k], RDD[k])
-            else:
-                u = compute(t, q, v, R[k], RD[k], RDD[k])
-            U[k] = u
-            for log, buf in pairs:
-                log[k] = buf
-            applied = U[k - n_delay] if k >= n_delay else (early[k] if early else U[0])
-            if load is not None:
-                LOAD[k] = load(t, q, v)
-            if motor:
-                TAU[k] = the_plant.motor_torque()
-                CURRENT[k] = the_plant.current
-                if k < n_steps:
-                    q, v = step_motor(t, q, v, applied)
-                    ACC[k] = the_plant.sample_acceleration
-                    sense()
+    with np.errstate(all="ignore"):  # a diverging rollout overflows on its way to being caught
+        try:
+            for k in range(n_steps + 1):
+                Q[k] = q
+                V[k] = v
+                t = k * dt
+                u = compute(t, *measure(q, v), R[k], RD[k], RDD[k]) if noisy else compute(t, q, v, R[k], RD[k], RDD[k])
+                U[k] = u
+                for name, log, shape in pairs:
+                    value = law_signals[name]  # the buffer, or an array the law put in its place
+                    if value.shape != shape:
+                        _bad_signal(controller, name, value, shape)
+                    log[k] = value
+                applied = U[k - n_delay] if k >= n_delay else (early[k] if early else U[0])
+                if load is not None:
+                    LOAD[k] = load(t, q, v)  # type: ignore[index]
+                if motor:
+                    TAU[k] = plant.motor_torque()
+                    CURRENT[k] = plant.current  # type: ignore[index]
+                    if k < n_steps:
+                        q, v = advance(t, q, v, np.where(dead, 0.0, applied) if frozen else applied)
+                        ACC[k] = plant.sample_acceleration  # type: ignore[index]
+                        sense()
+                    else:
+                        ACC[k] = plant.acceleration(t, q, v, TAU[k])  # type: ignore[index]
                 else:
-                    ACC[k] = the_plant.acceleration(t, q, v, TAU[k])
-            else:
-                tau = TAU[k] = torque_of(applied)
-                if k < n_steps:
-                    q, v = step(t, q, v, tau)
-            if k - checked >= CHECK_EVERY:
-                check(checked, k, _time.perf_counter() - start)
-                if bar is not None:
-                    bar.update(k - checked)
-                checked = k
-    except SimulationDiverged:
+                    TAU[k] = plant.joint_torque(applied)
+                    if k < n_steps:
+                        q, v = advance(t, q, v, np.where(dead, 0.0, applied) if frozen else applied)
+                if k - checked >= CHECK_EVERY:
+                    if _check(run, out, dead, checked, k) and not dead.all():
+                        q, v = _freeze(run, q, v, dead)
+                        frozen = True
+                    if bar is not None:
+                        bar.update(k - checked)
+                    checked = k
+                    if dead.all():
+                        break
+        except Exception as err:
+            out.failure, out.failed_at = err, k * dt
+            k -= 1  # the sample that failed is not complete
+        out.loop_s = _time.perf_counter() - start
         if bar is not None:
+            bar.update(max(k + 1 - checked, 0))
             bar.close()
-        raise
-    except Exception as err:
-        failure = err
-    loop_s = _time.perf_counter() - start
-    if bar is not None:
-        bar.update(N - checked)
-        bar.close()
-    if failure is not None:
-        # a failing law or plant call usually follows a state that has already gone bad
-        check(checked, k - 1, loop_s)
-        error = SimulationError(f"simulation failed at t = {k * control_dt:.6g} s: {type(failure).__name__}: {failure}")
-        error.result = finish(k, "failed", loop_s)  # type: ignore[attr-defined]
-        raise error from failure
-    check(checked, N - 1, loop_s)
-    return finish(N, "completed", loop_s)
+        _check(run, out, dead, checked, k)
+    if out.failure is not None:
+        for b in range(run.B):
+            if out.status[b] == "completed":
+                out.status[b], out.steps[b] = "failed", max(k + 1, 0)
+    return out
+
+
+def _bad_signal(controller: Controller, name: str, value: Any, shape: tuple[int, ...]) -> None:
+    got = getattr(value, "shape", type(value).__name__)
+    raise InputError(
+        f"controller {controller.name!r} set its signal {name!r} to shape {got}; expected {shape} (channels, "
+        f"rollouts) as declared with add_signal: write into the buffer (buf[:] = x) or assign an array of that shape"
+    )
+
+
+def _check(run: _Run, out: _Outcome, dead: NDArray[np.bool_], k0: int, k1: int) -> bool:
+    """The divergence rule on samples ``k0..k1``: the first sample whose state or command is
+    non-finite or out of its bound, per rollout; a rollout found bad is marked dead and its
+    logs cut there. Returns whether any rollout was newly found bad."""
+    if k1 < k0:
+        return False
+    logs, plant = out.logs, run.plant
+    blocks = (
+        ("q", logs.Q[k0 : k1 + 1], plant.max_position),
+        ("v", logs.V[k0 : k1 + 1], plant.max_velocity),
+        ("command", logs.U[k0 : k1 + 1], np.full(run.B, math.inf)),
+    )
+    suspects = np.zeros(run.B, dtype=bool)
+    for _, block, bound in blocks:  # one pass over the block; the search below only if needed
+        suspects |= (~(np.abs(block) <= bound)).any(axis=(0, 1))
+    found = False
+    for b in np.flatnonzero(suspects & ~dead):
+        worst: dict[str, Any] | None = None
+        for label, block, bound in blocks:
+            bad = ~(np.abs(block[:, :, b]) <= bound[b])
+            if bad.any():
+                row, channel = (int(i) for i in np.argwhere(bad)[0])
+                if worst is None or k0 + row < worst["sample"]:
+                    name = run.names[channel] if block.shape[1] == len(run.names) else f"{label}[{channel}]"
+                    worst = {
+                        "sample": k0 + row,
+                        "time": float(run.samples.time[k0 + row]),
+                        "joint": name,
+                        "quantity": label,
+                        "value": float(block[row, channel, b]),
+                        "bound": float(bound[b]),
+                    }
+        if worst is not None:
+            dead[b] = found = True
+            out.steps[b], out.status[b] = worst.pop("sample"), "diverged"
+            out.divergence[b] = worst
+    return found
+
+
+# -- results -------------------------------------------------------------------------------
+def _results(run: _Run, out: _Outcome) -> list[Result]:
+    """One result per rollout, cut at its divergence; a failure raises with all of them."""
+    results = [_result(run, out, b) for b in range(run.B)]
+    if out.failure is not None and "failed" in out.status:  # not only a diverged state's aftermath
+        err = out.failure
+        error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {type(err).__name__}: {err}")
+        if isinstance(err, InputError) and "signal" in str(err):
+            error = SimulationError(str(err))
+        error.results, error.result = results, results[0]
+        raise error from err
+    return results
+
+
+def _result(run: _Run, out: _Outcome, b: int) -> Result:
+    n, logs, samples, controller = out.steps[b], out.logs, run.samples, run.controller
+    q = logs.Q[:n, :, b].copy()
+    result = Result(
+        time=samples.time[:n].copy(),
+        q=q,
+        v=logs.V[:n, :, b].copy(),
+        reference=samples.position[:n].copy(),
+        reference_velocity=samples.velocity[:n].copy(),
+        reference_acceleration=samples.acceleration[:n].copy(),
+        output=controller.output.evaluate(run.robot.model, q),
+        command=logs.U[:n, :, b].copy(),
+        torque=logs.TAU[:n, :, b].copy(),
+        signals={name: log[:n, :, b].copy() for name, log in logs.signals.items()},
+        signal_units=dict(logs.units),
+        settings=run.settings[b],
+        timing={"steps": n, "loop_s": out.loop_s, "rollouts": run.B},
+        status=out.status[b],
+        divergence=out.divergence[b],
+    )
+    for name, (values, unit) in controller.evaluation_signals(result, b).items():
+        result.signals[name] = values
+        result.signal_units[name] = unit
+    return result
+
+
+def reference_from_text(text: str, robot: Robot, output: Output, duration: float) -> Reference:
+    """A reference from its text form (:func:`smcpin.references.parse_reference`) in the
+    output space of a law: a missing start or offset is where the run starts (the default
+    reference's first sample for joint outputs, the start configuration's output otherwise)."""
+    from smcpin.references import parse_reference
+
+    start = output.value(robot.model, robot.model.createData(), robot.q_start)
+    if output.kind == "joints":
+        start = robot.default_reference(duration).evaluate(0.0).position[0]
+    return parse_reference(text, defaults={"start": start, "offset": start})
 
 
 def task_reference(
@@ -304,58 +684,6 @@ def task_reference(
     phase[0], phase[1] = start_angle + np.pi / 2, start_angle
     offset[:2] = centre
     return Sinusoid(amplitude=amplitude, frequency=frequency, phase=phase, offset=offset)
-
-
-def _settle(
-    controller: Controller,
-    plant: Plant,
-    samples: Any,
-    q: FloatArray,
-    v: FloatArray,
-    n_settle: int,
-    n_delay: int,
-    dt: float,
-    sense: Any,
-    advance: Any,
-) -> tuple[FloatArray, FloatArray, list[FloatArray]]:
-    """Run the loop for ``n_settle`` samples before ``t = 0`` holding the reference's start.
-
-    Returns the state at ``t = 0`` and the ``n_delay`` last commands of this phase (the
-    ones still in flight at ``t = 0``)."""
-    if n_settle == 0:
-        return q, v, []
-    r0 = samples.position[0].copy()
-    zero = np.zeros_like(r0)
-    commands: list[FloatArray] = []
-    for k in range(n_settle):
-        t = (k - n_settle) * dt
-        u = np.array(controller.compute(t, *plant.measure(q, v), r0, zero, zero))
-        commands.append(u)
-        applied = commands[k - n_delay] if k >= n_delay else commands[0]
-        q, v = advance(t, q, v, applied)
-        sense()
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise SimulationError(f"the state diverged while settling at t = {t:.6g} s (before the run)")
-    return q, v, commands[len(commands) - n_delay :] if n_delay else []
-
-
-def _advance(plant: Plant) -> Any:
-    """One control period of the plant under a command: a torque, or motor voltages."""
-    if plant.motors is not None:
-        return plant.step_motor
-    return lambda t, q, v, u: plant.step(t, q, v, plant.joint_torque(u))
-
-
-def _current_sensor(controller: Controller, plant: Plant) -> Any:
-    """A call that hands the measured motor current to a law that reads it."""
-    if plant.motors is None or controller.current is None:
-        return lambda: None
-    buf = controller.current
-
-    def sense() -> None:
-        buf[:] = plant.current
-
-    return sense
 
 
 def _check_command_kind(controller: Controller, actuator: Actuator) -> None:
@@ -418,71 +746,10 @@ def _initial_state(
     return np.asarray(q, dtype=float), np.asarray(v, dtype=float)
 
 
-def _first_bad(
-    Q: FloatArray,
-    V: FloatArray,
-    U: FloatArray,
-    k0: int,
-    k1: int,
-    options: PlantOptions,
-    names: list[str],
-) -> tuple[int, str, str, float, float] | None:
-    """The first sample in ``[k0, k1]`` whose state or command is non-finite or out of bound."""
-    if k1 < k0:
-        return None
-    worst: tuple[int, str, str, float, float] | None = None
-    checks = (("q", Q, options.max_position), ("v", V, options.max_velocity), ("command", U, math.inf))
-    for label, arr, bound in checks:
-        block = arr[k0 : k1 + 1]
-        bad = ~np.isfinite(block) | (np.abs(block) > bound)
-        if bad.any():
-            row, col = (int(i) for i in np.argwhere(bad)[0])
-            if worst is None or k0 + row < worst[0]:
-                channel = names[col] if block.shape[1] == len(names) else f"{label}[{col}]"
-                worst = (k0 + row, label, channel, float(block[row, col]), bound)
-    return worst
-
-
-def _result(
-    n: int,
-    Q: FloatArray,
-    V: FloatArray,
-    U: FloatArray,
-    TAU: FloatArray,
-    logs: dict[str, FloatArray],
-    controller: Controller,
-    samples: Any,
-    robot: Robot,
-    settings: dict[str, Any],
-    timing: dict[str, float],
-    status: str,
-) -> Result:
-    model = robot.model
-    q = Q[:n].copy()
-    return Result(
-        time=samples.time[:n].copy(),
-        q=q,
-        v=V[:n].copy(),
-        reference=samples.position[:n].copy(),
-        reference_velocity=samples.velocity[:n].copy(),
-        reference_acceleration=samples.acceleration[:n].copy(),
-        output=controller.output.evaluate(model, q),
-        command=U[:n].copy(),
-        torque=TAU[:n].copy(),
-        signals={name: log[:n].copy() for name, log in logs.items()},
-        signal_units=dict(controller.signal_units),
-        settings=settings,
-        timing=timing,
-        status=status,
-    )
-
-
 def _settings(
     robot: Robot,
     controller: Controller,
     reference: Reference,
-    uncertainty: Uncertainty,
-    options: PlantOptions,
     duration: float,
     control_dt: float,
     plant: Plant,
@@ -503,6 +770,7 @@ def _settings(
             "name": controller.name,
             "params": controller.params.to_dict(),
             "command_unit": controller.command_unit,
+            "class": f"{type(controller).__module__}:{type(controller).__qualname__}",
         },
         "reference": reference.to_dict(),
         "output": {
@@ -511,8 +779,6 @@ def _settings(
             "unit": controller.output.unit,
             "continuous": controller.output.continuous(robot.model).tolist(),
         },
-        "uncertainty": uncertainty.to_dict(),
-        "plant": options.to_dict(),
         "duration": duration,
         "control_dt": control_dt,
         "sim_dt": plant.dt,

@@ -8,8 +8,11 @@ errors uniformly in ``[-mass_error, mass_error]`` (and length) and per-joint fri
 ``[0, friction]``. Draw ``(payload i, sample j)`` is seeded by ``(seed, i, j)`` alone, so
 every controller meets exactly the same plants (common random numbers).
 
-The sweep is cut into fixed tasks (:data:`CHUNK` samples stepped together for a batched
-law, :data:`SINGLE_CHUNK` for the others); a task's samples are appended to
+Every controller, built-in or a user's (``module:Class``), runs through the one closed loop
+(:func:`smcpin.simulate_many`) with its gains, the reference and the control period the
+spec names. The sweep is cut into fixed tasks of :data:`CHUNK` samples of one controller,
+stepped together as the columns of one run (samples of one payload share the true model,
+hence Pinocchio's pool); a task's samples are appended to
 ``samples.jsonl`` in the sweep's folder, one JSON line each, flushed and synced when the task
 ends (a line a kill cut short is ignored on reading). Running the same sweep again skips
 what is on disk and runs the unfinished tasks whole, so an interrupted sweep resumes to the
@@ -38,14 +41,14 @@ import numpy as np
 
 from smcpin._io import make_folder, write_text_atomic
 from smcpin._validate import check_seed, finite_float
-from smcpin.errors import InputError, SimulationDiverged, SimulationError
+from smcpin.errors import InputError, SmcpinError
 
 JOURNAL = "samples.jsonl"
 SPEC_FILE = "sweep.json"
 #: samples per task; fixed, so that in process, on processes and on Dask the same samples are
 #: stepped together and give the same numbers to the last bit
 CHUNK = 32
-#: samples per task for a law without a batched form (each one a simulation of its own)
+#: samples per task with ``batch=False`` (each sample a run of its own)
 SINGLE_CHUNK = 4
 #: [s] how long to wait for a Dask scheduler to answer
 DASK_TIMEOUT = 10.0
@@ -73,7 +76,14 @@ def parse_range(text: str) -> tuple[float, ...]:
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """What a sweep runs (see the module's docstring)."""
+    """What a sweep runs (see the module's docstring).
+
+    ``controllers`` are registered names, entry point names or ``module:Class`` paths;
+    ``gains`` maps a controller to its keyword gains (``{"ctm": {"Kp": 100}}``), the others
+    run with their defaults; ``reference`` is a reference in the text form of
+    :func:`smcpin.references.parse_reference` (None: the robot's default), in the output
+    space of every controller of the sweep.
+    """
 
     robot: str
     controllers: tuple[str, ...]
@@ -85,20 +95,22 @@ class SweepSpec:
     seed: int = 0
     duration: float = 2.0  # [s]
     control_dt: float | None = None  # [s]; None: each law's default period
-    batch: bool = True  # step the samples of a task together where the law has a batched form
+    batch: bool = True  # step a task's samples together (False: one run per sample)
+    gains: dict[str, dict[str, Any]] = field(default_factory=dict)
+    reference: str | None = None
 
     def __post_init__(self) -> None:
-        from controllers import REGISTRY
-        from smcpin.errors import UnknownNameError
+        from smcpin.controllers import find
 
         if not self.controllers:
             raise InputError("a sweep needs at least one controller")
-        for name in self.controllers:
-            if name not in REGISTRY:
-                raise UnknownNameError("controller", name, sorted(REGISTRY))
         object.__setattr__(self, "controllers", tuple(self.controllers))
         if len(set(self.controllers)) != len(self.controllers):
             raise InputError(f"controller given twice: {', '.join(self.controllers)}")
+        classes = {name: find(name) for name in self.controllers}
+        self._check_gains(classes)
+        if self.reference is not None and (not isinstance(self.reference, str) or not self.reference.strip()):
+            raise InputError(f"reference must be a reference's text, e.g. 'quintic duration=1', got {self.reference!r}")
         payloads = tuple(finite_float("payload", p, nonnegative=True) for p in self.payloads)
         if not payloads:
             raise InputError("a sweep needs at least one payload value (0 for none)")
@@ -115,18 +127,39 @@ class SweepSpec:
         object.__setattr__(self, "duration", finite_float("duration", self.duration, positive=True))
         if self.control_dt is not None:
             object.__setattr__(self, "control_dt", finite_float("control_dt", self.control_dt, positive=True))
-        for name in self.controllers:
-            period = self.control_dt or REGISTRY[name].default_control_dt
+        for name, cls in classes.items():
+            period = self.control_dt or cls.default_control_dt
             n = round(self.duration / period)
             if n < 1 or abs(n * period - self.duration) > 1e-9 * max(self.duration, period):
                 raise InputError(
                     f"duration = {self.duration:g} s must be a multiple of {name}'s control period {period:g} s"
                 )
 
+    def _check_gains(self, classes: dict[str, Any]) -> None:
+        if not isinstance(self.gains, dict):
+            raise InputError(f"gains must map a controller to its gains, got {self.gains!r}")
+        for name, gains in self.gains.items():
+            if name not in classes:
+                raise InputError(f"gains for {name!r}, which is not a controller of the sweep ({', '.join(classes)})")
+            if not isinstance(gains, dict):
+                raise InputError(f"gains of {name!r} must be a mapping of gain names to values, got {gains!r}")
+            classes[name](**gains)  # a gain the law does not have, or a bad value, fails here, in one line
+
+    def law(self, name: str) -> Any:
+        """A fresh instance of controller ``name`` with the spec's gains."""
+        from smcpin.controllers import make_controller
+
+        return make_controller(name, **self.gains.get(name, {}))
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["controllers"], d["payloads"] = list(self.controllers), list(self.payloads)
+        d["gains"] = json.loads(json.dumps(self.gains, default=_plain))
         return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SweepSpec:
+        return cls(**{**d, "controllers": tuple(d["controllers"]), "payloads": tuple(d["payloads"])})
 
     def jobs(self) -> list[Job]:
         """Every sample, controller by controller, payload by payload, draw by draw."""
@@ -183,46 +216,13 @@ def _uncertainty(job: Job, drawn: dict[str, Any]) -> Any:
 
 
 def _reduce(row: dict[str, Any], metrics: dict[str, list[float]]) -> None:
-    """A row's figures: the worst joint's error_rms, error_max and control_tv (NaN if none)."""
+    """A row's figures: every metric of the run (the standard ones and the law's own, such
+    as ``s_max`` or ``nu2_tv``) on its worst channel; NaN where a metric has no value."""
     for key in ("error_rms", "error_max", "control_tv"):
-        values = metrics.get(key)
-        row[key] = float(max(values)) if values else math.nan
-
-
-def run_job(spec: SweepSpec, job: Job) -> dict[str, Any]:
-    """One sample: simulate, and reduce the run to a row (never raises for a bad run)."""
-    from controllers import make_controller
-    from smcpin.plant import PlantOptions
-    from smcpin.simulate import simulate
-
-    robot = cached_robot(spec.robot)
-    uncertainty_draw = draw(spec, robot, job.payload_index, job.sample)
-    uncertainty = _uncertainty(job, uncertainty_draw)
-    row: dict[str, Any] = {"id": job.id, **asdict(job), **uncertainty_draw}
-    try:
-        result = simulate(
-            robot,
-            make_controller(job.controller),
-            duration=spec.duration,
-            control_dt=spec.control_dt,
-            uncertainty=uncertainty,
-            plant=PlantOptions(damping=uncertainty_draw["friction"]),
-        )
-        status = "completed"
-    except SimulationDiverged as err:
-        result, status = err.result, "diverged"
-        row.update(t_diverged=err.time, where=f"{err.quantity} of {err.joint}")
-    except SimulationError as err:
-        row.update(status="failed", message=str(err))
-        return row
-    _reduce(row, result.metrics() if len(result.time) > 1 else {})
-    row.update(
-        status=status,
-        steps=int(result.timing.get("steps", 0)),
-        loop_s=float(result.timing.get("loop_s", 0)),
-        engine="single",
-    )
-    return row
+        row[key] = math.nan
+    for key, values in metrics.items():
+        finite = [v for v in values if v == v]
+        row[key] = float(max(finite)) if finite else math.nan
 
 
 def cached_robot(name: str) -> Any:
@@ -235,51 +235,96 @@ def cached_robot(name: str) -> Any:
     return robot
 
 
-def run_batch(spec: SweepSpec, controller: str, jobs: list[Job]) -> list[dict[str, Any]]:
-    """Samples of one controller stepped together (:mod:`smcpin.batch`), reduced to rows."""
-    from controllers import REGISTRY
-    from smcpin.batch import simulate_batch
+def _reference(spec: SweepSpec, robot: Any, law: Any) -> Any:
+    from smcpin.simulate import reference_from_text
+
+    return None if spec.reference is None else reference_from_text(spec.reference, robot, law.output, spec.duration)
+
+
+def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job]) -> list[dict[str, Any]]:
+    """Samples of one controller stepped together as the columns of one run
+    (:func:`smcpin.simulate_many`), reduced to rows; a failing run fails its rows, never the
+    sweep."""
+    from smcpin.plant import PlantOptions
+    from smcpin.simulate import simulate_many
 
     robot = cached_robot(spec.robot)
     draws = [draw(spec, robot, j.payload_index, j.sample) for j in jobs]
-    uncertainties = [_uncertainty(j, d) for j, d in zip(jobs, draws, strict=True)]
-    result = simulate_batch(
-        robot,
-        controller,
-        uncertainties,
-        damping=np.array([d["friction"] for d in draws]),
-        duration=spec.duration,
-        control_dt=spec.control_dt or REGISTRY[controller].default_control_dt,
-    )
-    rows = []
-    for b, (job, d) in enumerate(zip(jobs, draws, strict=True)):
-        row: dict[str, Any] = {"id": job.id, **asdict(job), **d, "status": result.status[b]}
-        if result.t_diverged[b] is not None:
-            row.update(t_diverged=result.t_diverged[b], where=result.where[b])
-        _reduce(row, result.metrics(b))  # a batch always has more than one sample
-        row.update(steps=result.steps[b], loop_s=result.loop_s / len(jobs), engine="batch")
-        rows.append(row)
+    rows = [{"id": j.id, **asdict(j), **d} for j, d in zip(jobs, draws, strict=True)]
+    try:
+        law = spec.law(controller)
+        results = simulate_many(
+            robot,
+            law,
+            _reference(spec, robot, law),
+            uncertainties=[_uncertainty(j, d) for j, d in zip(jobs, draws, strict=True)],
+            plant=[PlantOptions(damping=d["friction"]) for d in draws],
+            duration=spec.duration,
+            control_dt=spec.control_dt,
+        )
+    except SmcpinError as err:
+        for row in rows:
+            row.update(status="failed", message=str(err))
+        return rows
+    for row, result in zip(rows, results, strict=True):
+        row["status"] = result.status
+        if result.divergence is not None:
+            row.update(
+                t_diverged=result.divergence["time"],
+                where=f"{result.divergence['quantity']} of {result.divergence['joint']}",
+            )
+        _reduce(row, result.metrics() if len(result.time) > 1 else {})
+        row.update(
+            steps=int(result.timing["steps"]), loop_s=float(result.timing["loop_s"]) / len(jobs), rollouts=len(jobs)
+        )
     return rows
 
 
-def run_chunk(spec_dict: dict[str, Any], jobs: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """A task: many samples in one process (the unit of work for processes and Dask); the
-    samples of a batched law are stepped together, the others run one by one."""
-    from smcpin.batch import supports
+def law_paths(spec: SweepSpec, elsewhere: bool) -> dict[str, str]:
+    """Each controller's import path, by which another process finds a law registered in
+    this one; ``elsewhere``: the sweep runs on other processes, so a law defined in
+    ``__main__`` (which they cannot import) is refused."""
+    from smcpin.controllers import find, import_path
 
-    spec = SweepSpec(**{**spec_dict, "controllers": tuple(spec_dict["controllers"])})
+    paths = {name: import_path(find(name)) for name in spec.controllers}
+    for name, path in paths.items():
+        if elsewhere and path.startswith("__main__:"):
+            raise InputError(
+                f"controller {name!r} is defined in the script being run ({path}): worker processes cannot "
+                "import it; move it into a module on the path, or run with one worker"
+            )
+    return paths
+
+
+def run_chunk(
+    spec_dict: dict[str, Any], jobs: list[dict[str, Any]], paths: dict[str, str] | None = None
+) -> list[dict[str, Any]]:
+    """A task: samples of one controller in one process (the unit of work for processes and
+    Dask), stepped together (or one by one with ``batch=False``). ``paths``: the import path
+    of each controller, for a worker process where a law registered by name in the parent
+    is not known."""
+    if paths:
+        from smcpin.controllers import REGISTRY, available, find, register
+
+        known = available()
+        for name, path in paths.items():
+            if ":" not in name and name not in known and name not in REGISTRY:  # registered in the parent only
+                register(find(path), name)
+    spec = SweepSpec.from_dict(spec_dict)
     todo = [Job(**j) for j in jobs]
-    rows: dict[str, dict[str, Any]] = {}
-    if spec.batch:
-        robot = cached_robot(spec.robot)
-        for name in dict.fromkeys(j.controller for j in todo):
-            group = [j for j in todo if j.controller == name]
-            if supports(robot, name):
-                rows.update((r["id"], r) for r in run_batch(spec, name, group))
-    for job in todo:
-        if job.id not in rows:
-            rows[job.id] = run_job(spec, job)
-    return [rows[j.id] for j in todo]
+    rows: list[dict[str, Any]] = []
+    for name in dict.fromkeys(j.controller for j in todo):
+        group = [j for j in todo if j.controller == name]
+        for part in [group] if spec.batch else [[j] for j in group]:
+            rows.extend(run_rollouts(spec, name, part))
+    order = {j.id: k for k, j in enumerate(todo)}
+    return sorted(rows, key=lambda r: order[r["id"]])
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, np.ndarray | np.generic):
+        return np.asarray(x).tolist()
+    raise TypeError(f"cannot store a gain of type {type(x).__name__} in a sweep description")
 
 
 @dataclass
@@ -424,15 +469,11 @@ def _read_journal(folder: Path, spec: SweepSpec) -> list[dict[str, Any]]:
 
 def _tasks(spec: SweepSpec, chunk: int | None = None) -> list[list[Job]]:
     """The sweep cut into fixed tasks, controller by controller: CHUNK samples stepped together
-    for a batched law, SINGLE_CHUNK for the others (so that they reach the journal often)."""
-    from smcpin.batch import supports
-
-    robot = cached_robot(spec.robot)
+    (SINGLE_CHUNK with ``batch=False``, so that the samples reach the journal often)."""
     out: list[list[Job]] = []
     for name in spec.controllers:
         jobs = [j for j in spec.jobs() if j.controller == name]
-        batched = spec.batch and supports(robot, name)
-        out.extend(_chunks(jobs, chunk or (CHUNK if batched else SINGLE_CHUNK)))
+        out.extend(_chunks(jobs, chunk or (CHUNK if spec.batch else SINGLE_CHUNK)))
     return out
 
 
@@ -490,13 +531,14 @@ def run(
         # again whole, so its samples are stepped with the same companions as in one go
         tasks = [[asdict(j) for j in c] for c in _tasks(spec, chunk) if any(j.id not in done for j in c)]
         if tasks:
+            paths = law_paths(spec, elsewhere=scheduler is not None or workers > 1)
             if scheduler is not None:
-                _run_dask(spec, tasks, scheduler, workers, record)
+                _run_dask(spec, tasks, paths, scheduler, workers, record)
             elif workers == 1:
                 for task in tasks:
                     record(run_chunk(spec.to_dict(), task))
             else:
-                _run_processes(spec, tasks, workers, record)
+                _run_processes(spec, tasks, paths, workers, record)
     finally:
         if journal is not None:
             journal.close()
@@ -507,14 +549,16 @@ def run(
     return out
 
 
-def _run_processes(spec: SweepSpec, tasks: list[list[dict[str, Any]]], workers: int, record: Any) -> None:
+def _run_processes(
+    spec: SweepSpec, tasks: list[list[dict[str, Any]]], paths: dict[str, str], workers: int, record: Any
+) -> None:
     import concurrent.futures as cf
     import multiprocessing as mp
 
     context = mp.get_context("spawn")  # a clean interpreter per worker (Pinocchio, OpenMP)
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context)
     try:
-        futures = [pool.submit(run_chunk, spec.to_dict(), task) for task in tasks]
+        futures = [pool.submit(run_chunk, spec.to_dict(), task, paths) for task in tasks]
         for future in cf.as_completed(futures):
             record(future.result())
     except BaseException:
@@ -544,7 +588,14 @@ def local_cluster(workers: int) -> Any:
     )
 
 
-def _run_dask(spec: SweepSpec, tasks: list[list[dict[str, Any]]], scheduler: str, workers: int, record: Any) -> None:
+def _run_dask(
+    spec: SweepSpec,
+    tasks: list[list[dict[str, Any]]],
+    paths: dict[str, str],
+    scheduler: str,
+    workers: int,
+    record: Any,
+) -> None:
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -566,7 +617,7 @@ def _run_dask(spec: SweepSpec, tasks: list[list[dict[str, Any]]], scheduler: str
         except Exception as err:
             raise InputError(f"cannot use the Dask scheduler at {scheduler}: {type(err).__name__}: {err}") from None
     try:
-        futures = [client.submit(run_chunk, spec.to_dict(), task, pure=False) for task in tasks]
+        futures = [client.submit(run_chunk, spec.to_dict(), task, paths, pure=False) for task in tasks]
         for future in as_completed(futures):
             record(future.result())
     finally:

@@ -39,7 +39,7 @@ def test_law_cost_replays_a_run_with_the_same_commands(name):
 
 
 def test_bench_quick_reports_every_controller_on_both_robots(tmp_path, capsys):
-    import controllers
+    import smcpin.controllers as controllers
 
     report = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--json", str(report)]) == 0
@@ -47,13 +47,16 @@ def test_bench_quick_reports_every_controller_on_both_robots(tmp_path, capsys):
     assert "x hand" in text and "reproduce lee1991" in text
     doc = json.loads(report.read_text())
     assert set(doc["loops"]) == {"lee1991", "panda"}
+    laws = {*controllers.REGISTRY, bench.EXAMPLE_LAW}  # the out-of-tree example law beside ours
     for loops in doc["loops"].values():
-        assert set(loops) == {bench.HAND, *controllers.REGISTRY}
+        assert set(loops) == {bench.HAND, *laws}
         for entry in loops.values():
             s = entry["us_per_step"]
             assert 0 < s["min"] <= s["median"] <= s["max"]
     assert doc["machine"]["cores"] >= 1 and doc["reproduce_lee1991_s"] > 0
     assert set(doc["pinocchio_us"]["panda"]) >= {"aba", "rnea", "crba", "integrate"}
     assert {(e["controller"], e["case"]) for e in doc["batch"]["panda"]} == {
-        (c, case) for c in ("ctm", "smc-thm1") for case in bench.BATCH_CASES
+        (c, case) for c in laws for case in bench.BATCH_CASES
     }
+    for e in doc["batch"]["panda"]:
+        assert e["ratio_to_single"] > 0 and ("gain_over_payload_per_rollout" in e) == (e["case"] == "8 payloads x 8")

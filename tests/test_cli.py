@@ -53,7 +53,8 @@ def test_simulate_prints_metrics_and_writes_json_and_result(tmp_path, capsys):
     doc = json.loads(json_path.read_text())
     (run,) = doc["runs"]
     assert run["id"] == "ctm" and run["robot"] == "lee1991" and run["controller"] == "ctm"
-    assert set(run["timing"]) == {"steps", "loop_s"} and run["timing"]["steps"] == 501
+    assert set(run["timing"]) == {"steps", "loop_s", "rollouts"} and run["timing"]["steps"] == 501
+    assert run["timing"]["rollouts"] == 1 and run["divergence"] is None
     assert len(run["metrics"]["error_max"]) == 2
     assert run["settings"]["uncertainty"]["payloads"][0]["frame"] == "tip"
     assert run["settings"]["delay"] == 0.002

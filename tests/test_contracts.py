@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import controllers
 import smcpin
+import smcpin.controllers as controllers
 from smcpin.references import ReferenceSamples
 
 ROBOTS = ["lee1991", "ferrara2007", "chain-3", "chain-4-spatial", "panda", "kinova"]
@@ -41,17 +41,17 @@ def _reset(ctrl, robot, q, v):
 @pytest.mark.parametrize("name", sorted(controllers.REGISTRY))
 def test_every_controller_gives_a_finite_deterministic_command(name, robot):
     rng = np.random.default_rng(7)
-    q = robot.q_start.copy()
-    v = rng.normal(size=robot.nv) * 0.1
+    q = robot.q_start.copy()[:, None]  # one rollout column
+    v = rng.normal(size=(robot.nv, 1)) * 0.1
     outputs = []
     for _ in range(2):
         ctrl = controllers.make_controller(name)
         s: ReferenceSamples = _reset(ctrl, robot, q, v)
-        u = ctrl.compute(0.0, q, v, s.position[0], s.velocity[0], s.acceleration[0])
-        assert u.shape == (ctrl.command_dim,) == (robot.nv,)
+        u = ctrl.compute(0.0, q, v, s.position[0][:, None], s.velocity[0][:, None], s.acceleration[0][:, None])
+        assert u.shape == (ctrl.command_dim, 1) == (robot.nv, 1)
         assert np.all(np.isfinite(u))
         for name_, buf in ctrl.signals.items():
-            assert buf.ndim == 1 and np.all(np.isfinite(buf)), name_
+            assert buf.ndim == 2 and buf.shape[1] == 1 and np.all(np.isfinite(buf)), name_
         outputs.append(np.array(u))
     np.testing.assert_array_equal(outputs[0], outputs[1])
 
@@ -70,13 +70,15 @@ def test_every_controller_rejects_bad_shapes_at_reset(name):
     ref = robot.default_reference().evaluate(np.arange(5) * 1e-3)
     ctrl = controllers.make_controller(name)
     with pytest.raises(smcpin.ShapeError, match="q0"):
-        ctrl.reset(nominal, 1e-3, np.zeros(3), np.zeros(2), ref)
+        ctrl.reset(nominal, 1e-3, np.zeros((3, 1)), np.zeros((2, 1)), ref)
+    with pytest.raises(smcpin.ShapeError, match="q0"):  # a vector, not a rollout column
+        ctrl.reset(nominal, 1e-3, np.zeros(2), np.zeros((2, 1)), ref)
     with pytest.raises(smcpin.ShapeError, match="v0"):
-        ctrl.reset(nominal, 1e-3, np.zeros(2), np.zeros(1), ref)
+        ctrl.reset(nominal, 1e-3, np.zeros((2, 1)), np.zeros((1, 1)), ref)
     with pytest.raises(smcpin.InputError, match="finite"):
-        ctrl.reset(nominal, 1e-3, np.array([np.nan, 0.0]), np.zeros(2), ref)
+        ctrl.reset(nominal, 1e-3, np.array([[np.nan], [0.0]]), np.zeros((2, 1)), ref)
     with pytest.raises(smcpin.InputError, match="control period"):
-        ctrl.reset(nominal, 0.0, np.zeros(2), np.zeros(2), ref)
+        ctrl.reset(nominal, 0.0, np.zeros((2, 1)), np.zeros((2, 1)), ref)
 
 
 @pytest.mark.parametrize("name", sorted(controllers.REGISTRY))

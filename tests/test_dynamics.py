@@ -30,7 +30,9 @@ def test_plant_acceleration_is_M_inverse_of_tau_minus_h_minus_friction(name, rng
         M = _mass_matrix(model, data, q)
         h = pin.nonLinearEffects(model, data, q, v)
         expected = np.linalg.solve(M, tau - h - model.damping * v)
-        np.testing.assert_allclose(plant.acceleration(0.0, q, v, tau), expected, rtol=1e-9, atol=1e-9)
+        a = plant.acceleration(0.0, q[:, None], v[:, None], tau[:, None])
+        assert a.shape == (model.nv, 1)
+        np.testing.assert_allclose(a[:, 0], expected, rtol=1e-9, atol=1e-9)
 
 
 def test_aba_equals_M_inverse_tau_minus_h(panda, rng):
@@ -48,7 +50,7 @@ def test_panda_damping_from_the_urdf_is_applied(panda):
     plant = Plant(panda.model, 1e-3)
     q, v, tau = panda.q_start, np.full(7, 2.0), np.zeros(7)
     data = panda.model.createData()
-    drop = pin.aba(panda.model, data, q, v, tau) - plant.acceleration(0.0, q, v, tau)
+    drop = pin.aba(panda.model, data, q, v, tau) - plant.acceleration(0.0, q[:, None], v[:, None], tau[:, None])[:, 0]
     M = _mass_matrix(panda.model, data, q)
     np.testing.assert_allclose(M @ drop, panda.model.damping * v, rtol=1e-9, atol=1e-12)
 
@@ -58,7 +60,7 @@ def test_coulomb_friction_opposes_motion():
     plant = Plant(robot.model, 1e-3)
     q = np.array([-np.pi / 2])  # hanging: gravity torque is zero
     for v in (0.5, -0.5):
-        a = plant.acceleration(0.0, q, np.array([v]), np.zeros(1))
+        a = plant.acceleration(0.0, q[:, None], np.array([[v]]), np.zeros((1, 1)))[:, 0]
         M = _mass_matrix(robot.model, robot.model.createData(), q)[0, 0]
         assert a[0] * M == pytest.approx(-0.5 * np.sign(v), rel=1e-6)
 
@@ -66,11 +68,11 @@ def test_coulomb_friction_opposes_motion():
 def _energy_drift(robot, integrator, dt, duration=1.0, seed=3):
     rng = np.random.default_rng(seed)
     plant = Plant(robot.model, dt, PlantOptions(integrator=integrator))
-    q, v = rng.uniform(-1, 1, robot.nq), rng.uniform(-2, 2, robot.nv)
+    q, v = rng.uniform(-1, 1, robot.nq)[:, None], rng.uniform(-2, 2, robot.nv)[:, None]
     e0 = plant.energy(q, v)
     drift = 0.0
     for k in range(round(duration / dt)):
-        q, v = plant.step(k * dt, q, v, np.zeros(robot.nv))
+        q, v = plant.step(k * dt, q, v, np.zeros((robot.nv, 1)))
         drift = max(drift, abs(plant.energy(q, v) - e0))
     return drift
 

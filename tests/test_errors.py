@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import smcpin
-from controllers import make_controller
+from smcpin.controllers import make_controller
 from smcpin.plant import PlantOptions
 
 MALFORMED = {

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import smcpin
-from controllers import make_controller
-from controllers.ferrara import SubOptimal
+from smcpin.controllers import make_controller
+from smcpin.controllers.ferrara import SubOptimal
 from smcpin.outputs import LinearJointOutput
 
 
@@ -257,7 +257,7 @@ def test_exact_known_part_gives_the_designed_third_order_error_dynamics():
     solution for x = [int e, e, ed] is exp(A t) x0 with A of eq. (14)."""
     from scipy.linalg import expm
 
-    from controllers.ferrara import FirstOrderSMC
+    from smcpin.controllers.ferrara import FirstOrderSMC
 
     robot = smcpin.make_chain(1, masses=2.0, lengths=0.5, damping=0.3)
     true = robot.model  # no payload, no model error: the nominal model is the true one

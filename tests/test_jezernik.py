@@ -27,16 +27,18 @@ def test_scara_inertia_matches_its_closed_form_and_triples_along_the_motion():
     motors = smcpin.DCMotors(smcpin.load_motor_table(robot.motors))
     nominal = smcpin.NominalModel(motors.with_rotors(robot.model))
     for q2 in np.linspace(-2.5, 2.5, 11):
-        M = nominal.mass_matrix([0.3, q2])
+        M = nominal.mass_matrix([[0.3], [q2]])
+        assert M.shape == (1, 2, 2)
+        M = M[0]
         c = np.cos(q2)
         np.testing.assert_allclose(
             M, [[6.68 + 4.49 * c, 1.93 + 2.25 * c], [1.93 + 2.25 * c, 1.97]], atol=0.01, err_msg=f"q2 = {q2}"
         )
-    d11 = [nominal.mass_matrix([0.0, q2])[0, 0] for q2 in np.linspace(1.0, 2.5, 31)]
+    d11 = [nominal.mass_matrix([[0.0], [q2]])[0, 0, 0] for q2 in np.linspace(1.0, 2.5, 31)]
     assert 2.8 < max(d11) / min(d11) < 3.2
     assert np.allclose(
-        smcpin.NominalModel(robot.model).mass_matrix([0.0, 1.0]),
-        nominal.mass_matrix([0.0, 1.0]) - np.diag([0.08, 0.04]),
+        smcpin.NominalModel(robot.model).mass_matrix([[0.0], [1.0]])[0],
+        nominal.mass_matrix([[0.0], [1.0]])[0] - np.diag([0.08, 0.04]),
     )
 
 
@@ -110,12 +112,12 @@ def test_ur5_with_sized_dc_motors_tracks_from_the_command_line(tmp_path, capsys)
 
 def _reset_one_joint(name, dt=5e-4, **params):
     """A law on a 1-joint arm, reset with an exact J = 1 kg m^2 and a 1 N m/A motor."""
-    from controllers import make_controller
+    from smcpin.controllers import make_controller
 
     arm = smcpin.make_chain(1, masses=1.0, axes=[[0.0, 0.0, 1.0]])
     law = make_controller(name, J=1.0, torque_constant=1.0, voltage=10.0, **params)
     samples = smcpin.Constant(value=[0.0]).evaluate(np.arange(4) * dt)
-    law.reset(smcpin.NominalModel(arm.model), dt, np.zeros(1), np.zeros(1), samples)
+    law.reset(smcpin.NominalModel(arm.model), dt, np.zeros((1, 1)), np.zeros((1, 1)), samples)
     return law
 
 
@@ -127,14 +129,15 @@ def test_linear_observer_is_exact_for_a_held_torque_and_a_speed_linear_over_the_
     law = _reset_one_joint("vsc-linear", dt)
     d = np.exp(-l * dt)
     for k in range(60):
-        h_hat = law.estimate(np.array([5.0]), np.array([10.0 * k * dt]))
-        np.testing.assert_allclose(h_hat, [-5.0 * (1.0 - d**k)], rtol=0, atol=1e-12)
+        h_hat = law.estimate(np.array([[5.0]]), np.array([[10.0 * k * dt]]))
+        assert h_hat.shape == (1, 1)
+        np.testing.assert_allclose(h_hat, [[-5.0 * (1.0 - d**k)]], rtol=0, atol=1e-12)
 
 
 def test_sampled_pi_estimator_refuses_an_unstable_pole():
     """With l_P = 2 l, l_I = l^2 the sampled error dynamics have trace 2 - 2a - a^2 and
     determinant 1 - 2a (a = l dt): stable while a < 2 sqrt(2) - 2 = 0.828 (Jury)."""
-    from controllers.jezernik import sampled_pi_radius
+    from smcpin.controllers.jezernik import sampled_pi_radius
 
     for a, stable in ((0.25, True), (0.82, True), (0.835, False), (1.0, False)):
         radius = sampled_pi_radius(np.array([2 * 500.0]), np.array([500.0**2]), a / 500.0)

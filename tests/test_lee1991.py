@@ -9,8 +9,8 @@ import pinocchio as pin
 import pytest
 
 import smcpin
-from controllers import make_controller
-from controllers.lee_smc import check_switching_gain, lemma1
+from smcpin.controllers import make_controller
+from smcpin.controllers.lee_smc import check_switching_gain, lemma1
 from smcpin.experiments import lee1991 as exp
 
 
@@ -58,26 +58,33 @@ def test_one_sample_of_the_law_is_eqs_18_to_22(lee, name, rng):
     h = 1e-3
     q0, v0 = np.array([0.1, -0.2]), np.array([0.3, 0.1])
     ref = exp.reference().evaluate(np.arange(5) * h)
-    ctrl.reset(nominal, h, q0, v0, ref)
+    ctrl.reset(nominal, h, q0[:, None], v0[:, None], ref)
     J_N = ctrl.J_N
-    np.testing.assert_allclose(J_N, nominal.mass_matrix(lee.q_start))
+    assert J_N.shape == (2, 2)
+    np.testing.assert_allclose(J_N, nominal.mass_matrix(lee.q_start[:, None])[0])
     r0, rd0, rdd0 = np.array([0.5, 0.2]), np.array([1.0, -2.0]), np.array([3.0, 1.0])
-    tau0 = ctrl.compute(0.0, q0, v0, r0, rd0, rdd0)
+    tau0 = ctrl.compute(0.0, q0[:, None], v0[:, None], r0[:, None], rd0[:, None], rdd0[:, None])
+    assert tau0.shape == (2, 1)
+    tau0 = tau0[:, 0]
     expected0, s0, _ = _lee_step_by_hand(name, J_N, h, r0, rd0, rdd0, q0, v0, v0, np.zeros(2), np.zeros(2))
     np.testing.assert_allclose(tau0, expected0, rtol=1e-12)
     assert np.abs(s0).min() > 0.5  # >> delta: Theorem 1 and 2 differ here
     # second sample: the integral of e (trapezoidal), the Euler acceleration, tau(t - h)
     q1, v1 = q0 + h * v0, v0 + np.array([0.05, -0.02])
     r1, rd1, rdd1 = r0 + h * rd0, rd0 + h * rdd0, rdd0
-    tau1 = ctrl.compute(h, q1, v1, r1, rd1, rdd1)
+    tau1 = ctrl.compute(h, q1[:, None], v1[:, None], r1[:, None], rd1[:, None], rdd1[:, None])
+    assert tau1.shape == (2, 1)
+    tau1 = tau1[:, 0]
     int_e = 0.5 * h * ((r0 - q0) + (r1 - q1))
     expected1, s1, tau_D1 = _lee_step_by_hand(name, J_N, h, r1, rd1, rdd1, q1, v1, v0, tau0, int_e)
     np.testing.assert_allclose(tau1, expected1, rtol=1e-12)
-    np.testing.assert_allclose(ctrl.signals["s"], s1, rtol=1e-12)
-    np.testing.assert_allclose(ctrl.signals["tau_D"], tau_D1, rtol=1e-12)
+    for signal in ("s", "tau_D", "n"):
+        assert ctrl.signals[signal].shape == (2, 1), signal
+    np.testing.assert_allclose(ctrl.signals["s"][:, 0], s1, rtol=1e-12)
+    np.testing.assert_allclose(ctrl.signals["tau_D"][:, 0], tau_D1, rtol=1e-12)
     # the residual of eq. (24) from consecutive surfaces
     phi0 = s0 / (np.linalg.norm(s0) + 0.05) if name == "smc-thm1" else s0 / (np.abs(s0) + 0.05)
-    np.testing.assert_allclose(ctrl.signals["n"], (s1 - s0) / h + 50.0 * s0 + 10.0 * phi0, rtol=1e-12)
+    np.testing.assert_allclose(ctrl.signals["n"][:, 0], (s1 - s0) / h + 50.0 * s0 + 10.0 * phi0, rtol=1e-12)
     other = "smc-thm2" if name == "smc-thm1" else "smc-thm1"
     wrong, _, _ = _lee_step_by_hand(other, J_N, h, r0, rd0, rdd0, q0, v0, v0, np.zeros(2), np.zeros(2))
     assert not np.allclose(tau0, wrong, rtol=1e-6)  # the test tells the two theorems apart
@@ -198,11 +205,14 @@ def test_j_n_choices(lee):
     Js = {}
     for choice in ("start", "diagonal", "mean"):
         ctrl = make_controller("smc-thm1", inertia=choice)
-        ctrl.reset(nominal, 1e-3, lee.q_start, np.zeros(2), samples)
+        ctrl.reset(nominal, 1e-3, lee.q_start[:, None], np.zeros((2, 1)), samples)
         Js[choice] = ctrl.J_N
-    np.testing.assert_allclose(Js["start"], nominal.mass_matrix(lee.q_start))
+        assert Js[choice].shape == (2, 2), choice
+    np.testing.assert_allclose(Js["start"], nominal.mass_matrix(lee.q_start[:, None])[0])
     np.testing.assert_allclose(Js["diagonal"], np.diag(np.diag(Js["start"])))
-    np.testing.assert_allclose(Js["mean"], np.mean([nominal.mass_matrix(q) for q in samples.position], axis=0))
+    np.testing.assert_allclose(
+        Js["mean"], np.mean([nominal.mass_matrix(q[:, None])[0] for q in samples.position], axis=0)
+    )
     with pytest.raises(smcpin.GainError, match="inertia must be one of"):
         make_controller("smc-thm1", inertia="average")
     with pytest.raises(smcpin.ShapeError, match="J_N"):

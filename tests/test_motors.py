@@ -17,7 +17,7 @@ import pinocchio as pin
 import pytest
 
 import smcpin
-from controllers import make_controller
+from smcpin.controllers import make_controller
 from smcpin.nominal import NominalModel
 
 #: a vertical joint axis: gravity along -z does no work on the joint
@@ -47,16 +47,17 @@ def test_locked_rotor_current_rises_with_the_electrical_time_constant():
     dt, u = 1e-3, 12.0  # below the 24 V limit: not clipped
     plant = smcpin.Plant(arm.model, dt, actuator=smcpin.DCMotors([MOTOR]))
     R, tau_e = MOTOR.resistance, MOTOR.time_constant
-    q, v = np.zeros(1), np.zeros(1)
+    q, v = np.zeros((1, 1)), np.zeros((1, 1))
     current = []
     for k in range(60):  # six time constants L/R = 10 ms
-        q, v = plant.step_motor(k * dt, q, v, np.array([u]))
-        current.append(plant.current[0])
+        q, v = plant.step_motor(k * dt, q, v, np.array([[u]]))
+        assert q.shape == v.shape == plant.current.shape == (1, 1)
+        current.append(plant.current[0, 0])
     t = dt * np.arange(1, 61)
     expected = u / R * (1.0 - np.exp(-t / tau_e))
     for k in (2, 5, 10, 20, 30, 59):  # 0.3 to 6 L/R
         assert abs(current[k] - expected[k]) < 1e-3 * expected[k], (t[k], current[k], expected[k])
-    assert abs(v[0]) < 1e-6  # it really was locked: no back EMF to speak of
+    assert abs(v[0, 0]) < 1e-6  # it really was locked: no back EMF to speak of
     # the joint torque is N K_m i
     np.testing.assert_allclose(plant.motor_torque(), MOTOR.gear * MOTOR.torque_constant * plant.current, rtol=1e-15)
 
@@ -71,17 +72,17 @@ def test_free_running_motor_reaches_the_no_load_speed():
     tau_m = m.resistance * J / (m.back_emf * m.torque_constant * m.gear**2)  # 60 ms
     dt, u, n = 1e-3, 12.0, 1000  # 1 s: about 17 tau_m
     plant = smcpin.Plant(arm.model, dt, actuator=smcpin.DCMotors([m]))
-    q, v = np.zeros(1), np.zeros(1)
+    q, v = np.zeros((1, 1)), np.zeros((1, 1))
     for k in range(n):
-        q, v = plant.step_motor(k * dt, q, v, np.array([u]))
+        q, v = plant.step_motor(k * dt, q, v, np.array([[u]]))
     w0 = u / (m.back_emf * m.gear)  # 12 rad/s
-    assert abs(v[0] - w0) < 1e-6 * w0
-    assert abs(plant.current[0]) < 1e-6 * u / m.resistance
-    assert abs(q[0] - w0 * (n * dt - tau_m)) < 1e-4 * w0 * tau_m
+    assert abs(v[0, 0] - w0) < 1e-6 * w0
+    assert abs(plant.current[0, 0]) < 1e-6 * u / m.resistance
+    assert abs(q[0, 0] - w0 * (n * dt - tau_m)) < 1e-4 * w0 * tau_m
     # at the voltage limit the speed is the motor's no-load speed
     for k in range(n, 2 * n):
-        q, v = plant.step_motor(k * dt, q, v, np.array([1e3]))  # clipped at 24 V
-    assert abs(v[0] - m.no_load_speed) < 1e-6 * m.no_load_speed
+        q, v = plant.step_motor(k * dt, q, v, np.array([[1e3]]))  # clipped at 24 V
+    assert abs(v[0, 0] - m.no_load_speed) < 1e-6 * m.no_load_speed
 
 
 # -- integration of the electrical state --------------------------------------------------
@@ -90,11 +91,11 @@ def _bang_bang(robot, motors, sim_dt, seed=20261214, periods=1000, control_dt=5e
     actuator = smcpin.DCMotors(motors)
     plant = smcpin.Plant(robot.model, control_dt, smcpin.PlantOptions(sim_dt=sim_dt), actuator=actuator)
     signs = np.random.default_rng(seed).choice([-1.0, 1.0], size=(periods, robot.nv))
-    q, v = robot.q_start.copy(), np.zeros(robot.nv)
+    q, v = robot.q_start.copy()[:, None], np.zeros((robot.nv, 1))
     Q, V, I = (np.empty((periods, robot.nv)) for _ in range(3))
     for k in range(periods):
-        q, v = plant.step_motor(k * control_dt, q, v, actuator.U * signs[k])
-        Q[k], V[k], I[k] = q, v, plant.current
+        q, v = plant.step_motor(k * control_dt, q, v, (actuator.U * signs[k])[:, None])
+        Q[k], V[k], I[k] = q[:, 0], v[:, 0], plant.current[:, 0]
     return plant, Q, V, I
 
 
@@ -172,7 +173,7 @@ def test_with_the_exact_inertia_the_true_disturbance_is_the_load(observer_runs):
     """One joint, no friction or gravity work: J qdd = tau - tau_L, so h = tau - J qdd = tau_L
     at every sample; the law holds the joint through the load."""
     for (name, kind), (law, result, J) in observer_runs.items():
-        np.testing.assert_array_equal(law.J, [J])
+        np.testing.assert_array_equal(law.J, [[J]])
         s = result.signals
         np.testing.assert_allclose(s["h_true"], s["load"], rtol=0, atol=1e-9 * LOAD, err_msg=f"{name} {kind}")
         np.testing.assert_allclose(s["h_error"], s["h_hat"] - s["h_true"], rtol=0, atol=1e-12)
@@ -235,7 +236,7 @@ def test_joint_one_law_reads_only_joint_one(jezernik, name):
     nominal.motors = table
     dt, n = 5e-4, 200
     samples = jezernik.default_reference().evaluate(dt * np.arange(n))
-    q0, v0 = samples.position[0], samples.velocity[0]
+    q0, v0 = samples.position[0][:, None], samples.velocity[0][:, None]
     laws = [make_controller(name), make_controller(name)]
     for law in laws:
         law.reset(nominal, dt, q0, v0, samples)
@@ -251,9 +252,11 @@ def test_joint_one_law_reads_only_joint_one(jezernik, name):
         di = 20.0 * rng.standard_normal() * joint2
         out = []
         for law, (qm, vm, im) in zip(laws, ((q, v, i), (*perturbed, i + di)), strict=True):
-            law.current[:] = im  # the simulator writes the measured current in place
-            u = law.compute(k * dt, qm, vm, samples.position[k], samples.velocity[k], samples.acceleration[k])
-            out.append((u.copy(), law.signals["sigma"].copy(), law.signals["h_hat"].copy()))
+            law.current[:] = im[:, None]  # the simulator writes the measured current in place
+            r, rd, rdd = samples.position[k], samples.velocity[k], samples.acceleration[k]
+            u = law.compute(k * dt, qm[:, None], vm[:, None], r[:, None], rd[:, None], rdd[:, None])
+            assert u.shape == law.signals["sigma"].shape == law.signals["h_hat"].shape == (2, 1)
+            out.append((u[:, 0].copy(), law.signals["sigma"][:, 0].copy(), law.signals["h_hat"][:, 0].copy()))
         (ua, sa, ha), (ub, sb, hb) = out
         assert ua[0] == ub[0] and sa[0] == sb[0] and ha[0] == hb[0], k
         joint2_differs += sa[1] != sb[1]
@@ -327,7 +330,7 @@ def test_bad_actuator_input_is_named(tmp_path, jezernik):
         make_controller("vsc-linear", observer_pole=0.0)
     arm = smcpin.make_chain(1, axes=VERTICAL)
     with pytest.raises(smcpin.InputError, match="needs the motors' torque constants and voltage"):
-        make_controller("vsc-pi").reset(NominalModel(arm.model), 1e-3, np.zeros(1), np.zeros(1), _samples(1))
+        make_controller("vsc-pi").reset(NominalModel(arm.model), 1e-3, np.zeros((1, 1)), np.zeros((1, 1)), _samples(1))
     for error in (smcpin.InputError, smcpin.ShapeError, smcpin.GainError, smcpin.UnknownNameError):
         assert issubclass(error, smcpin.SmcpinError)
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import smcpin
-from controllers import make_controller
+from smcpin.controllers import make_controller
 from smcpin.plant import PlantOptions
 
 LEE_CASES = {
@@ -124,7 +124,7 @@ def test_constant_disturbance_gives_the_predicted_steady_state_error():
         v0=[0.0],
         disturbance=lambda t, q, v: np.array([d]),
     )
-    M = smcpin.NominalModel(robot.model).mass_matrix(res.q[-1])[0, 0]
+    M = smcpin.NominalModel(robot.model).mass_matrix(res.q[-1][:, None])[0, 0, 0]
     assert res.error[-1, 0] == pytest.approx(-d / (M * 400.0), rel=1e-3)
 
 
@@ -216,7 +216,7 @@ def test_continuous_joints_are_tracked_in_joint_coordinates():
     assert (robot.nq, robot.nv) == (9, 6)
     start = robot.q_start.copy()
     ref = smcpin.Quintic(
-        start=smcpin.NominalModel(robot.model).joint_coordinates(start),
+        start=smcpin.NominalModel(robot.model).joint_coordinates(start[:, None])[:, 0],
         end=[1.5707, 2.618, -1.5707, 3.6, 2.618, 0.0],
         duration=1.0,
     )  # joint 4 crosses pi
@@ -228,7 +228,7 @@ def test_continuous_joints_are_tracked_in_joint_coordinates():
 
 def test_continuous_joint_metrics_are_wrapped_when_the_reference_starts_beyond_pi():
     robot = smcpin.load_robot("kinova")
-    start = smcpin.NominalModel(robot.model).joint_coordinates(robot.q_start)
+    start = smcpin.NominalModel(robot.model).joint_coordinates(robot.q_start[:, None])[:, 0]
     start[0] = 3.5  # joint 1 is continuous: its coordinate is read in (-pi, pi]
     end = start.copy()
     end[0] = 3.7

@@ -31,9 +31,7 @@ def test_every_package_is_installed():
     import tomllib
 
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    found = {
-        ".".join(p.parent.relative_to(ROOT).parts)
-        for top in ("smcpin", "controllers")
-        for p in (ROOT / top).rglob("__init__.py")
-    }
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "smcpin").rglob("__init__.py")}
+    laws = (ROOT / "controllers").rglob("__init__.py")
+    found |= {".".join(("smcpin", *p.parent.relative_to(ROOT).parts)) for p in laws}
     assert found <= listed, f"not installed: {sorted(found - listed)}"

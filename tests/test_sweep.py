@@ -34,9 +34,11 @@ def _rows(result):
 def _same_to_rounding(a, b):
     assert [r["id"] for r in a] == [r["id"] for r in b]
     for x, y in zip(a, b, strict=True):
-        for key in x:
+        for key in set(x) - {"rollouts"}:  # how many samples a task stepped together
             if isinstance(x[key], float):
-                assert np.isclose(x[key], y[key], rtol=1e-12, atol=0), (x["id"], key)
+                # pooled and direct Pinocchio calls agree to ~1e-12; a law's residual signal (Lee's n,
+                # a difference quotient of s) magnifies that by 1/h
+                assert np.isclose(x[key], y[key], rtol=1e-9, atol=0), (x["id"], key)
             else:
                 assert x[key] == y[key], (x["id"], key)
 

@@ -50,7 +50,7 @@ def test_nominal_errors_scale_lee_arm_exactly(lee, rng):
     for _ in range(10):
         q, qd = rng.uniform(-np.pi, np.pi, 2), rng.normal(size=2)
         M, h = lee_eq46(q, qd, m1=0.9 * 0.782, m2=0.9 * 0.782, l1=0.9 * 0.23, l2=0.9 * 0.23)
-        np.testing.assert_allclose(smcpin.NominalModel(nominal).mass_matrix(q), M, rtol=1e-12)
+        np.testing.assert_allclose(smcpin.NominalModel(nominal).mass_matrix(q[:, None])[0], M, rtol=1e-12)
         np.testing.assert_allclose(pin.nonLinearEffects(nominal, data, q, qd), h, rtol=1e-9, atol=1e-12)
     # the tip frame moved with the link
     assert nominal.frames[nominal.getFrameId("tip")].placement.translation[0] == pytest.approx(0.9 * 0.23)
@@ -115,7 +115,7 @@ def test_ferrara_errors_scale_links_not_rotors(ferrara):
     j2 = ferrara.model.getJointId("motor2_rotor_joint")
     assert nominal.jointPlacements[j2].translation[0] == pytest.approx(0.9)
     # closed form of b22 with link-2 mass 0.8 x 50 kg (length exact): rotor term unchanged
-    M = smcpin.NominalModel(nominal).mass_matrix(np.array([0.0, 0.0]))
+    M = smcpin.NominalModel(nominal).mass_matrix(np.zeros((2, 1)))[0]
     assert M[1, 1] == pytest.approx(0.8 * 10 + 0.8 * 50 * 0.25 + 100**2 * 0.01, rel=1e-12)
     with pytest.raises(smcpin.ShapeError, match=r"links of joint1, joint2"):
         nominal_model(ferrara.model, ModelError(mass=[0.1, 0.1, 0.1, 0.1]))

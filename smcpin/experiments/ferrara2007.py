@@ -86,7 +86,7 @@ def run(
     progress: Any = None,
     **_: Any,
 ) -> Reproduction:
-    from controllers import make_controller
+    from smcpin.controllers import make_controller
 
     arm = load_robot(robot)
     uncertainty = Uncertainty(payloads=(Payload(LOAD, "tip"),))

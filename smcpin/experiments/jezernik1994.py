@@ -17,10 +17,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from smcpin._io import make_folder
 from smcpin.loads import RampLoad
-from smcpin.nominal import NominalModel
 from smcpin.result import Result
 from smcpin.robots import load_robot
 from smcpin.simulate import simulate
@@ -83,13 +83,14 @@ def run(
     progress: Any = None,
     **_: Any,
 ) -> Reproduction:
-    from controllers import make_controller
     from smcpin.actuators import dc_motors
+    from smcpin.controllers import make_controller
 
     arm = load_robot(robot)
     out = Reproduction(robot=robot)
     # d11(q) of the arm with the rotors of the motors it is driven by (Fig. 3)
-    with_rotors = NominalModel(dc_motors(arm.model, arm.motors).with_rotors(arm.model))
+    with_rotors = dc_motors(arm.model, arm.motors).with_rotors(arm.model)
+    data = with_rotors.createData()
     for name in controllers:
         if progress is not None:
             progress(name)
@@ -102,7 +103,7 @@ def run(
             load=load(),
         )
         out.runs[name] = result
-        out.d11[name] = np.array([with_rotors.mass_matrix(q)[0, 0] for q in result.q[::20]])
+        out.d11[name] = np.array([pin.crba(with_rotors, data, q)[0, 0] for q in result.q[::20]])
     return out
 
 

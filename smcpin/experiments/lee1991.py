@@ -165,7 +165,7 @@ def run(
     progress: Any = None,
 ) -> Reproduction:
     """Run the experiment; ``progress(run_id)`` is called before each run."""
-    from controllers import make_controller
+    from smcpin.controllers import make_controller
 
     arm = load_robot(robot)
     out = Reproduction(robot=robot)

@@ -1,0 +1,188 @@
+"""Rollout columns: the layout every law, the plant and the loop share.
+
+A run of ``B`` rollouts keeps its state as columns: ``q`` is ``(nq, B)``, ``v`` and every
+command ``(nv, B)``; a single run is ``B = 1``. Gains broadcast as ``(n, 1)`` columns, a
+reference sample is ``(m, 1)``. NumPy costs the same on ``(n, 1)`` as on ``(n,)``, so one
+code path serves a single run and a batch.
+
+:class:`ModelColumns` evaluates Pinocchio's dynamics column by column, each column with
+its own model: columns whose models are the same object or equal are evaluated together
+through Pinocchio's ``ModelPool`` (``rneaInParallel`` / ``abaInParallel``, one thread), a
+lone column by the direct call. Arms whose ``aba`` Pinocchio cannot evaluate (mimic joints)
+get ``M(q)^-1 (tau - h)`` with a Cholesky solve instead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg.lapack import dposv
+
+from smcpin.errors import ShapeError
+
+FloatArray = NDArray[np.float64]
+Dynamics = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
+
+
+def column(name: str, value: ArrayLike, n: int) -> FloatArray:
+    """A scalar or per-channel vector as an ``(n, 1)`` column (a gain that broadcasts
+    over the rollouts)."""
+    x = np.asarray(value, dtype=float)
+    if x.ndim == 0:
+        return np.full((n, 1), float(x))
+    if x.shape in ((n,), (n, 1)):
+        return x.reshape(n, 1).copy()
+    raise ShapeError(name, f"a scalar or ({n},)", x.shape)
+
+
+def matvec(A: FloatArray, x: FloatArray) -> FloatArray:
+    """``A x`` column by column: ``A`` is one ``(r, c)`` matrix shared by the rollouts or a
+    stack ``(B, r, c)`` of one per rollout; ``x`` is ``(c, B)``; the result ``(r, B)``."""
+    # one matrix product per column, as a single rollout's A @ x: the same bits per column
+    # (one (r, c) x (c, B) product would round differently as B changes)
+    if A.ndim == 2:
+        return A @ x if x.shape[1] == 1 else (A @ x.T[:, :, None])[:, :, 0].T  # type: ignore[no-any-return]
+    if x.shape[1] == 1:  # one column for every rollout's matrix
+        return (A @ x[None, :, :])[:, :, 0].T  # type: ignore[no-any-return]
+    return (A @ x.T[:, :, None])[:, :, 0].T  # type: ignore[no-any-return]
+
+
+def dot(a: FloatArray, b: FloatArray) -> FloatArray:
+    """The dot product of each column of ``a`` and ``b`` (both ``(n, B)``) -> ``(B,)``, to the
+    bit what a single rollout's ``a[:, 0] @ b[:, 0]`` gives (contiguous rows for BLAS)."""
+    if a.shape[1] == 1:
+        return np.vecdot(a, b, axis=0)  # type: ignore[no-any-return]
+    return np.vecdot(np.ascontiguousarray(a.T), np.ascontiguousarray(b.T))  # type: ignore[no-any-return]
+
+
+def has_mimic(model: pin.Model) -> bool:
+    """Whether ``model`` has mimic joints (Pinocchio's ``aba`` does not handle them)."""
+    return any(model.joints[j].shortname() == "JointModelMimic" for j in range(1, model.njoints))
+
+
+def same_models(models: Sequence[pin.Model]) -> list[list[int]]:
+    """The columns grouped by model: the same object or an equal model share a group."""
+    groups: list[list[int]] = []
+    unique: list[pin.Model] = []
+    for b, m in enumerate(models):
+        for g, u in enumerate(unique):
+            if u is m or u == m:
+                groups[g].append(b)
+                break
+        else:
+            unique.append(m)
+            groups.append([b])
+    return groups
+
+
+class ModelColumns:
+    """Pinocchio's dynamics of ``B`` rollouts, each column with its own model.
+
+    Attributes:
+        models: one model per column.
+        groups: the columns of each distinct model.
+        shared: every column has the same model.
+    """
+
+    def __init__(self, models: Sequence[pin.Model]) -> None:
+        if not models:
+            raise ValueError("no models")
+        self.models = list(models)
+        self.B = len(self.models)
+        self.nq, self.nv = int(self.models[0].nq), int(self.models[0].nv)
+        self.groups = same_models(self.models)
+        self.shared = len(self.groups) == 1
+        self.datas = [self.models[g[0]].createData() for g in self.groups]
+        self.mimic = has_mimic(self.models[0])
+        #: ``rnea(q, v, a)`` per column -> (nv, B)
+        self.rnea: Dynamics = self._make("rnea")
+        #: ``aba(q, v, tau)`` per column -> (nv, B) (Cholesky solve on arms with mimic joints)
+        self.aba: Dynamics = self._solve_columns if self.mimic else self._make("aba")
+
+    def _make(self, kind: str) -> Dynamics:
+        single = pin.rnea if kind == "rnea" else pin.aba
+        parallel = pin.rneaInParallel if kind == "rnea" else pin.abaInParallel
+        nv, B = self.nv, self.B
+        if B == 1:
+            model, data = self.models[0], self.datas[0]
+            return lambda q, v, x: single(model, data, q, v, x).reshape(nv, 1)  # type: ignore[no-any-return]
+        calls: list[tuple[NDArray[np.intp], Any]] = []
+        for g, cols in enumerate(self.groups):
+            model = self.models[cols[0]]
+            # the pool where columns share the model; a lone column calls Pinocchio directly
+            # (cheaper; the two agree to rounding, ~1e-12, not to the last bit)
+            calls.append((np.array(cols, dtype=np.intp), pin.ModelPool(model, 1) if len(cols) > 1 else self.datas[g]))
+        if self.shared:
+            pool = calls[0][1]
+
+            def pooled(q: FloatArray, v: FloatArray, x: FloatArray) -> FloatArray:
+                out = np.empty((nv, B))
+                parallel(1, pool, q, v, x, out)
+                return out
+
+            return pooled
+
+        models = [self.models[int(cols[0])] for cols, _ in calls]
+
+        def grouped(q: FloatArray, v: FloatArray, x: FloatArray) -> FloatArray:
+            out = np.empty((nv, B))
+            for (cols, scratch), model in zip(calls, models, strict=True):
+                if len(cols) == 1:
+                    b = int(cols[0])
+                    out[:, b] = single(model, scratch, q[:, b], v[:, b], x[:, b])
+                else:
+                    res = np.empty((nv, len(cols)))
+                    parallel(1, scratch, q[:, cols], v[:, cols], x[:, cols], res)
+                    out[:, cols] = res
+            return out
+
+        return grouped
+
+    def _solve_columns(self, q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+        """``M(q)^-1 (tau - h(q, v))`` per column with LAPACK's Cholesky solve (crba's
+        binding returns the full symmetric M); NaN in a column whose M is not positive
+        definite (the divergence check then reports it)."""
+        out = np.empty((self.nv, self.B))
+        for g, cols in enumerate(self.groups):
+            model, data = self.models[cols[0]], self.datas[g]
+            for b in cols:
+                M = pin.crba(model, data, q[:, b])
+                _, a, info = dposv(M, tau[:, b] - pin.nonLinearEffects(model, data, q[:, b], v[:, b]))
+                out[:, b] = np.nan if info else a
+        return out
+
+    def each(self, fn: Callable[..., Any], *columns: FloatArray) -> list[Any]:
+        """``fn(model, data, *column_b)`` for every column ``b`` (one model and data each)."""
+        data_of = {b: self.datas[g] for g, cols in enumerate(self.groups) for b in cols}
+        return [fn(self.models[b], data_of[b], *(c[:, b] for c in columns)) for b in range(self.B)]
+
+    def stack(self, values: Sequence[FloatArray]) -> FloatArray:
+        """One value per column (``values[b]`` for column ``b``) as ``(k, 1)`` when every
+        column shares the model, else ``(k, B)``."""
+        if self.shared:
+            return np.asarray(values[0], dtype=float).reshape(-1, 1).copy()
+        return np.stack([np.asarray(x, dtype=float) for x in values], axis=1)
+
+
+def integrator(model: pin.Model, B: int) -> Callable[[FloatArray, FloatArray], FloatArray]:
+    """``q (+) dq`` per column: plain addition where the configuration is a vector
+    (``nq == nv``, what ``pin.integrate`` computes there), ``pin.integrate`` per column
+    otherwise (continuous joints, quaternions)."""
+    if model.nq == model.nv:
+        return lambda q, dq: q + dq  # type: ignore[no-any-return]
+    nq = int(model.nq)
+    integrate = pin.integrate
+    if B == 1:
+        return lambda q, dq: integrate(model, q, dq).reshape(nq, 1)  # type: ignore[no-any-return]
+
+    def on_columns(q: FloatArray, dq: FloatArray) -> FloatArray:
+        out = np.empty((nq, q.shape[1]))
+        for b in range(q.shape[1]):
+            out[:, b] = integrate(model, q[:, b], dq[:, b])
+        return out
+
+    return on_columns

@@ -1,0 +1,260 @@
+"""One law, one loop: every law, ours and a user's, stepped as the columns of one run gives
+what one run per rollout gives, with the options that change what a law computes."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import smcpin
+from smcpin.controllers import REGISTRY, make_controller
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+sys.path.insert(0, str(EXAMPLES))  # the out-of-tree example law, found by its import path
+USER_LAWS = ("custom_law:PDGravity", "custom_law:SuperTwisting")
+
+# law -> (robot, gains and options other than the defaults, simulate options)
+CASES = {
+    # continuous joints: nq != nv
+    "ctm": ("kinova", {"Kp": [300.0, 250.0, 300.0, 250.0, 300.0, 350.0], "Kv": 35.0}, {}),
+    "smc-thm1": ("panda", {"inertia": "mean", "kx1": 30.0, "delta": 0.02}, {"settle": 0.05}),
+    "smc-thm2": ("ferrara2007", {"inertia": "diagonal", "kx2": 20.0}, {"settle": 0.05}),  # mimic rotors
+    "inverse-dynamics": ("panda", {"output": "frame:panda_hand", "Kp": 100.0, "Kv": 20.0}, {}),  # task space
+    "fosmc": ("chain-3", {"B0_configuration": [0.2, -0.3, 0.4], "M": "nominal", "rho": 4.0}, {}),
+    "fosmc-smooth": ("lee1991", {"M": [20.0, 5.0], "alpha": 0.1, "Gamma_s": 3.0, "T1": 2.0}, {"delay": 0.002}),
+    "sosmc": ("chain-4-spatial", {"V_M": 300.0, "alpha_star": 0.6, "Kp": 50.0}, {}),
+    "vsc-pi": (
+        "jezernik1994",
+        {"observer_pole": 300.0, "J": "mean"},
+        {"load": smcpin.RampLoad([20.0, 5.0], 0.05, 0.1)},
+    ),
+    "vsc-linear": ("jezernik1994", {"observer_pole": 700.0, "Kv": 40.0}, {}),
+    "custom_law:PDGravity": ("chain-5-spatial", {"Kp": 500.0, "Kv": 45.0}, {}),
+    "custom_law:SuperTwisting": ("panda", {"lam": 15.0, "k2": 200.0}, {"settle": 0.02}),
+}
+
+
+def _uncertainties(robot):
+    """Three different uncertainties: a true and a nominal model each (no pooling)."""
+    from smcpin.robots import link_joints
+
+    links = len(link_joints(robot.model))
+    return [
+        smcpin.Uncertainty(),
+        smcpin.Uncertainty(payloads=(smcpin.Payload(0.3),), model_error=smcpin.ModelError(0.1, 0.05)),
+        smcpin.Uncertainty(payloads=(smcpin.Payload(0.6),), model_error=smcpin.ModelError.random(0.1, links, seed=4)),
+    ]
+
+
+def _equal(a: smcpin.Result, b: smcpin.Result, rtol: float) -> None:
+    assert a.status == b.status and len(a.time) == len(b.time)
+    pairs = [(name, getattr(a, name), getattr(b, name)) for name in ("q", "v", "command", "torque", "output")]
+    pairs += [(f"signal {k}", a.signals[k], b.signals[k]) for k in b.signals]
+    assert set(a.signals) == set(b.signals)
+    for name, x, y in pairs:
+        scale = max(float(np.abs(y).max()), 1e-12)
+        assert float(np.abs(x - y).max()) <= rtol * scale, f"{name}: {np.abs(x - y).max():.3g} of {scale:.3g}"
+
+
+def test_every_law_is_tested_here():
+    assert set(CASES) == set(REGISTRY) | set(USER_LAWS)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_rollouts_stepped_together_equal_one_run_each(name):
+    robot_name, gains, options = CASES[name]
+    robot = smcpin.load_robot(robot_name)
+    uncertainties = _uncertainties(robot)
+    plants = [smcpin.PlantOptions(damping=d) for d in (0.0, 0.05, 0.1)]  # and a friction each
+    duration = 0.15
+    many = smcpin.simulate_many(
+        robot, make_controller(name, **gains), uncertainties=uncertainties, plant=plants, duration=duration, **options
+    )
+    assert len(many) == 3 and all(r.timing["rollouts"] == 3 for r in many)
+    for u, p, together in zip(uncertainties, plants, many, strict=True):
+        alone = smcpin.simulate(
+            robot, make_controller(name, **gains), uncertainty=u, plant=p, duration=duration, **options
+        )
+        assert alone.status == "completed" and np.abs(alone.command).max() > 0
+        _equal(together, alone, rtol=1e-12)
+        assert together.settings["uncertainty"] == alone.settings["uncertainty"]
+        assert together.settings["plant"] == alone.settings["plant"]
+    assert not np.allclose(many[0].q, many[2].q)  # the rollouts did differ
+
+
+def test_rollouts_that_share_their_models_are_pooled_and_agree_to_rounding():
+    """Equal uncertainties share one true and one nominal model: Pinocchio's pool evaluates
+    them together; pooled and direct calls agree to rounding."""
+    robot = smcpin.load_robot("panda")
+    u = smcpin.Uncertainty(payloads=(smcpin.Payload(1.0),), model_error=smcpin.ModelError(0.1))
+    many = smcpin.simulate_many(robot, "smc-thm1", uncertainties=[u] * 4, duration=0.2, settle=0.05)
+    alone = smcpin.simulate(robot, "smc-thm1", uncertainty=u, duration=0.2, settle=0.05)
+    for r in many:
+        _equal(r, alone, rtol=1e-9)
+
+
+def test_measurement_noise_is_each_rollouts_own():
+    robot = smcpin.load_robot("lee1991")
+    plants = [smcpin.PlantOptions(noise_q=1e-4, noise_v=1e-3, seed=s) for s in (1, 2)]
+    many = smcpin.simulate_many(robot, "ctm", uncertainties=[None, None], plant=plants, duration=0.1)
+    for p, together in zip(plants, many, strict=True):
+        _equal(together, smcpin.simulate(robot, "ctm", plant=p, duration=0.1), rtol=1e-12)
+    assert not np.allclose(many[0].command, many[1].command)
+
+
+def test_a_diverging_rollout_is_frozen_and_reported_while_the_others_go_on():
+    robot = smcpin.load_robot("chain-3")
+    heavy = smcpin.Uncertainty(payloads=(smcpin.Payload(100.0),))
+    many = smcpin.simulate_many(robot, "smc-thm2", uncertainties=[None, heavy, None], duration=2.0)
+    assert [r.status for r in many] == ["completed", "diverged", "completed"]
+    with pytest.raises(smcpin.SimulationDiverged) as err:
+        smcpin.simulate(robot, "smc-thm2", uncertainty=heavy, duration=2.0)
+    d = many[1].divergence
+    assert d is not None and 0 < d["time"] < 2.0
+    assert (d["time"], d["joint"], d["quantity"]) == (err.value.time, err.value.joint, err.value.quantity)
+    _equal(many[1], err.value.result, rtol=1e-12)  # the same samples before the divergence
+    # rollouts 0 and 2 share their models: pooled, they agree with a run alone to rounding
+    _equal(many[0], smcpin.simulate(robot, "smc-thm2", duration=2.0), rtol=1e-9)
+    assert len(many[0].time) == 2001 > len(many[1].time)
+
+
+def test_a_law_that_replaces_its_signal_is_logged_and_a_wrong_shape_is_an_error():
+    from custom_law import SuperTwisting
+
+    robot = smcpin.load_robot("lee1991")
+    result = smcpin.simulate(robot, SuperTwisting(), duration=0.1)
+    lam = SuperTwisting.Params().lam
+    s = (result.reference_velocity - result.v) + lam * result.error  # s = ed + lam e
+    np.testing.assert_allclose(result.signals["s"], s, rtol=1e-12, atol=1e-15)
+    assert np.abs(result.signals["s"]).max() > 0
+
+    class Flat(SuperTwisting):
+        def compute(self, t, q, v, r, rd, rdd):
+            u = super().compute(t, q, v, r, rd, rdd)
+            self.signals["s"] = self.signals["s"][:, 0]  # a vector, not (channels, rollouts)
+            return u
+
+    with pytest.raises(smcpin.SimulationError, match=r"signal 's' to shape \(2,\); expected \(2, 1\)"):
+        smcpin.simulate(robot, Flat(), duration=0.1)
+
+
+def test_a_law_is_found_by_name_import_path_register_and_entry_point(tmp_path, monkeypatch):
+    from smcpin import controllers
+    from smcpin.cli import main
+
+    assert controllers.find("custom_law:SuperTwisting").name == "super-twisting"
+    with pytest.raises(smcpin.InputError, match="cannot import module 'nope'"):
+        controllers.find("nope:Law")
+    with pytest.raises(smcpin.InputError, match="has no 'Nope'"):
+        controllers.find("custom_law:Nope")
+    with pytest.raises(smcpin.InputError, match=r"not a smcpin\.controllers\.Controller subclass"):
+        controllers.find("custom_law:main")
+    with pytest.raises(smcpin.UnknownNameError, match="module:Class"):
+        controllers.find("no-such-law")
+    # an installed package's entry point (a distribution's metadata on the path)
+    dist = tmp_path / "userlaws-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: userlaws\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text("[smcpin.controllers]\npd-gravity = custom_law:PDGravity\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert controllers.find("pd-gravity").__name__ == "PDGravity"
+    assert "pd-gravity" in controllers.list_controllers()
+    # register(): under a name of its own
+    from custom_law import SuperTwisting
+
+    monkeypatch.setitem(controllers.REGISTRY, "placeholder", controllers.REGISTRY["ctm"])
+    with pytest.raises(smcpin.InputError, match="is taken"):
+        controllers.register(SuperTwisting, "placeholder")
+    controllers.register(SuperTwisting, "st-demo")
+    try:
+        assert smcpin.simulate("lee1991", "st-demo", duration=0.05).controller == "super-twisting"
+    finally:
+        controllers.REGISTRY.pop("st-demo")
+    assert main(["controllers"]) == 0
+
+
+def test_the_command_line_runs_a_users_law_alone_and_in_a_sweep(tmp_path, capsys):
+    import json
+    import os
+    import subprocess
+
+    env = {**os.environ, "PYTHONPATH": str(EXAMPLES)}
+    smcpin_cli = [sys.executable, "-m", "smcpin.cli"]
+    run = subprocess.run(
+        [*smcpin_cli, "simulate", "--robot", "lee1991", "--controller", "custom_law:SuperTwisting",
+         "--payload", "0.5@tip", "--mass-error", "0.1", "--duration", "0.5", "--gain", "k2=300",
+         "--json", str(tmp_path / "run.json")],
+        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    (entry,) = json.loads((tmp_path / "run.json").read_text())["runs"]
+    assert entry["controller"] == "super-twisting" and entry["settings"]["controller"]["params"]["k2"] == 300
+    assert "s_max" in entry["metrics"]
+    sweep = subprocess.run(
+        [*smcpin_cli, "sweep", "--robot", "lee1991", "--controller", "custom_law:PDGravity", "--controller", "ctm",
+         "--payload", "0:1:2", "--duration", "0.3", "--gain", "custom_law:PDGravity.Kp=900", "--gain", "Kv=30",
+         "--workers", "2", "--out", str(tmp_path / "sw"), "--json", str(tmp_path / "sweep.json")],
+        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300,
+    )  # fmt: skip
+    assert sweep.returncode == 0, sweep.stderr
+    doc = json.loads((tmp_path / "sweep.json").read_text())
+    assert doc["spec"]["gains"] == {"custom_law:PDGravity": {"Kp": 900.0, "Kv": 30.0}, "ctm": {"Kv": 30.0}}
+    rows = {r["id"]: r for r in doc["rows"]}
+    assert len(rows) == 4 and all(r["status"] == "completed" for r in rows.values())
+    assert "e_max" in rows["custom_law:PDGravity/p1/s0"]  # the law's own signal's metrics
+    # the same sample simulated alone, with the same gains
+    sys.modules.pop("custom_law", None)
+    alone = smcpin.simulate(
+        "lee1991",
+        make_controller("custom_law:PDGravity", Kp=900.0, Kv=30.0),
+        uncertainty=smcpin.Uncertainty(payloads=(smcpin.Payload(1.0),)),
+        duration=0.3,
+    )
+    assert rows["custom_law:PDGravity/p1/s0"]["error_max"] == pytest.approx(max(alone.metrics()["error_max"]), rel=1e-9)
+
+
+def test_sweeps_take_gains_reference_and_control_period():
+    from smcpin import sweep
+
+    spec = sweep.SweepSpec(
+        robot="lee1991",
+        controllers=("ctm", "smc-thm1"),
+        payloads=(0.5,),
+        duration=0.4,
+        control_dt=2e-3,
+        gains={"ctm": {"Kp": 100.0, "Kv": 20.0}},
+        reference="sinusoid amplitude=0.2 frequency=1",
+    )
+    rows = {r["controller"]: r for r in sweep.run(spec).rows}
+    reference = smcpin.parse_reference(
+        "sinusoid amplitude=0.2 frequency=1", defaults={"start": [0.0, 0.0], "offset": [0.0, 0.0]}
+    )
+    for name, gains in (("ctm", {"Kp": 100.0, "Kv": 20.0}), ("smc-thm1", {})):
+        alone = smcpin.simulate(
+            "lee1991",
+            make_controller(name, **gains),
+            reference,
+            uncertainty=smcpin.Uncertainty(payloads=(smcpin.Payload(0.5),)),
+            duration=0.4,
+            control_dt=2e-3,
+        )
+        assert rows[name]["steps"] == 201
+        assert rows[name]["error_max"] == pytest.approx(max(alone.metrics()["error_max"]), rel=1e-12)
+    assert rows["smc-thm1"]["s_max"] > 0 and rows["smc-thm1"]["N"] > 0  # the law's own metrics
+    with pytest.raises(smcpin.InputError, match="no parameter Kx"):
+        sweep.SweepSpec(robot="lee1991", controllers=("ctm",), gains={"ctm": {"Kx": 1.0}})
+    with pytest.raises(smcpin.InputError, match="not a controller of the sweep"):
+        sweep.SweepSpec(robot="lee1991", controllers=("ctm",), gains={"fosmc": {"rho": 1.0}})
+
+
+def test_a_controllers_folder_in_the_working_directory_changes_nothing(tmp_path):
+    import subprocess
+
+    (tmp_path / "controllers").mkdir()
+    (tmp_path / "controllers" / "__init__.py").write_text("raise ImportError('a project of its own')\n")
+    code = "import smcpin; r = smcpin.simulate('lee1991', 'ctm', duration=0.01); print(r.status)"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "completed", proc.stderr
