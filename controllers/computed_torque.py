@@ -56,7 +56,9 @@ class ComputedTorque(Controller):
             np.count_nonzero(Kp - np.diag(np.diag(Kp))) == 0 and np.count_nonzero(Kv - np.diag(np.diag(Kv))) == 0
         )
         # diagonal gains as (n, 1) columns that broadcast over the rollouts, else matrices
-        self._Kp, self._Kv = (np.diag(Kp).reshape(n, 1), np.diag(Kv).reshape(n, 1)) if self._diagonal else (Kp, Kv)
+        self._Kp, self._Kv = (
+            (np.diag(Kp).reshape(n, 1).copy(), np.diag(Kv).reshape(n, 1).copy()) if self._diagonal else (Kp, Kv)
+        )
         self._joint_space = nominal.nq == nominal.nv
         self._rnea = nominal.inverse_dynamics
         self._error = nominal.coordinate_error

@@ -130,10 +130,14 @@ class DecentralizedVSC(Controller):
         )
         self._U = column("voltage", p.voltage if p.voltage is not None else [m.voltage_limit for m in motors], n)  # type: ignore[union-attr]
         if p.J is None:  # the diagonal of each rollout's nominal M at its start, (n, B)
-            J = np.einsum("bii->ib", nominal.mass_matrix(q0))
+            J = np.ascontiguousarray(np.einsum("bii->ib", nominal.mass_matrix(q0)))
         elif isinstance(p.J, str):
             mean = nominal.mean_inertia(reference.position)
-            J = np.diag(mean).reshape(n, 1).copy() if mean.ndim == 2 else np.einsum("bii->ib", mean)
+            J = (
+                np.diag(mean).reshape(n, 1).copy()
+                if mean.ndim == 2
+                else np.ascontiguousarray(np.einsum("bii->ib", mean))
+            )
         else:
             J = column("J", p.J, n)
         if not np.all(J > 0):

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain
-from smcpin.columns import dot, matvec
+from smcpin.columns import matvec, norm
 from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
@@ -101,7 +101,9 @@ class LeeSMC(Controller):
             np.count_nonzero(Kp - np.diag(np.diag(Kp))) or np.count_nonzero(Kv - np.diag(np.diag(Kv)))
         )
         # diagonal gains as (n, 1) columns that broadcast over the rollouts, else matrices
-        self._Kp, self._Kv = (np.diag(Kp).reshape(n, 1), np.diag(Kv).reshape(n, 1)) if self._diagonal else (Kp, Kv)
+        self._Kp, self._Kv = (
+            (np.diag(Kp).reshape(n, 1).copy(), np.diag(Kv).reshape(n, 1).copy()) if self._diagonal else (Kp, Kv)
+        )
         #: the constant nominal inertia: (n, n), or (B, n, n) with one nominal model per rollout
         self.J_N = self.nominal_inertia(nominal, reference)
         self._kx1, self._kx2, self._delta = p.kx1, p.kx2, p.delta
@@ -192,7 +194,7 @@ class LeeSMCTheorem1(LeeSMC):
     theorem = 1
 
     def switching(self, s: FloatArray) -> FloatArray:
-        return s / (np.sqrt(dot(s, s)) + self._delta)  # type: ignore[no-any-return]  # ||s|| per column
+        return s / (norm(s) + self._delta)  # type: ignore[no-any-return]  # ||s|| per column
 
 
 class LeeSMCTheorem2(LeeSMC):

@@ -14,6 +14,7 @@ get ``M(q)^-1 (tau - h)`` with a Cholesky solve instead.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -51,12 +52,20 @@ def matvec(A: FloatArray, x: FloatArray) -> FloatArray:
     return (A @ x.T[:, :, None])[:, :, 0].T  # type: ignore[no-any-return]
 
 
-def dot(a: FloatArray, b: FloatArray) -> FloatArray:
-    """The dot product of each column of ``a`` and ``b`` (both ``(n, B)``) -> ``(B,)``, to the
-    bit what a single rollout's ``a[:, 0] @ b[:, 0]`` gives (contiguous rows for BLAS)."""
+def dot(a: FloatArray, b: FloatArray) -> FloatArray | float:
+    """The dot product of each column of ``a`` and ``b`` (both ``(n, B)``): ``(B,)``, or a
+    float for one rollout (it broadcasts the same, and costs less); to the bit what a single
+    rollout's ``a[:, 0] @ b[:, 0]`` gives (contiguous rows for BLAS)."""
     if a.shape[1] == 1:
-        return np.vecdot(a, b, axis=0)  # type: ignore[no-any-return]
+        return float(np.vdot(a, b))
     return np.vecdot(np.ascontiguousarray(a.T), np.ascontiguousarray(b.T))  # type: ignore[no-any-return]
+
+
+def norm(a: FloatArray) -> FloatArray | float:
+    """The Euclidean norm of each column of ``a`` ``(n, B)``: ``(B,)``, or a float for one
+    rollout; correctly rounded, as ``math.sqrt(a[:, 0] @ a[:, 0])``."""
+    squares = dot(a, a)
+    return math.sqrt(squares) if isinstance(squares, float) else np.sqrt(squares)
 
 
 def has_mimic(model: pin.Model) -> bool:
@@ -109,7 +118,7 @@ class ModelColumns:
         nv, B = self.nv, self.B
         if B == 1:
             model, data = self.models[0], self.datas[0]
-            return lambda q, v, x: single(model, data, q, v, x).reshape(nv, 1)  # type: ignore[no-any-return]
+            return lambda q, v, x: single(model, data, q, v, x)[:, None]  # type: ignore[no-any-return]
         calls: list[tuple[NDArray[np.intp], Any]] = []
         for g, cols in enumerate(self.groups):
             model = self.models[cols[0]]
@@ -177,7 +186,7 @@ def integrator(model: pin.Model, B: int) -> Callable[[FloatArray, FloatArray], F
     nq = int(model.nq)
     integrate = pin.integrate
     if B == 1:
-        return lambda q, dq: integrate(model, q, dq).reshape(nq, 1)  # type: ignore[no-any-return]
+        return lambda q, dq: integrate(model, q, dq)[:, None]  # type: ignore[no-any-return]
 
     def on_columns(q: FloatArray, dq: FloatArray) -> FloatArray:
         out = np.empty((nq, q.shape[1]))

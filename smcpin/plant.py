@@ -171,6 +171,7 @@ class Plant:
         self.max_position = np.array([o.max_position for o in per_rollout])
         self.max_velocity = np.array([o.max_velocity for o in per_rollout])
         self._integrate = integrator(self.model, B)
+        self._vector_space = self.nq == self.nv
         self._acceleration = self._make_acceleration()
         self._rngs = [np.random.default_rng(o.seed) for o in per_rollout]
         self._noise_q = np.array([o.noise_q for o in per_rollout])
@@ -225,6 +226,12 @@ class Plant:
         viscous, dry = bool(damping.any()), bool(coulomb.any())
         disturbance = None if self.disturbance is None else self.columns_of(self.disturbance)
 
+        if self.B == 1 and not self.columns.mimic and not (dry or disturbance is not None):
+            # one rollout: Pinocchio's aba on the column itself, one call layer less (the hot path)
+            aba, model, data = pin.aba, self.model, self.columns.datas[0]
+            if not viscous:
+                return lambda t, q, v, tau: aba(model, data, q, v, tau)[:, None]  # type: ignore[no-any-return]
+            return lambda t, q, v, tau: aba(model, data, q, v, tau - damping * v)[:, None]  # type: ignore[no-any-return]
         if not (viscous or dry or disturbance is not None):
             return lambda t, q, v, tau: dynamics(q, v, tau)
         if viscous and not dry and disturbance is None:
@@ -280,17 +287,19 @@ class Plant:
         return self._integrate(q, v * dt), v
 
     def _rk4(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
-        # classical RK4 in the tangent space at q; stage configurations by q (+) dq
+        # classical RK4 in the tangent space at q; stage configurations by q (+) dq, which is
+        # q + dq where the configuration is a vector (what pin.integrate computes there)
         f, integrate, h = self._acceleration, self._integrate, 0.5 * dt
+        vector = self._vector_space
         a1 = f(t, q, v, tau)
         v2 = v + h * a1
-        a2 = f(t + h, integrate(q, v * h), v2, tau)
+        a2 = f(t + h, q + v * h if vector else integrate(q, v * h), v2, tau)
         v3 = v + h * a2
-        a3 = f(t + h, integrate(q, v2 * h), v3, tau)
+        a3 = f(t + h, q + v2 * h if vector else integrate(q, v2 * h), v3, tau)
         v4 = v + dt * a3
-        a4 = f(t + dt, integrate(q, v3 * dt), v4, tau)
+        a4 = f(t + dt, q + v3 * dt if vector else integrate(q, v3 * dt), v4, tau)
         dq = (dt / 6.0) * (v + 2.0 * (v2 + v3) + v4)
-        return integrate(q, dq), v + (dt / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+        return q + dq if vector else integrate(q, dq), v + (dt / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
 
     def friction_time_constants(self, q: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
         """Per joint, at ``q`` (default neutral), for the first rollout: the viscous time

@@ -46,7 +46,7 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 #: the divergence check runs on the logs every this many samples (and at the end)
-CHECK_EVERY = 64
+CHECK_EVERY = 256
 #: refuse runs whose logs would not fit comfortably in memory
 MAX_LOG_BYTES = 4 * 2**30
 
@@ -493,6 +493,7 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
     law_signals = controller.signals
     pairs = [(name, logs.signals[name], logs.signals[name].shape[1:]) for name in law_signals]
     compute, measure, advance, sense = controller.compute, plant.measure, _advance(run), _sensor(run)
+    step, torque_of = plant.step, plant.joint_torque
     motor, load, noisy, dt = plant.motors is not None, run.load, plant.noisy, run.control_dt
     CURRENT, ACC, LOAD = (logs.signals.get(name) for name in ("current", "acceleration", "load"))
     n_steps, n_delay, early = run.n_steps, run.n_delay, run.early
@@ -531,9 +532,9 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                     else:
                         ACC[k] = plant.acceleration(t, q, v, TAU[k])  # type: ignore[index]
                 else:
-                    TAU[k] = plant.joint_torque(applied)
+                    tau = TAU[k] = torque_of(applied)
                     if k < n_steps:
-                        q, v = advance(t, q, v, np.where(dead, 0.0, applied) if frozen else applied)
+                        q, v = step(t, q, v, np.where(dead, 0.0, tau) if frozen else tau)
                 if k - checked >= CHECK_EVERY:
                     if _check(run, out, dead, checked, k) and not dead.all():
                         q, v = _freeze(run, q, v, dead)
