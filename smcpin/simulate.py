@@ -515,8 +515,8 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                 u = compute(t, *measure(q, v), R[k], RD[k], RDD[k]) if noisy else compute(t, q, v, R[k], RD[k], RDD[k])
                 U[k] = u
                 for name, log, shape in pairs:
-                    value = law_signals[name]  # the buffer, or an array the law put in its place
-                    if value.shape != shape:
+                    value = law_signals.get(name)  # the buffer, or an array the law put in its place
+                    if getattr(value, "shape", None) != shape:
                         _bad_signal(controller, name, value, shape)
                     log[k] = value
                 applied = U[k - n_delay] if k >= n_delay else (early[k] if early else U[0])
@@ -536,6 +536,8 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                     if k < n_steps:
                         q, v = step(t, q, v, np.where(dead, 0.0, tau) if frozen else tau)
                 if k - checked >= CHECK_EVERY:
+                    if len(law_signals) != len(pairs):
+                        _undeclared_signal(controller, [name for name, _, _ in pairs])
                     if _check(run, out, dead, checked, k) and not dead.all():
                         q, v = _freeze(run, q, v, dead)
                         frozen = True
@@ -548,6 +550,11 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
             out.failure, out.failed_at = err, k * dt
             k -= 1  # the sample that failed is not complete
         out.loop_s = _time.perf_counter() - start
+        if out.failure is None and len(law_signals) != len(pairs):
+            try:
+                _undeclared_signal(controller, [name for name, _, _ in pairs])
+            except InputError as err:
+                out.failure, out.failed_at = err, k * dt
         if bar is not None:
             bar.update(max(k + 1 - checked, 0))
             bar.close()
@@ -560,10 +567,21 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
 
 
 def _bad_signal(controller: Controller, name: str, value: Any, shape: tuple[int, ...]) -> None:
-    got = getattr(value, "shape", type(value).__name__)
+    if value is None:
+        got = "nothing (it removed the signal)"
+    else:
+        got = f"shape {value.shape}" if hasattr(value, "shape") else f"a {type(value).__name__}"
     raise InputError(
-        f"controller {controller.name!r} set its signal {name!r} to shape {got}; expected {shape} (channels, "
+        f"controller {controller.name!r} set its signal {name!r} to {got}; expected shape {shape} (channels, "
         f"rollouts) as declared with add_signal: write into the buffer (buf[:] = x) or assign an array of that shape"
+    )
+
+
+def _undeclared_signal(controller: Controller, declared: list[str]) -> None:
+    extra = sorted(set(controller.signals) - set(declared))
+    raise InputError(
+        f"controller {controller.name!r} added the signal(s) {', '.join(extra)} while running; declare every "
+        "signal in setup() with add_signal, so that it is logged from the first sample"
     )
 
 
@@ -613,8 +631,8 @@ def _results(run: _Run, out: _Outcome) -> list[Result]:
     if out.failure is not None and "failed" in out.status:  # not only a diverged state's aftermath
         err = out.failure
         error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {type(err).__name__}: {err}")
-        if isinstance(err, InputError) and "signal" in str(err):
-            error = SimulationError(str(err))
+        if isinstance(err, InputError):  # the law broke the interface: our message says how
+            error = SimulationError(f"simulation stopped at t = {out.failed_at:.6g} s: {err}")
         error.results, error.result = results, results[0]
         raise error from err
     return results

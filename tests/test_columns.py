@@ -137,8 +137,26 @@ def test_a_law_that_replaces_its_signal_is_logged_and_a_wrong_shape_is_an_error(
             self.signals["s"] = self.signals["s"][:, 0]  # a vector, not (channels, rollouts)
             return u
 
-    with pytest.raises(smcpin.SimulationError, match=r"signal 's' to shape \(2,\); expected \(2, 1\)"):
+    with pytest.raises(smcpin.SimulationError, match=r"signal 's' to shape \(2,\); expected shape \(2, 1\)"):
         smcpin.simulate(robot, Flat(), duration=0.1)
+
+    class Gone(SuperTwisting):
+        def compute(self, t, q, v, r, rd, rdd):
+            u = super().compute(t, q, v, r, rd, rdd)
+            del self.signals["s"]
+            return u
+
+    with pytest.raises(smcpin.SimulationError, match=r"signal 's' to nothing \(it removed the signal\)") as err:
+        smcpin.simulate(robot, Gone(), duration=0.1)
+    assert err.value.result is not None and len(err.value.result.time) == 0
+
+    class Late(SuperTwisting):
+        def compute(self, t, q, v, r, rd, rdd):
+            self.signals["late"] = np.zeros((1, 1))
+            return super().compute(t, q, v, r, rd, rdd)
+
+    with pytest.raises(smcpin.SimulationError, match=r"added the signal\(s\) late while running; declare"):
+        smcpin.simulate(robot, Late(), duration=0.1)
 
 
 def test_a_law_is_found_by_name_import_path_register_and_entry_point(tmp_path, monkeypatch):
