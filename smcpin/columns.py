@@ -135,18 +135,22 @@ class ModelColumns:
 
             return pooled
 
-        models = [self.models[int(cols[0])] for cols, _ in calls]
+        # lone columns: one direct call each, over the columns' rows (cheaper than indexing columns)
+        lone = [(int(cols[0]), self.models[int(cols[0])], scratch) for cols, scratch in calls if len(cols) == 1]
+        lone_cols = np.array([b for b, _, _ in lone], dtype=np.intp)
+        lone_pairs = [(model, data) for _, model, data in lone]
+        pools = [(cols, scratch) for cols, scratch in calls if len(cols) > 1]
 
         def grouped(q: FloatArray, v: FloatArray, x: FloatArray) -> FloatArray:
             out = np.empty((nv, B))
-            for (cols, scratch), model in zip(calls, models, strict=True):
-                if len(cols) == 1:
-                    b = int(cols[0])
-                    out[:, b] = single(model, scratch, q[:, b], v[:, b], x[:, b])
-                else:
-                    res = np.empty((nv, len(cols)))
-                    parallel(1, scratch, q[:, cols], v[:, cols], x[:, cols], res)
-                    out[:, cols] = res
+            if lone:
+                qs, vs, xs = q[:, lone_cols].T, v[:, lone_cols].T, x[:, lone_cols].T
+                rows = [single(m, d, qb, vb, xb) for (m, d), qb, vb, xb in zip(lone_pairs, qs, vs, xs, strict=True)]
+                out[:, lone_cols] = np.array(rows).T
+            for cols, pool in pools:
+                res = np.empty((nv, len(cols)))
+                parallel(1, pool, q[:, cols], v[:, cols], x[:, cols], res)
+                out[:, cols] = res
             return out
 
         return grouped
