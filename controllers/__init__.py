@@ -164,9 +164,9 @@ def make_controller(spec: str | type[Controller], **params: Any) -> Controller:
 
 
 def law_class(name: str, path: str | None = None) -> type[Controller] | None:
-    """The class of a run's law, from its result's settings (name, then import path), or
+    """The class of a run's law, from its result's settings (import path, then name), or
     None where it cannot be found here (a result from a law not installed here)."""
-    for spec in (name, path):
+    for spec in (path, name):
         if spec:
             try:
                 return find(spec)

@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from smcpin.errors import InputError, ShapeError
+from smcpin.errors import InputError, ShapeError, SmcpinError
 from smcpin.nominal import NominalModel
 from smcpin.outputs import JointOutput, Output
 from smcpin.references import ReferenceSamples
@@ -82,7 +82,12 @@ class Controller(ABC):
                     f"controller {self.name!r} has no parameter {', '.join(unknown)}; "
                     f"expected: {', '.join(sorted(names))}"
                 )
-            params = self.Params(**overrides)
+            try:
+                params = self.Params(**overrides)
+            except SmcpinError:
+                raise
+            except Exception as err:  # a user's Params validating with a plain exception
+                raise InputError(f"controller {self.name!r}: bad parameters: {type(err).__name__}: {err}") from err
         elif not isinstance(params, self.Params):
             raise InputError(f"controller {self.name!r} takes {self.Params.__name__}, got {type(params).__name__}")
         self.params = params

@@ -10,7 +10,6 @@ import argparse
 import dataclasses
 import math
 import os
-import re
 import sys
 import time
 from collections.abc import Sequence
@@ -44,13 +43,11 @@ def _key_values(items: Sequence[str], what: str) -> dict[str, Any]:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise InputError(f"{what} {item!r} is not of the form NAME=VALUE")
-        if re.fullmatch(r"[A-Za-z][A-Za-z_-]*", value):
-            out[key] = value  # a named choice (J=mean, M=nominal); the law's Params validate it
-            continue
         try:
             out[key] = _numbers(value)
-        except argparse.ArgumentTypeError as err:
-            raise InputError(f"{what} {key}: {err}") from None
+        except argparse.ArgumentTypeError:
+            # a named choice (J=mean, M=nominal, output=frame:tip:xz); the law's Params validate it
+            out[key] = value
     return out
 
 

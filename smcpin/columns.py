@@ -181,6 +181,29 @@ class ModelColumns:
         return np.stack([np.asarray(x, dtype=float) for x in values], axis=1)
 
 
+def on_columns(fn: Callable[..., Any], nv: int) -> Callable[[float, FloatArray, FloatArray], FloatArray]:
+    """A function of one rollout's ``(t, q (nq,), v (nv,)) -> (nv,)`` evaluated on columns
+    ``(nq, B)``, ``(nv, B)`` -> ``(nv, B)``; a function with the attribute ``columns = True``
+    takes the columns itself (and may return ``(nv, 1)`` or ``(nv,)`` for all of them)."""
+    if getattr(fn, "columns", False):
+
+        def as_columns(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+            out = np.asarray(fn(t, q, v), dtype=float)
+            return out[:, None] if out.ndim == 1 else out
+
+        as_columns.columns = True  # type: ignore[attr-defined]
+        return as_columns
+
+    def per_column(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+        out = np.empty((nv, q.shape[1]))
+        for b in range(q.shape[1]):
+            out[:, b] = fn(t, q[:, b], v[:, b])
+        return out
+
+    per_column.columns = True  # type: ignore[attr-defined]
+    return per_column
+
+
 def integrator(model: pin.Model, B: int) -> Callable[[FloatArray, FloatArray], FloatArray]:
     """``q (+) dq`` per column: plain addition where the configuration is a vector
     (``nq == nv``, what ``pin.integrate`` computes there), ``pin.integrate`` per column

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from smcpin._validate import check_seed, finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, IdealTorque
-from smcpin.columns import ModelColumns, integrator
+from smcpin.columns import ModelColumns, integrator, on_columns
 from smcpin.errors import InputError
 from smcpin.friction import friction_torque
 
@@ -224,7 +224,7 @@ class Plant:
         dynamics = self.columns.aba
         damping, coulomb = self.damping, self.coulomb
         viscous, dry = bool(damping.any()), bool(coulomb.any())
-        disturbance = None if self.disturbance is None else self.columns_of(self.disturbance)
+        disturbance = None if self.disturbance is None else on_columns(self.disturbance, self.nv)
 
         if self.B == 1 and not self.columns.mimic and not (dry or disturbance is not None):
             # one rollout: Pinocchio's aba on the column itself, one call layer less (the hot path)
@@ -244,20 +244,6 @@ class Plant:
             return dynamics(q, v, tau)
 
         return full
-
-    def columns_of(self, fn: Disturbance) -> Callable[[float, FloatArray, FloatArray], FloatArray]:
-        """A per-rollout function of ``(t, q, v)`` evaluated on columns."""
-        if getattr(fn, "columns", False):
-            return fn
-        nv = self.nv
-
-        def per_column(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
-            out = np.empty((nv, q.shape[1]))
-            for b in range(q.shape[1]):
-                out[:, b] = fn(t, q[:, b], v[:, b])
-            return out
-
-        return per_column
 
     def energy(self, q: FloatArray, v: FloatArray, rollout: int = 0) -> float:
         """Kinetic plus potential energy [J] of one rollout's arm (Pinocchio), at ``q (nq,)``,

@@ -61,6 +61,9 @@ class Result:
     timing: dict[str, float] = field(default_factory=dict)
     status: str = "completed"
     divergence: dict[str, Any] | None = None
+    #: the law's class, for its own metrics (not stored in files: a loaded result finds it by
+    #: its import path, then its registered name)
+    law: Any = field(default=None, repr=False, compare=False)
 
     @property
     def error(self) -> FloatArray:
@@ -90,7 +93,7 @@ class Result:
         out = compute_metrics(self.time, self.error, self.command, self.signals, self.torque)
         from smcpin.controllers import law_class
 
-        cls = law_class(self.controller, self.settings.get("controller", {}).get("class"))
+        cls = self.law or law_class(self.controller, self.settings.get("controller", {}).get("class"))
         if cls is not None:
             out.update(cls.derived_metrics(self.signals))
         return out

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from smcpin import __version__
 from smcpin._validate import finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, make_actuator
+from smcpin.columns import on_columns
 from smcpin.errors import InputError, ShapeError, SimulationDiverged, SimulationError
 from smcpin.loads import LoadTorque
 from smcpin.loads import describe as describe_load
@@ -164,26 +165,58 @@ def simulate_many(
             samples before that (``.result`` the first one's).
         InputError: inconsistent arguments (shapes, steps that do not divide, ...).
     """
-    run = _build(
-        robot,
-        controller,
-        reference,
-        uncertainties,
-        duration,
-        control_dt,
-        plant,
-        delay,
-        q0,
-        v0,
-        disturbance,
-        settle,
-        actuator,
-        motors,
-        load,
-    )
-    state = _settle(run)
-    outcome = _loop(run, state, progress)
-    return _results(run, outcome)
+    uncertainties, plants = _rollouts(uncertainties, plant)
+    options = dict(
+        duration=duration, control_dt=control_dt, delay=delay, q0=q0, v0=v0, disturbance=disturbance,
+        settle=settle, progress=progress, actuator=actuator, motors=motors, load=load,
+    )  # fmt: skip
+    run = _build(robot, controller, reference, uncertainties, plants, **options)
+    outcome = _loop(run, _settle(run), progress)
+    results = _results(run, outcome)
+    if outcome.failure is None or "failed" not in outcome.status:
+        return results
+    if "diverged" in outcome.status:
+        # a diverged rollout's non-finite state broke a call for the whole batch (a solve, an
+        # SVD): the others run again without it (they never depended on it)
+        redo = [b for b, status in enumerate(outcome.status) if status == "failed"]
+        again = simulate_many(
+            run.robot,
+            run.controller,
+            reference,
+            uncertainties=[uncertainties[b] for b in redo],
+            plant=[plants[b] for b in redo],
+            **options,
+        )
+        for b, result in zip(redo, again, strict=True):
+            results[b] = result
+        return results
+    raise _failure(outcome, results)
+
+
+def _rollouts(
+    uncertainties: Sequence[Uncertainty | None] | None, plant: PlantOptions | Sequence[PlantOptions] | None
+) -> tuple[list[Uncertainty | None], list[PlantOptions]]:
+    """One uncertainty and one set of plant options per rollout (either list may be given
+    alone; a single value applies to every rollout)."""
+    if uncertainties is None:
+        uncertainties = [None]
+    if isinstance(uncertainties, Uncertainty) or not isinstance(uncertainties, Sequence) or not len(uncertainties):
+        raise InputError("uncertainties must be a non-empty list, one Uncertainty (or None) per rollout")
+    plants = [plant or PlantOptions()] if plant is None or isinstance(plant, PlantOptions) else list(plant)
+    B = max(len(uncertainties), len(plants))
+    if len(uncertainties) not in (1, B) or len(plants) not in (1, B) or not plants:
+        raise InputError(
+            f"{len(uncertainties)} uncertainties and {len(plants)} plant options: give one of each, or one per rollout"
+        )
+    us = list(uncertainties) * (B if len(uncertainties) == 1 else 1)
+    ps = plants * (B if len(plants) == 1 else 1)
+    for u in us:
+        if u is not None and not isinstance(u, Uncertainty):
+            raise InputError(f"an uncertainty must be an smcpin.Uncertainty or None, got {type(u).__name__}")
+    for o in ps:
+        if not isinstance(o, PlantOptions):
+            raise InputError(f"plant options must be smcpin.PlantOptions, got {type(o).__name__}")
+    return us, ps
 
 
 # -- build -------------------------------------------------------------------------------
@@ -217,10 +250,11 @@ def _build(
     robot: Robot | str,
     controller: Controller | str,
     reference: Reference | None,
-    uncertainties: Sequence[Uncertainty | None],
+    uncertainties: list[Uncertainty | None],
+    plants: list[PlantOptions],
+    *,
     duration: float,
     control_dt: float | None,
-    plant: PlantOptions | Sequence[PlantOptions] | None,
     delay: float,
     q0: ArrayLike | None,
     v0: ArrayLike | None,
@@ -229,6 +263,7 @@ def _build(
     actuator: str | Actuator | None,
     motors: Any,
     load: LoadTorque | None,
+    progress: bool = False,
 ) -> _Run:
     """Validate the arguments and make the plant, the nominal model, the tabulated
     reference and the initial state of every rollout."""
@@ -238,11 +273,8 @@ def _build(
         from smcpin.controllers import make_controller
 
         controller = make_controller(controller)
-    if isinstance(uncertainties, Uncertainty) or not len(uncertainties):
-        raise InputError("uncertainties must be a non-empty list, one Uncertainty (or None) per rollout")
     resolved = [(u or Uncertainty()).resolved(robot.end_effector) for u in uncertainties]
     B = len(resolved)
-    options = _plant_options(plant, B)
     if control_dt is None:
         control_dt = controller.default_control_dt
     control_dt = finite_float("control_dt", control_dt, positive=True)
@@ -264,21 +296,21 @@ def _build(
     _check_command_kind(controller, the_actuator)
     trues, nominals = _models(robot, resolved, the_actuator)
     pushes = _external_torque(disturbance, load, robot.q_start, np.zeros(robot.nv))
-    the_plant = Plant(trues, control_dt, options, pushes, the_actuator)
+    the_plant = Plant(trues, control_dt, plants, pushes, the_actuator)
     nominal = NominalModel(nominals, q_start=robot.q_start, end_effector=robot.end_effector)
     if isinstance(the_actuator, DCMotors):
         nominal.motors = list(the_actuator.motors)  # the catalogue data the designer has
     samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
     q, v = np.repeat(qi[:, None], B, axis=1), np.repeat(vi[:, None], B, axis=1)
-    controller.reset(nominal, control_dt, *the_plant.measure(q, v), samples)
+    _reset(controller, nominal, control_dt, *the_plant.measure(q, v), samples)
     base = _settings(robot, controller, reference, duration, control_dt, the_plant, delay, qi, vi)
     base.update(settle=n_settle * control_dt, actuator=the_actuator.to_dict(), load=describe_load(load))
     settings = [
         {**base, "uncertainty": u.to_dict(), "plant": o.to_dict()}
         for u, o in zip(resolved, the_plant.rollout_options, strict=True)
     ]
-    load_columns = None if load is None else the_plant.columns_of(load)  # validated by _external_torque
+    load_columns = None if load is None else on_columns(load, robot.nv)  # validated by _external_torque
     return _Run(
         robot,
         controller,
@@ -298,13 +330,16 @@ def _build(
     )
 
 
-def _plant_options(plant: PlantOptions | Sequence[PlantOptions] | None, B: int) -> list[PlantOptions]:
-    if plant is None or isinstance(plant, PlantOptions):
-        return [plant or PlantOptions()] * B
-    options = list(plant)
-    if len(options) != B:
-        raise InputError(f"{len(options)} plant options for {B} rollouts: give one, or one per rollout")
-    return options
+def _reset(controller: Controller, nominal: NominalModel, dt: float, q: Any, v: Any, samples: Any) -> None:
+    """The law's reset, its own errors in one line (ours pass through as they are)."""
+    from smcpin.errors import SmcpinError
+
+    try:
+        controller.reset(nominal, dt, q, v, samples)
+    except SmcpinError:
+        raise
+    except Exception as err:
+        raise InputError(f"controller {controller.name!r}: its setup failed: {type(err).__name__}: {err}") from err
 
 
 def _models(robot: Robot, uncertainties: list[Uncertainty], actuator: Actuator) -> tuple[list[Any], list[Any]]:
@@ -397,6 +432,8 @@ class _State:
     v: FloatArray
     dead: NDArray[np.bool_]
     divergence: list[dict[str, Any] | None]
+    failure: Exception | None = None
+    failed_at: float = 0.0
 
 
 def _settle(run: _Run) -> _State:
@@ -413,30 +450,43 @@ def _settle(run: _Run) -> _State:
     r0 = run.samples.position[0][:, None].copy()
     zero = np.zeros_like(r0)
     commands: list[FloatArray] = []
+    shape = (controller.command_dim, run.B)
     with np.errstate(all="ignore"):
         for k in range(run.n_settle):
             t = (k - run.n_settle) * run.control_dt
-            u = np.array(controller.compute(t, *plant.measure(q, v), r0, zero, zero))
+            try:
+                u = np.array(controller.compute(t, *plant.measure(q, v), r0, zero, zero))
+                if u.shape != shape:
+                    _bad_command(controller, u, shape)
+            except Exception as err:  # reported by the loop, with what diverged before it
+                state.failure, state.failed_at = err, t
+                break
             commands.append(u)
             applied = commands[k - run.n_delay] if k >= run.n_delay else commands[0]
             if state.dead.any():
                 applied = np.where(state.dead, 0.0, applied)
             q, v = advance(t, q, v, applied)
             sense()
-            bad = ~((np.abs(q) <= plant.max_position).all(axis=0) & (np.abs(v) <= plant.max_velocity).all(axis=0))
-            for b in np.flatnonzero(bad & ~state.dead):
+            good = np.isfinite(q).all(axis=0) & np.isfinite(v).all(axis=0)
+            good &= (np.abs(q) <= plant.max_position).all(axis=0) & (np.abs(v) <= plant.max_velocity).all(axis=0)
+            for b in np.flatnonzero(~good & ~state.dead):
                 state.dead[b] = True
-                state.divergence[b] = _divergence_while_settling(run, b, t, q[:, b], v[:, b])
-            if bad.any():
+                # the bad state is the one at the end of this period
+                state.divergence[b] = _divergence_while_settling(run, b, t + run.control_dt, q[:, b], v[:, b])
+            if state.dead.any():
                 q, v = _freeze(run, q, v, state.dead)
     state.q, state.v = q, v
-    run.early = commands[len(commands) - run.n_delay :] if run.n_delay else []
+    if run.n_delay and commands:
+        # in flight at t = 0: the last n_delay commands, the first one standing in for those
+        # before the settling began
+        missing = max(0, run.n_delay - len(commands))
+        run.early = [commands[0]] * missing + commands[len(commands) - (run.n_delay - missing) :]
     return state
 
 
 def _divergence_while_settling(run: _Run, b: int, t: float, q: FloatArray, v: FloatArray) -> dict[str, Any]:
     for label, x, bound in (("q", q, run.plant.max_position[b]), ("v", v, run.plant.max_velocity[b])):
-        bad = ~(np.abs(x) <= bound)
+        bad = ~(np.isfinite(x) & (np.abs(x) <= bound))
         if bad.any():
             j = int(np.flatnonzero(bad)[0])
             channel = run.names[j] if len(x) == len(run.names) else f"{label}[{j}]"
@@ -452,8 +502,9 @@ def _divergence_while_settling(run: _Run, b: int, t: float, q: FloatArray, v: Fl
 
 
 def _freeze(run: _Run, q: FloatArray, v: FloatArray, dead: NDArray[np.bool_]) -> tuple[FloatArray, FloatArray]:
-    """Hold the diverged rollouts at their initial state, at rest and without current, so
-    that the batch goes on harmlessly; their logs are cut before the divergence."""
+    """Hold the diverged rollouts at their initial state, at rest and without current (after
+    every step from then on), so that the batch goes on harmlessly; their logs are cut
+    before the divergence."""
     q, v = q.copy(), v.copy()
     q[:, dead], v[:, dead] = run.q[:, dead], 0.0
     if run.plant.motors is not None:
@@ -500,11 +551,18 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
     out = _Outcome(logs, [n_steps + 1] * run.B, ["completed"] * run.B, list(state.divergence), 0.0)
     for b in np.flatnonzero(state.dead):
         out.steps[b], out.status[b] = 0, "diverged"
+    if state.failure is not None:  # the law failed while settling: nothing was logged
+        out.failure, out.failed_at = state.failure, state.failed_at
+        out.steps = [0] * run.B
+        out.status = ["diverged" if d else "failed" for d in state.dead]
+        return out
+    shape = (controller.command_dim, run.B)
     dead = state.dead
     frozen = bool(dead.any())  # a Python flag: an array's .any() per step would cost a microsecond
     q, v = state.q, state.v
     bar = _progress_bar(n_steps + 1) if progress else None
     k = checked = 0
+    done = n_steps + 1  # samples completed, should the law or the plant fail
     start = _time.perf_counter()
     with np.errstate(all="ignore"):  # a diverging rollout overflows on its way to being caught
         try:
@@ -513,6 +571,8 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                 V[k] = v
                 t = k * dt
                 u = compute(t, *measure(q, v), R[k], RD[k], RDD[k]) if noisy else compute(t, q, v, R[k], RD[k], RDD[k])
+                if k == 0 and getattr(u, "shape", None) != shape:
+                    _bad_command(controller, u, shape)
                 U[k] = u
                 for name, log, shape in pairs:
                     value = law_signals.get(name)  # the buffer, or an array the law put in its place
@@ -527,6 +587,8 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                     CURRENT[k] = plant.current  # type: ignore[index]
                     if k < n_steps:
                         q, v = advance(t, q, v, np.where(dead, 0.0, applied) if frozen else applied)
+                        if frozen:
+                            q, v = _freeze(run, q, v, dead)
                         ACC[k] = plant.sample_acceleration  # type: ignore[index]
                         sense()
                     else:
@@ -535,8 +597,10 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                     tau = TAU[k] = torque_of(applied)
                     if k < n_steps:
                         q, v = step(t, q, v, np.where(dead, 0.0, tau) if frozen else tau)
+                        if frozen:
+                            q, v = _freeze(run, q, v, dead)
                 if k - checked >= CHECK_EVERY:
-                    if len(law_signals) != len(pairs):
+                    if controller.signals is not law_signals or len(law_signals) != len(pairs):
                         _undeclared_signal(controller, [name for name, _, _ in pairs])
                     if _check(run, out, dead, checked, k) and not dead.all():
                         q, v = _freeze(run, q, v, dead)
@@ -548,9 +612,10 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                         break
         except Exception as err:
             out.failure, out.failed_at = err, k * dt
-            k -= 1  # the sample that failed is not complete
+            U[k] = 0.0  # its state is logged, its command is not: the check reads the state
+            done = k
         out.loop_s = _time.perf_counter() - start
-        if out.failure is None and len(law_signals) != len(pairs):
+        if out.failure is None and (controller.signals is not law_signals or len(law_signals) != len(pairs)):
             try:
                 _undeclared_signal(controller, [name for name, _, _ in pairs])
             except InputError as err:
@@ -561,8 +626,8 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
         _check(run, out, dead, checked, k)
     if out.failure is not None:
         for b in range(run.B):
-            if out.status[b] == "completed":
-                out.status[b], out.steps[b] = "failed", max(k + 1, 0)
+            if out.status[b] == "completed":  # the samples before the failing one are complete
+                out.status[b], out.steps[b] = "failed", done
     return out
 
 
@@ -577,8 +642,20 @@ def _bad_signal(controller: Controller, name: str, value: Any, shape: tuple[int,
     )
 
 
+def _bad_command(controller: Controller, u: Any, shape: tuple[int, int]) -> None:
+    got = f"shape {u.shape}" if hasattr(u, "shape") else f"a {type(u).__name__}"
+    raise InputError(
+        f"controller {controller.name!r} returned a command of {got}; expected {shape} (one column per rollout)"
+    )
+
+
 def _undeclared_signal(controller: Controller, declared: list[str]) -> None:
     extra = sorted(set(controller.signals) - set(declared))
+    if not extra:
+        raise InputError(
+            f"controller {controller.name!r} replaced its signals dictionary while running; write into the "
+            "buffers add_signal returned, or assign arrays of their shape to self.signals[name]"
+        )
     raise InputError(
         f"controller {controller.name!r} added the signal(s) {', '.join(extra)} while running; declare every "
         "signal in setup() with add_signal, so that it is logged from the first sample"
@@ -599,12 +676,12 @@ def _check(run: _Run, out: _Outcome, dead: NDArray[np.bool_], k0: int, k1: int) 
     )
     suspects = np.zeros(run.B, dtype=bool)
     for _, block, bound in blocks:  # one pass over the block; the search below only if needed
-        suspects |= (~(np.abs(block) <= bound)).any(axis=(0, 1))
+        suspects |= (~(np.isfinite(block) & (np.abs(block) <= bound))).any(axis=(0, 1))
     found = False
     for b in np.flatnonzero(suspects & ~dead):
         worst: dict[str, Any] | None = None
         for label, block, bound in blocks:
-            bad = ~(np.abs(block[:, :, b]) <= bound[b])
+            bad = ~(np.isfinite(block[:, :, b]) & (np.abs(block[:, :, b]) <= bound[b]))
             if bad.any():
                 row, channel = (int(i) for i in np.argwhere(bad)[0])
                 if worst is None or k0 + row < worst["sample"]:
@@ -626,16 +703,21 @@ def _check(run: _Run, out: _Outcome, dead: NDArray[np.bool_], k0: int, k1: int) 
 
 # -- results -------------------------------------------------------------------------------
 def _results(run: _Run, out: _Outcome) -> list[Result]:
-    """One result per rollout, cut at its divergence; a failure raises with all of them."""
-    results = [_result(run, out, b) for b in range(run.B)]
-    if out.failure is not None and "failed" in out.status:  # not only a diverged state's aftermath
-        err = out.failure
+    """One result per rollout, cut at its divergence or failure."""
+    return [_result(run, out, b) for b in range(run.B)]
+
+
+def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
+    """The error of a failed run, carrying every rollout's partial result."""
+    err = out.failure
+    assert err is not None
+    if isinstance(err, InputError):  # the law broke the interface: our message says how
+        error = SimulationError(f"simulation stopped at t = {out.failed_at:.6g} s: {err}")
+    else:
         error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {type(err).__name__}: {err}")
-        if isinstance(err, InputError):  # the law broke the interface: our message says how
-            error = SimulationError(f"simulation stopped at t = {out.failed_at:.6g} s: {err}")
-        error.results, error.result = results, results[0]
-        raise error from err
-    return results
+    error.results, error.result = results, results[0]
+    error.__cause__ = err
+    return error
 
 
 def _result(run: _Run, out: _Outcome, b: int) -> Result:
@@ -657,6 +739,7 @@ def _result(run: _Run, out: _Outcome, b: int) -> Result:
         timing={"steps": n, "loop_s": out.loop_s, "rollouts": run.B},
         status=out.status[b],
         divergence=out.divergence[b],
+        law=type(controller),
     )
     for name, (values, unit) in controller.evaluation_signals(result, b).items():
         result.signals[name] = values
@@ -722,22 +805,44 @@ def _check_command_kind(controller: Controller, actuator: Actuator) -> None:
 def _external_torque(
     disturbance: Disturbance | None, load: LoadTorque | None, q: FloatArray, v: FloatArray
 ) -> Disturbance | None:
-    """The plant's external joint torque: the disturbance minus the load torque."""
-    if load is None:
-        return disturbance
-    if not callable(load):
+    """The plant's external joint torque on columns: the disturbance minus the load torque
+    (each validated on the start state, per rollout or on columns as it declares)."""
+    if load is not None and not callable(load):
         raise InputError(f"load must be a function tau_L(t, q, v) or a profile from smcpin.loads, got {load!r}")
-    try:
-        first = np.asarray(load(0.0, q, v), dtype=float)
-    except Exception as err:
-        raise InputError(f"the load torque function failed at t = 0: {type(err).__name__}: {err}") from None
-    if first.shape not in ((v.shape[0],), (1,), ()):
-        raise ShapeError("load torque", f"({v.shape[0]},), one per joint, or a scalar", first.shape)
-    if not np.all(np.isfinite(first)):
-        raise InputError(f"the load torque at t = 0 is not finite: {first.tolist()}")
-    if disturbance is None:
-        return lambda t, q, v: -np.asarray(load(t, q, v), dtype=float)
-    return lambda t, q, v: np.asarray(disturbance(t, q, v), dtype=float) - np.asarray(load(t, q, v), dtype=float)
+    if disturbance is not None and not callable(disturbance):
+        raise InputError(f"disturbance must be a function tau_ext(t, q, v), got {disturbance!r}")
+    nv = v.shape[0]
+    parts = []
+    for what, fn, sign in (("disturbance", disturbance, 1.0), ("load torque", load, -1.0)):
+        if fn is None:
+            continue
+        columns = on_columns(fn, nv)
+        try:
+            first = np.asarray(columns(0.0, q[:, None], v[:, None]), dtype=float)
+        except Exception as err:
+            raise InputError(f"the {what} function failed at t = 0: {type(err).__name__}: {err}") from None
+        if first.shape not in ((nv, 1), (nv,), (1,), ()):
+            raise ShapeError(
+                what,
+                f"({nv},), one per joint, or a scalar" + (" per column" if getattr(fn, "columns", False) else ""),
+                first.shape,
+            )
+        if not np.all(np.isfinite(first)):
+            raise InputError(f"the {what} at t = 0 is not finite: {first.ravel().tolist()}")
+        parts.append((columns, sign))
+    if not parts:
+        return None
+    if len(parts) == 1 and parts[0][1] > 0:
+        return parts[0][0]
+
+    def total(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
+        out = np.zeros_like(v)
+        for fn, sign in parts:
+            out = out + sign * np.asarray(fn(t, q, v), dtype=float)
+        return out
+
+    total.columns = True  # type: ignore[attr-defined]
+    return total
 
 
 def _multiple(name: str, value: float, period: float) -> int:

@@ -262,9 +262,14 @@ def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job]) -> list[dict
             duration=spec.duration,
             control_dt=spec.control_dt,
         )
-    except SmcpinError as err:
-        for row in rows:
-            row.update(status="failed", message=str(err))
+    except Exception as err:  # a failing task fails its rows, never the sweep
+        message = str(err) if isinstance(err, SmcpinError) else f"{type(err).__name__}: {err}"
+        partial = getattr(err, "results", None) or [None] * len(rows)
+        for row, result in zip(rows, partial, strict=True):
+            row.update(status="failed", message=message)
+            if result is not None and result.status == "diverged" and result.divergence is not None:
+                d = result.divergence
+                row.update(status="diverged", t_diverged=d["time"], where=f"{d['quantity']} of {d['joint']}")
         return rows
     for row, result in zip(rows, results, strict=True):
         row["status"] = result.status
@@ -278,6 +283,23 @@ def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job]) -> list[dict
             steps=int(result.timing["steps"]), loop_s=float(result.timing["loop_s"]) / len(jobs), rollouts=len(jobs)
         )
     return rows
+
+
+def check_references(spec: SweepSpec) -> None:
+    """Each controller's reference (the spec's, or the robot's default) parses and is in its
+    output space: a bad reference is refused before the sweep runs or writes anything."""
+    if spec.reference is None:
+        return
+    robot = cached_robot(spec.robot)
+    for name in spec.controllers:
+        law = spec.law(name)
+        reference = _reference(spec, robot, law)
+        dim = law.output.dim(robot.model)
+        if reference.dim != dim:
+            raise InputError(
+                f"reference {spec.reference!r} has {reference.dim} channels; controller {name!r} tracks {dim} "
+                f"({law.output.kind})"
+            )
 
 
 def law_paths(spec: SweepSpec, elsewhere: bool) -> dict[str, str]:
@@ -494,6 +516,7 @@ def run(
     """Run (or resume, when ``folder`` holds part of it) the sweep ``spec``."""
     if not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}")
+    check_references(spec)  # before anything is written or run
     out = Sweep(spec)
     journal = lock = None
     done: dict[str, dict[str, Any]] = {}

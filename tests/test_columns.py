@@ -276,3 +276,134 @@ def test_a_controllers_folder_in_the_working_directory_changes_nothing(tmp_path)
     code = "import smcpin; r = smcpin.simulate('lee1991', 'ctm', duration=0.01); print(r.status)"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
     assert proc.returncode == 0 and proc.stdout.strip() == "completed", proc.stderr
+
+
+def test_a_rollout_whose_divergence_breaks_a_solve_leaves_the_others_intact():
+    """A task-space law's pseudo-inverse fails on a diverged column's NaN: the other rollouts
+    are stepped again without it and give what they give alone."""
+    robot = smcpin.load_robot("chain-3")
+    heavy = smcpin.Uncertainty(payloads=(smcpin.Payload(1000.0),))
+
+    def law():
+        return make_controller("inverse-dynamics", output="frame:tip")
+
+    many = smcpin.simulate_many(robot, law(), uncertainties=[None, heavy, None], duration=1.0)
+    assert [r.status for r in many] == ["completed", "diverged", "completed"]
+    with pytest.raises(smcpin.SimulationDiverged) as err:
+        smcpin.simulate(robot, law(), uncertainty=heavy, duration=1.0)
+    assert many[1].divergence["time"] == err.value.time
+    _equal(many[0], smcpin.simulate(robot, law(), duration=1.0), rtol=1e-9)
+
+
+class _Broken:
+    """Laws that break the interface in the ways a user's law can."""
+
+    @staticmethod
+    def make(kind):
+        from smcpin.controllers import ComputedTorque
+
+        class Law(ComputedTorque):
+            name = f"broken-{kind}"
+
+            def setup(self, nominal, q0, v0, reference):
+                if kind == "setup":
+                    raise ValueError("needs a 3-joint arm")
+                super().setup(nominal, q0, v0, reference)
+                self.add_signal("x", 1, "1")
+
+            def compute(self, t, q, v, r, rd, rdd):
+                u = super().compute(t, q, v, r, rd, rdd)
+                if kind == "vector":
+                    return u[:, 0]
+                if kind == "inf" and t >= 0.05:
+                    u = u.copy()
+                    u[0] = np.inf
+                if kind == "dict":
+                    self.signals = {"x": np.zeros((1, self.size))}
+                return u
+
+        return Law()
+
+
+def test_laws_that_break_the_interface_are_named_in_one_line():
+    robot = smcpin.load_robot("lee1991")
+    with pytest.raises(smcpin.InputError, match="its setup failed: ValueError: needs a 3-joint arm"):
+        smcpin.simulate(robot, _Broken.make("setup"), duration=0.05)
+    with pytest.raises(smcpin.SimulationError, match=r"command of shape \(2,\); expected \(2, 2\)"):
+        smcpin.simulate_many(robot, _Broken.make("vector"), uncertainties=[None, None], duration=0.05)
+    with pytest.raises(smcpin.SimulationError, match="replaced its signals dictionary"):
+        smcpin.simulate(robot, _Broken.make("dict"), duration=0.05)
+    with pytest.raises(smcpin.SimulationDiverged, match="command of joint1 = inf is not finite") as err:
+        smcpin.simulate(robot, _Broken.make("inf"), duration=0.2)
+    assert err.value.time == pytest.approx(0.05) and len(err.value.result.time) == 50
+
+
+def test_a_failing_law_fails_its_sweep_rows_not_the_sweep(monkeypatch):
+    from smcpin import controllers, sweep
+
+    law = type(_Broken.make("setup"))
+    monkeypatch.setitem(controllers.REGISTRY, "broken-setup", law)
+    spec = sweep.SweepSpec(robot="lee1991", controllers=("ctm", "broken-setup"), duration=0.05)
+    rows = sweep.run(spec).rows
+    assert [r["status"] for r in rows] == ["completed", "failed"]
+    assert "needs a 3-joint arm" in rows[1]["message"]
+    with pytest.raises(smcpin.UnknownNameError, match="sinusoidd"):
+        sweep.run(sweep.SweepSpec(robot="lee1991", controllers=("ctm",), duration=0.05, reference="sinusoidd a=1"))
+    with pytest.raises(smcpin.InputError, match="has 3 channels; controller 'ctm' tracks 2"):
+        sweep.run(
+            sweep.SweepSpec(robot="lee1991", controllers=("ctm",), duration=0.05, reference="constant value=0,0,0")
+        )
+
+
+def test_a_delay_longer_than_the_settling_holds_the_first_command():
+    robot = smcpin.load_robot("lee1991")
+    result = smcpin.simulate(robot, "smc-thm1", duration=0.05, settle=0.002, delay=0.005)
+    # in flight at t = 0: three stand-ins for the commands before the settling, then its two
+    np.testing.assert_array_equal(result.torque[0], result.torque[2])
+    assert not np.array_equal(result.torque[3], result.torque[4])
+    assert result.status == "completed"
+
+
+def test_disturbances_and_loads_on_columns():
+    robot = smcpin.load_robot("lee1991")
+
+    def push(t, q, v):
+        assert q.ndim == 2  # it declared that it takes the columns
+        return np.full((2, q.shape[1]), 0.5)
+
+    push.columns = True
+    ramp = smcpin.RampLoad([0.3, 0.1], 0.0, 0.1)
+    both = smcpin.simulate_many(robot, "ctm", uncertainties=[None, None], disturbance=push, load=ramp, duration=0.2)
+    alone = smcpin.simulate(robot, "ctm", disturbance=lambda t, q, v: np.full(2, 0.5), load=ramp, duration=0.2)
+    for r in both:
+        _equal(r, alone, rtol=1e-9)
+        np.testing.assert_allclose(r.signals["load"][-1], [0.3, 0.1])
+
+
+def test_voltage_laws_take_the_mean_inertia_on_continuous_joints():
+    robot = smcpin.load_robot("kinova")
+    result = smcpin.simulate(robot, make_controller("vsc-linear", J="mean"), duration=0.05)
+    assert result.status == "completed" and result.settings["actuator"]["kind"] == "dc-motor"
+
+
+def test_a_subclass_keeps_its_own_metrics():
+    from smcpin.controllers import LeeSMCTheorem1
+
+    class Tagged(LeeSMCTheorem1):  # inherits the name "smc-thm1"
+        @classmethod
+        def derived_metrics(cls, signals):
+            return {"tag": [1.0]}
+
+    result = smcpin.simulate("lee1991", Tagged(), duration=0.05)
+    assert result.metrics()["tag"] == [1.0] and "N" not in result.metrics()
+
+
+def test_the_command_line_passes_named_gains_through():
+    from smcpin.cli import _key_values
+
+    assert _key_values(["output=frame:tip:xz", "Kp=400", "Kv=1,2", "J=mean"], "gain") == {
+        "output": "frame:tip:xz",
+        "Kp": 400.0,
+        "Kv": [1.0, 2.0],
+        "J": "mean",
+    }
