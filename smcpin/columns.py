@@ -181,7 +181,9 @@ class ModelColumns:
         return np.stack([np.asarray(x, dtype=float) for x in values], axis=1)
 
 
-def on_columns(fn: Callable[..., Any], nv: int) -> Callable[[float, FloatArray, FloatArray], FloatArray]:
+def on_columns(
+    fn: Callable[..., Any], nv: int, what: str = "external torque"
+) -> Callable[[float, FloatArray, FloatArray], FloatArray]:
     """A function of one rollout's ``(t, q (nq,), v (nv,)) -> (nv,)`` evaluated on columns
     ``(nq, B)``, ``(nv, B)`` -> ``(nv, B)``; a function with the attribute ``columns = True``
     takes the columns itself (and may return ``(nv, 1)`` or ``(nv,)`` for all of them)."""
@@ -197,7 +199,10 @@ def on_columns(fn: Callable[..., Any], nv: int) -> Callable[[float, FloatArray, 
     def per_column(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
         out = np.empty((nv, q.shape[1]))
         for b in range(q.shape[1]):
-            out[:, b] = fn(t, q[:, b], v[:, b])
+            value = np.asarray(fn(t, q[:, b], v[:, b]), dtype=float)
+            if value.shape not in ((nv,), (1,), ()):
+                raise ShapeError(what, f"({nv},), one per joint, or a scalar", value.shape)
+            out[:, b] = value
         return out
 
     per_column.columns = True  # type: ignore[attr-defined]

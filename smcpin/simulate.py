@@ -310,7 +310,7 @@ def _build(
         {**base, "uncertainty": u.to_dict(), "plant": o.to_dict()}
         for u, o in zip(resolved, the_plant.rollout_options, strict=True)
     ]
-    load_columns = None if load is None else on_columns(load, robot.nv)  # validated by _external_torque
+    load_columns = None if load is None else on_columns(load, robot.nv, "load torque")  # validated above
     return _Run(
         robot,
         controller,
@@ -816,9 +816,11 @@ def _external_torque(
     for what, fn, sign in (("disturbance", disturbance, 1.0), ("load torque", load, -1.0)):
         if fn is None:
             continue
-        columns = on_columns(fn, nv)
+        columns = on_columns(fn, nv, what)
         try:
             first = np.asarray(columns(0.0, q[:, None], v[:, None]), dtype=float)
+        except ShapeError:
+            raise
         except Exception as err:
             raise InputError(f"the {what} function failed at t = 0: {type(err).__name__}: {err}") from None
         if first.shape not in ((nv, 1), (nv,), (1,), ()):
