@@ -542,7 +542,7 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
     col = lambda x: x[:, :, None]  # noqa: E731  # reference rows as (m, 1) columns, views made once
     R, RD, RDD = (list(col(x)) for x in (run.samples.position, run.samples.velocity, run.samples.acceleration))
     law_signals = controller.signals
-    pairs = [(name, logs.signals[name], logs.signals[name].shape[1:]) for name in law_signals]
+    pairs = [(name, logs.signals[name], buf, buf.shape) for name, buf in law_signals.items()]
     compute, measure, advance, sense = controller.compute, plant.measure, _advance(run), _sensor(run)
     step, torque_of = plant.step, plant.joint_torque
     motor, load, noisy, dt = plant.motors is not None, run.load, plant.noisy, run.control_dt
@@ -574,9 +574,9 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                 if k == 0 and getattr(u, "shape", None) != shape:
                     _bad_command(controller, u, shape)
                 U[k] = u
-                for name, log, shape in pairs:
+                for name, log, buf, shape in pairs:
                     value = law_signals.get(name)  # the buffer, or an array the law put in its place
-                    if getattr(value, "shape", None) != shape:
+                    if value is not buf and getattr(value, "shape", None) != shape:
                         _bad_signal(controller, name, value, shape)
                     log[k] = value
                 applied = U[k - n_delay] if k >= n_delay else (early[k] if early else U[0])
@@ -601,7 +601,7 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                             q, v = _freeze(run, q, v, dead)
                 if k - checked >= CHECK_EVERY:
                     if controller.signals is not law_signals or len(law_signals) != len(pairs):
-                        _undeclared_signal(controller, [name for name, _, _ in pairs])
+                        _undeclared_signal(controller, [name for name, _, _, _ in pairs])
                     if _check(run, out, dead, checked, k) and not dead.all():
                         q, v = _freeze(run, q, v, dead)
                         frozen = True
@@ -617,7 +617,7 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
         out.loop_s = _time.perf_counter() - start
         if out.failure is None and (controller.signals is not law_signals or len(law_signals) != len(pairs)):
             try:
-                _undeclared_signal(controller, [name for name, _, _ in pairs])
+                _undeclared_signal(controller, [name for name, _, _, _ in pairs])
             except InputError as err:
                 out.failure, out.failed_at = err, k * dt
         if bar is not None:
