@@ -134,8 +134,9 @@ def _import(path: str) -> type[Controller]:
 def _check_law(cls: Any, what: str) -> None:
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise InputError(f"controller {what} is not a smcpin.controllers.Controller subclass")
-    if getattr(cls, "__abstractmethods__", None):
-        missing = ", ".join(sorted(cls.__abstractmethods__))
+    abstract = getattr(cls, "__abstractmethods__", None)
+    if abstract:
+        missing = ", ".join(sorted(abstract))
         raise InputError(f"controller {what} does not implement {missing}")
 
 

@@ -336,7 +336,9 @@ class FirstOrderSMC(CompensatedInverseDynamics):
         self._rho_T3, self._Gamma_T3 = p.rho / T3, self._Gamma / T3
         # a constant M on a constant map: its cancellation -L1 B0^-1 M of (16) once
         constant = self._M is not None and self._fast and type(self).known_part is FirstOrderSMC.known_part
-        self._cancel = -matvec(self._L1_const, matvec(self._B0_inv, self._M)) if constant else None
+        self._cancel = (
+            -matvec(self._L1_const, matvec(self._B0_inv, self._M)) if constant and self._M is not None else None
+        )
 
     def known_part(self, q: FloatArray, v: FloatArray) -> FloatArray:
         """``M`` of eq. (13): the part of ``(B0 - B) qdd - C qd - Fv qd - g`` the law cancels."""
@@ -344,8 +346,8 @@ class FirstOrderSMC(CompensatedInverseDynamics):
             return self._M
         return -self.nominal.nonlinear_effects(q, v)  # type: ignore[union-attr]
 
-    def switch(self, t: float, y: FloatArray) -> FloatArray:
-        """``sign(S^T T A x)`` of eq. (16), one value per rollout ``(B,)``."""
+    def switch(self, t: float, y: Any) -> Any:
+        """``sign(S^T T A x)`` of eq. (16), one value per rollout ``(B,)`` (a float for one)."""
         return np.sign(y)
 
     def nu2(
@@ -354,7 +356,7 @@ class FirstOrderSMC(CompensatedInverseDynamics):
         S = self.surface(x, self._T)
         TAx = self.surface_rate(x, self._T)
         # eq. (16): cancel the known part, then the discontinuous and the linear reaching terms
-        y = dot(S, TAx)  # S^T T A x per rollout
+        y = dot(S, TAx)  # S^T T A x per rollout (a float for one rollout)
         reaching = self._rho_T3 * TAx * self.switch(t, y) + self._Gamma_T3 * S
         if self._cancel is not None:  # constant M, constant map (L2 qd = 0)
             self._known = self._M
@@ -384,8 +386,8 @@ class SmoothFirstOrderSMC(FirstOrderSMC):
     Params = SmoothFOSMCParams
     params: SmoothFOSMCParams
 
-    def switch(self, t: float, y: FloatArray) -> FloatArray:
-        return y / (np.abs(y) + self.params.alpha * float(np.exp(-self.params.beta * t)))  # type: ignore[no-any-return]
+    def switch(self, t: float, y: Any) -> Any:
+        return y / (np.abs(y) + self.params.alpha * float(np.exp(-self.params.beta * t)))
 
 
 @dataclass(frozen=True)

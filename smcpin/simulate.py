@@ -20,6 +20,7 @@ import sys
 import time as _time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -357,10 +358,9 @@ def _models(robot: Robot, uncertainties: list[Uncertainty], actuator: Actuator) 
     for u in uncertainties:
         d = u.to_dict()
         # the rotors' reflected inertia (armature) on both: catalogue data, the designer has it
-        trues.append(once("true:" + repr(d["payloads"]), lambda u=u: true_model(robot.model, u.payloads)))
-        nominals.append(
-            once("nominal:" + repr(d["model_error"]), lambda u=u: nominal_model(robot.model, u.model_error))
-        )
+        payloads, error = u.payloads, u.model_error
+        trues.append(once("true:" + repr(d["payloads"]), partial(true_model, robot.model, payloads)))
+        nominals.append(once("nominal:" + repr(d["model_error"]), partial(nominal_model, robot.model, error)))
     return trues, nominals
 
 
@@ -469,7 +469,7 @@ def _settle(run: _Run) -> _State:
             sense()
             good = np.isfinite(q).all(axis=0) & np.isfinite(v).all(axis=0)
             good &= (np.abs(q) <= plant.max_position).all(axis=0) & (np.abs(v) <= plant.max_velocity).all(axis=0)
-            for b in np.flatnonzero(~good & ~state.dead):
+            for b in (int(i) for i in np.flatnonzero(~good & ~state.dead)):
                 state.dead[b] = True
                 # the bad state is the one at the end of this period
                 state.divergence[b] = _divergence_while_settling(run, b, t + run.control_dt, q[:, b], v[:, b])
@@ -549,7 +549,7 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
     CURRENT, ACC, LOAD = (logs.signals.get(name) for name in ("current", "acceleration", "load"))
     n_steps, n_delay, early = run.n_steps, run.n_delay, run.early
     out = _Outcome(logs, [n_steps + 1] * run.B, ["completed"] * run.B, list(state.divergence), 0.0)
-    for b in np.flatnonzero(state.dead):
+    for b in (int(i) for i in np.flatnonzero(state.dead)):
         out.steps[b], out.status[b] = 0, "diverged"
     if state.failure is not None:  # the law failed while settling: nothing was logged
         out.failure, out.failed_at = state.failure, state.failed_at
@@ -561,7 +561,8 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
     frozen = bool(dead.any())  # a Python flag: an array's .any() per step would cost a microsecond
     q, v = state.q, state.v
     bar = _progress_bar(n_steps + 1) if progress else None
-    k = checked = 0
+    k: int = 0
+    checked: int = 0
     done = n_steps + 1  # samples completed, should the law or the plant fail
     start = _time.perf_counter()
     with np.errstate(all="ignore"):  # a diverging rollout overflows on its way to being caught
@@ -678,7 +679,7 @@ def _check(run: _Run, out: _Outcome, dead: NDArray[np.bool_], k0: int, k1: int) 
     for _, block, bound in blocks:  # one pass over the block; the search below only if needed
         suspects |= (~(np.isfinite(block) & (np.abs(block) <= bound))).any(axis=(0, 1))
     found = False
-    for b in np.flatnonzero(suspects & ~dead):
+    for b in (int(i) for i in np.flatnonzero(suspects & ~dead)):
         worst: dict[str, Any] | None = None
         for label, block, bound in blocks:
             bad = ~(np.isfinite(block[:, :, b]) & (np.abs(block[:, :, b]) <= bound[b]))
