@@ -17,9 +17,10 @@ with ``e = q_r - q`` (4) and the integral sliding surface ``s = ed + Kv e + Kp i
 command does not chatter.
 
 The closed loop obeys ``ds/dt = n - kx1 s - kx2 phi(s)`` (24) with ``n`` the residual
-(25) left by the acceleration estimate and the one-sample delay; ``n`` is logged
-(recovered from consecutive samples of ``s``), so ``N = max ||n||`` (26) and
-``N_inf = max ||n||_inf`` (37) can be checked against conditions (28) and (39).
+(25) left by the acceleration estimate and the one-sample delay; ``n`` is recovered
+after the run from consecutive samples of the logged ``s`` (the loop does not pay for it),
+so ``N = max ||n||`` (26) and ``N_inf = max ||n||_inf`` (37) can be checked against
+conditions (28) and (39).
 
 This module also holds the design helpers of Lemma 1 (:func:`lemma1`) and the gain
 conditions of Theorems 1 and 2 (:func:`check_switching_gain`).
@@ -121,7 +122,9 @@ class LeeSMC(Controller):
         self._tau_prev = np.zeros((n, B))  # tau(-h): nothing was applied before the start
         self._s = self.add_signal("s", n, "rad/s")
         self._tau_D = self.add_signal("tau_D", n, "N m")
-        self._n = self.add_signal("n", n, "rad/s^2")
+        # the residual n of (24) is recovered after the run from the logged s (see
+        # evaluation_signals); what it needs from before t = 0 (a settling phase) is kept here
+        self._before_start: tuple[FloatArray, FloatArray] | None = None
 
     def nominal_inertia(self, nominal: NominalModel, reference: ReferenceSamples) -> FloatArray:
         """The constant ``J_N`` chosen by the parameters (validated against the model):
@@ -169,17 +172,33 @@ class LeeSMC(Controller):
         # eqs. (18)-(22): tau = tau_D + J_N (qdd_r + Kv ed + Kp e + kx1 s + kx2 phi)
         tau = tau_D + matvec(self.J_N, rdd + feedback + self._kx1 * s + self._kx2 * phi)
         self._tau_D[:] = tau_D
-        if self._s_prev is not None:  # the residual n of (24), from the last sample's s and phi
-            self._n[:] = (s - self._s_prev) * self._inv_h + self._kx1 * self._s_prev + self._kx2 * self._phi_prev
+        if t == 0.0 and self._s_prev is not None:  # the run's first sample after a settling phase
+            self._before_start = (self._s_prev, self._phi_prev)
         self._s[:] = s
         self._s_prev, self._phi_prev = s, phi
         self._v_prev = v
         self._tau_prev = tau
         return tau
 
+    def evaluation_signals(self, result: Any, rollout: int = 0) -> dict[str, tuple[FloatArray, str]]:
+        """The residual ``n`` of (24), ``ds/dt = n - kx1 s - kx2 phi(s)``, from consecutive
+        samples of the logged ``s``: ``n_k = (s_k - s_{k-1}) / h + kx1 s_{k-1} + kx2 phi(s_{k-1})``
+        (``n_0`` from the last settling sample, zero without settling)."""
+        s = result.signals.get("s")
+        if s is None:
+            return {}
+        n = np.zeros_like(s)
+        if len(s) > 1:
+            phi = self.switching(np.ascontiguousarray(s[:-1].T)).T  # the samples as columns
+            n[1:] = (s[1:] - s[:-1]) * self._inv_h + self._kx1 * s[:-1] + self._kx2 * phi
+        if self._before_start is not None and len(s):
+            s_prev, phi_prev = (x[:, rollout] for x in self._before_start)
+            n[0] = (s[0] - s_prev) * self._inv_h + self._kx1 * s_prev + self._kx2 * phi_prev
+        return {"n": (n, "rad/s^2")}
+
     @classmethod
     def derived_metrics(cls, signals: dict[str, FloatArray]) -> dict[str, list[float]]:
-        """``N = max ||n||`` (26) and ``N_inf = max ||n||_inf`` (37) from the logged residual."""
+        """``N = max ||n||`` (26) and ``N_inf = max ||n||_inf`` (37) from the residual."""
         n = signals.get("n")
         if n is None or len(n) == 0:
             return {}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 import pinocchio as pin
@@ -78,13 +79,16 @@ def test_one_sample_of_the_law_is_eqs_18_to_22(lee, name, rng):
     int_e = 0.5 * h * ((r0 - q0) + (r1 - q1))
     expected1, s1, tau_D1 = _lee_step_by_hand(name, J_N, h, r1, rd1, rdd1, q1, v1, v0, tau0, int_e)
     np.testing.assert_allclose(tau1, expected1, rtol=1e-12)
-    for signal in ("s", "tau_D", "n"):
+    for signal in ("s", "tau_D"):
         assert ctrl.signals[signal].shape == (2, 1), signal
     np.testing.assert_allclose(ctrl.signals["s"][:, 0], s1, rtol=1e-12)
     np.testing.assert_allclose(ctrl.signals["tau_D"][:, 0], tau_D1, rtol=1e-12)
-    # the residual of eq. (24) from consecutive surfaces
+    # the residual of eq. (24) from consecutive surfaces, recovered from the logged s after a run
     phi0 = s0 / (np.linalg.norm(s0) + 0.05) if name == "smc-thm1" else s0 / (np.abs(s0) + 0.05)
-    np.testing.assert_allclose(ctrl.signals["n"][:, 0], (s1 - s0) / h + 50.0 * s0 + 10.0 * phi0, rtol=1e-12)
+    logged = types.SimpleNamespace(signals={"s": np.array([s0, s1])})
+    n, unit = ctrl.evaluation_signals(logged)["n"]
+    assert unit == "rad/s^2" and np.array_equal(n[0], [0.0, 0.0])  # no sample before the start
+    np.testing.assert_allclose(n[1], (s1 - s0) / h + 50.0 * s0 + 10.0 * phi0, rtol=1e-12)
     other = "smc-thm2" if name == "smc-thm1" else "smc-thm1"
     wrong, _, _ = _lee_step_by_hand(other, J_N, h, r0, rd0, rdd0, q0, v0, v0, np.zeros(2), np.zeros(2))
     assert not np.allclose(tau0, wrong, rtol=1e-6)  # the test tells the two theorems apart
