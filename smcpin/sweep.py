@@ -405,11 +405,12 @@ class Sweep:
 
     def table(self) -> str:
         s = self.spec
+        width = max(18, *(len(name) + 2 for name in s.controllers))
         lines = [
             f"sweep on {s.robot}: payloads {s.payloads[0]:g}..{s.payloads[-1]:g} kg ({len(s.payloads)}), "
             f"{s.samples} draw(s) of mass error {s.mass_error:g}, length error {s.length_error:g}, "
             f"friction {s.friction:g}; {s.duration:g} s, seed {s.seed}. Over the completed samples: median [p10 - p90]",
-            f"{'controller':<18}{'done':>6}{'div.':>6}{'fail':>6}"
+            f"{'controller':<{width}}{'done':>6}{'div.':>6}{'fail':>6}"
             f"{'error_rms [rad]':>34}{'error_max [rad]':>34}{'control_tv [unit/s]':>34}",
         ]
         for name, e in self.summary().items():
@@ -418,7 +419,8 @@ class Sweep:
                 q = e[key]
                 cells.append(f"{q['median']:.3g} [{q['p10']:.3g} - {q['p90']:.3g}]" if q else "-")
             lines.append(
-                f"{name:<18}{e['completed']:>6}{e['diverged']:>6}{e['failed']:>6}" + "".join(f"{c:>34}" for c in cells)
+                f"{name:<{width}}{e['completed']:>6}{e['diverged']:>6}{e['failed']:>6}"
+                + "".join(f"{c:>34}" for c in cells)
             )
         return "\n".join(lines)
 
