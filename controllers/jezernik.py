@@ -132,8 +132,7 @@ class DecentralizedVSC(Controller):
         if p.J is None:  # the diagonal of each rollout's nominal M at its start, (n, B)
             J = np.ascontiguousarray(np.einsum("bii->ib", nominal.mass_matrix(q0)))
         elif isinstance(p.J, str):
-            # along the reference, as configurations (continuous joints: nq != nv)
-            mean = nominal.mean_inertia(np.array([nominal.configuration(x) for x in reference.position]))
+            mean = nominal.mean_inertia_along(reference)
             J = (
                 np.diag(mean).reshape(n, 1).copy()
                 if mean.ndim == 2

@@ -136,12 +136,7 @@ class LeeSMC(Controller):
                 raise ShapeError("J_N", f"({n}, {n})", J.shape)
             return J.copy()
         if p.inertia == "mean":
-            configurations = (
-                np.array([nominal.configuration(x) for x in reference.position])
-                if reference.position.shape[1] == n
-                else np.array([nominal.q_start])
-            )
-            return nominal.mean_inertia(configurations)
+            return nominal.mean_inertia_along(reference)
         return nominal.constant_inertia(diagonal=p.inertia == "diagonal")
 
     def switching(self, s: FloatArray) -> FloatArray:

@@ -25,7 +25,7 @@ def _laws_of_a_checkout() -> None:
                 name, laws / "__init__.py", submodule_search_locations=[str(laws)]
             )
 
-    if not any(type(f).__name__ == "_Laws" or getattr(f, "__name__", "") == "_Laws" for f in sys.meta_path):
+    if not any(getattr(f, "__name__", "") == "_Laws" for f in sys.meta_path):  # once, should it be reloaded
         sys.meta_path.append(_Laws)  # type: ignore[arg-type]
 
 

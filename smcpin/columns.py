@@ -68,6 +68,15 @@ def norm(a: FloatArray) -> FloatArray | float:
     return math.sqrt(squares) if isinstance(squares, float) else np.sqrt(squares)
 
 
+def per_rollout(values: Sequence[ArrayLike]) -> FloatArray:
+    """Per-channel values of every rollout (``values[b]`` for rollout ``b``) as one ``(k, 1)``
+    column when they all agree, else ``(k, B)``."""
+    first = np.asarray(values[0], dtype=float).reshape(-1)
+    if all(np.array_equal(np.asarray(x, dtype=float).reshape(-1), first) for x in values[1:]):
+        return first.reshape(-1, 1).copy()
+    return np.stack([np.asarray(x, dtype=float).reshape(-1) for x in values], axis=1)
+
+
 def has_mimic(model: pin.Model) -> bool:
     """Whether ``model`` has mimic joints (Pinocchio's ``aba`` does not handle them)."""
     return any(model.joints[j].shortname() == "JointModelMimic" for j in range(1, model.njoints))
@@ -102,10 +111,12 @@ class ModelColumns:
             raise ValueError("no models")
         self.models = list(models)
         self.B = len(self.models)
-        self.nq, self.nv = int(self.models[0].nq), int(self.models[0].nv)
+        self.nv = int(self.models[0].nv)
         self.groups = same_models(self.models)
         self.shared = len(self.groups) == 1
         self.datas = [self.models[g[0]].createData() for g in self.groups]
+        data_of = {b: self.datas[g] for g, cols in enumerate(self.groups) for b in cols}
+        self._pairs = [(self.models[b], data_of[b]) for b in range(self.B)]  # each column's model and data
         self.mimic = has_mimic(self.models[0])
         #: ``rnea(q, v, a)`` per column -> (nv, B)
         self.rnea: Dynamics = self._make("rnea")
@@ -170,15 +181,7 @@ class ModelColumns:
 
     def each(self, fn: Callable[..., Any], *columns: FloatArray) -> list[Any]:
         """``fn(model, data, *column_b)`` for every column ``b`` (one model and data each)."""
-        data_of = {b: self.datas[g] for g, cols in enumerate(self.groups) for b in cols}
-        return [fn(self.models[b], data_of[b], *(c[:, b] for c in columns)) for b in range(self.B)]
-
-    def stack(self, values: Sequence[FloatArray]) -> FloatArray:
-        """One value per column (``values[b]`` for column ``b``) as ``(k, 1)`` when every
-        column shares the model, else ``(k, B)``."""
-        if self.shared:
-            return np.asarray(values[0], dtype=float).reshape(-1, 1).copy()
-        return np.stack([np.asarray(x, dtype=float) for x in values], axis=1)
+        return [fn(model, data, *(c[:, b] for c in columns)) for b, (model, data) in enumerate(self._pairs)]
 
 
 def on_columns(
@@ -220,10 +223,10 @@ def integrator(model: pin.Model, B: int) -> Callable[[FloatArray, FloatArray], F
     if B == 1:
         return lambda q, dq: integrate(model, q, dq)[:, None]  # type: ignore[no-any-return]
 
-    def on_columns(q: FloatArray, dq: FloatArray) -> FloatArray:
+    def integrate_columns(q: FloatArray, dq: FloatArray) -> FloatArray:
         out = np.empty((nq, q.shape[1]))
         for b in range(q.shape[1]):
             out[:, b] = integrate(model, q[:, b], dq[:, b])
         return out
 
-    return on_columns
+    return integrate_columns

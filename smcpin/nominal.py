@@ -20,7 +20,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin._validate import vector
-from smcpin.columns import ModelColumns
+from smcpin.columns import ModelColumns, per_rollout
 from smcpin.errors import ShapeError
 from smcpin.friction import friction_torque
 from smcpin.robots import configuration, continuous_mask, dof_names, frame_id, joint_coordinates
@@ -47,7 +47,7 @@ class NominalModel:
         shared: every rollout has the same nominal model.
         nq, nv: configuration and velocity dimensions.
         damping, coulomb: the viscous [N m s/rad] and Coulomb [N m] friction the nominal
-            model believes in (from the URDF), ``(nv, 1)`` when shared, else ``(nv, B)``;
+            model believes in (from the URDF), ``(nv, 1)`` when the rollouts' agree, else ``(nv, B)``;
             included in :meth:`inverse_dynamics` and :meth:`nonlinear_effects`.
         joint_names: one name per velocity coordinate.
         q_start: the robot's default start configuration ``(nq,)``.
@@ -65,8 +65,8 @@ class NominalModel:
         self.shared = self._columns.shared
         self.nq = int(self.model.nq)
         self.nv = int(self.model.nv)
-        self.damping = self._columns.stack([np.array(m.damping) for m in self.models])
-        self.coulomb = self._columns.stack([np.array(m.friction) for m in self.models])
+        self.damping = per_rollout([m.damping for m in self.models])
+        self.coulomb = per_rollout([m.friction for m in self.models])
         self._has_friction = bool(np.any(self.damping) or np.any(self.coulomb))
         #: ``inverse_dynamics(q, v, a) = M(q) a + h(q, v)`` (nominal friction included) per
         #: column, one RNEA pass each: the hot path of computed torque, not validated.
@@ -92,11 +92,7 @@ class NominalModel:
         """``M(q)`` of each column, ``(B, nv, nv)`` (symmetric)."""
         qq = self._q(q)
 
-        def one(model: pin.Model, data: pin.Data, qb: FloatArray) -> FloatArray:
-            M = pin.crba(model, data, qb)
-            return np.triu(M) + np.triu(M, 1).T
-
-        return np.array(self._columns.each(one, qq))
+        return np.array(self._columns.each(lambda m, d, qb: _symmetric(pin.crba(m, d, qb)), qq))
 
     def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """``h(q, v)`` per column ``(nv, B)``: Coriolis, centrifugal, gravity and the nominal
@@ -134,6 +130,15 @@ class NominalModel:
         if Q.ndim != 2 or Q.shape[1] != self.nq or Q.shape[0] == 0:
             raise ShapeError("configurations", f"(k, {self.nq}) with k >= 1", Q.shape)
         return self._per_model(lambda m, d: np.mean([_symmetric(pin.crba(m, d, q)) for q in Q], axis=0))
+
+    def mean_inertia_along(self, reference: Any) -> FloatArray:
+        """:meth:`mean_inertia` over the configurations of a joint-space reference's samples
+        (``ReferenceSamples``; continuous joints converted); the start configuration's inertia
+        when the reference is not in joint coordinates."""
+        position = reference.position
+        if position.ndim != 2 or position.shape[1] != self.nv:
+            return self.mean_inertia(np.array([self.q_start]))
+        return self.mean_inertia(np.array([self.configuration(x) for x in position]))
 
     def _per_model(self, fn: Callable[[pin.Model, pin.Data], FloatArray]) -> FloatArray:
         """``fn(model, data)`` once per distinct model: one value when shared, else a stack

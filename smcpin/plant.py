@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from smcpin._validate import check_seed, finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, IdealTorque
-from smcpin.columns import ModelColumns, integrator, on_columns
+from smcpin.columns import ModelColumns, integrator, on_columns, per_rollout
 from smcpin.errors import InputError
 from smcpin.friction import friction_torque
 
@@ -123,22 +123,22 @@ class Plant:
         actuator: Actuator | None = None,
     ) -> None:
         models = [model] if isinstance(model, pin.Model) else list(model)
-        per_rollout = [options or PlantOptions()] if isinstance(options, PlantOptions | None) else list(options)
-        B = max(len(models), len(per_rollout))
-        if len(models) not in (1, B) or len(per_rollout) not in (1, B) or not models or not per_rollout:
+        rollout_options = [options or PlantOptions()] if isinstance(options, PlantOptions | None) else list(options)
+        B = max(len(models), len(rollout_options))
+        if len(models) not in (1, B) or len(rollout_options) not in (1, B) or not models or not rollout_options:
             raise InputError(
-                f"{len(models)} true models and {len(per_rollout)} plant options: give one, or one per rollout"
+                f"{len(models)} true models and {len(rollout_options)} plant options: give one, or one per rollout"
             )
         models = models * B if len(models) == 1 else models
-        per_rollout = per_rollout * B if len(per_rollout) == 1 else per_rollout
-        first = per_rollout[0]
-        for o in per_rollout:
+        rollout_options = rollout_options * B if len(rollout_options) == 1 else rollout_options
+        first = rollout_options[0]
+        for o in rollout_options:
             if not isinstance(o, PlantOptions):
                 raise InputError(f"plant options must be PlantOptions, got {type(o).__name__}")
             if (o.integrator, o.sim_dt, o.saturate) != (first.integrator, first.sim_dt, first.saturate):
                 raise InputError("the rollouts of one run share the integrator, sim_dt and saturate options")
         self.options = first
-        self.rollout_options = per_rollout
+        self.rollout_options = rollout_options
         self.B = B
         self.columns = ModelColumns(models)
         self.model = models[0]
@@ -151,16 +151,16 @@ class Plant:
         self.substeps = self._substeps()
         self.dt = self.control_dt / self.substeps
         nv = self.nv
-        self.damping = self._per_rollout(
+        self.damping = per_rollout(
             [
                 np.array(m.damping) + vector("extra damping", o.damping, nv)
-                for m, o in zip(models, per_rollout, strict=True)
+                for m, o in zip(models, rollout_options, strict=True)
             ]
         )
-        self.coulomb = self._per_rollout(
+        self.coulomb = per_rollout(
             [
                 np.array(m.friction) + vector("extra coulomb", o.coulomb, nv)
-                for m, o in zip(models, per_rollout, strict=True)
+                for m, o in zip(models, rollout_options, strict=True)
             ]
         )
         limits = np.array(self.model.effortLimit, dtype=float)
@@ -168,14 +168,14 @@ class Plant:
         self._saturate = bool(first.saturate and np.isfinite(self.effort_limit).any())
         self._lower = -self.effort_limit
         self.disturbance = disturbance
-        self.max_position = np.array([o.max_position for o in per_rollout])
-        self.max_velocity = np.array([o.max_velocity for o in per_rollout])
+        self.max_position = np.array([o.max_position for o in rollout_options])
+        self.max_velocity = np.array([o.max_velocity for o in rollout_options])
         self._integrate = integrator(self.model, B)
         self._vector_space = self.nq == self.nv
         self._acceleration = self._make_acceleration()
-        self._rngs = [np.random.default_rng(o.seed) for o in per_rollout]
-        self._noise_q = np.array([o.noise_q for o in per_rollout])
-        self._noise_v = np.array([o.noise_v for o in per_rollout])
+        self._rngs = [np.random.default_rng(o.seed) for o in rollout_options]
+        self._noise_q = np.array([o.noise_q for o in rollout_options])
+        self._noise_v = np.array([o.noise_v for o in rollout_options])
         self.noisy = bool(self._noise_q.any() or self._noise_v.any())
         self._advance = self._rk4 if first.integrator == "rk4" else self._euler
         self.check_stiffness()
@@ -200,12 +200,6 @@ class Plant:
                 f"{self.control_dt:g} s (e.g. {self.control_dt:g}/2 = {self.control_dt / 2:g} s)"
             )
         return int(substeps)
-
-    def _per_rollout(self, values: list[FloatArray]) -> FloatArray:
-        """Per-joint values of every rollout as ``(nv, 1)`` when they agree, else ``(nv, B)``."""
-        if all(np.array_equal(x, values[0]) for x in values):
-            return np.asarray(values[0], dtype=float).reshape(-1, 1).copy()
-        return np.stack(values, axis=1)
 
     # -- dynamics -------------------------------------------------------------------------
     def joint_torque(self, command: FloatArray) -> FloatArray:
