@@ -23,7 +23,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dposv
 
-from smcpin.errors import ShapeError
+from smcpin.errors import InputError, ShapeError
 
 FloatArray = NDArray[np.float64]
 Dynamics = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
@@ -75,6 +75,16 @@ def per_rollout(values: Sequence[ArrayLike]) -> FloatArray:
     if all(np.array_equal(np.asarray(x, dtype=float).reshape(-1), first) for x in values[1:]):
         return first.reshape(-1, 1).copy()
     return np.stack([np.asarray(x, dtype=float).reshape(-1) for x in values], axis=1)
+
+
+def broadcast(**lists: list[Any]) -> list[list[Any]]:
+    """Lists of per-rollout values, each of length one (the same for every rollout) or ``B``,
+    all made ``B`` long; e.g. ``broadcast(models=[m], options=[o1, o2])``."""
+    B = max(len(values) for values in lists.values())
+    if any(len(values) not in (1, B) for values in lists.values()):
+        counts = " and ".join(f"{len(values)} {name.replace('_', ' ')}" for name, values in lists.items())
+        raise InputError(f"{counts}: give one of each, or one per rollout")
+    return [list(values) * (B if len(values) == 1 else 1) for values in lists.values()]
 
 
 def has_mimic(model: pin.Model) -> bool:

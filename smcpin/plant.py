@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from smcpin._validate import check_seed, finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, IdealTorque
-from smcpin.columns import ModelColumns, integrator, on_columns, per_rollout
+from smcpin.columns import ModelColumns, broadcast, integrator, on_columns, per_rollout
 from smcpin.errors import InputError
 from smcpin.friction import friction_torque
 
@@ -124,17 +124,14 @@ class Plant:
     ) -> None:
         models = [model] if isinstance(model, pin.Model) else list(model)
         rollout_options = [options or PlantOptions()] if isinstance(options, PlantOptions | None) else list(options)
-        B = max(len(models), len(rollout_options))
-        if len(models) not in (1, B) or len(rollout_options) not in (1, B) or not models or not rollout_options:
-            raise InputError(
-                f"{len(models)} true models and {len(rollout_options)} plant options: give one, or one per rollout"
-            )
-        models = models * B if len(models) == 1 else models
-        rollout_options = rollout_options * B if len(rollout_options) == 1 else rollout_options
+        if not models or not rollout_options:
+            raise InputError("a plant needs a true model and plant options (one, or one per rollout)")
+        models, rollout_options = broadcast(true_models=models, plant_options=rollout_options)
+        B = len(models)
         first = rollout_options[0]
         for o in rollout_options:
             if not isinstance(o, PlantOptions):
-                raise InputError(f"plant options must be PlantOptions, got {type(o).__name__}")
+                raise InputError(f"plant options must be smcpin.PlantOptions, got {type(o).__name__}")
             if (o.integrator, o.sim_dt, o.saturate) != (first.integrator, first.sim_dt, first.saturate):
                 raise InputError("the rollouts of one run share the integrator, sim_dt and saturate options")
         self.options = first

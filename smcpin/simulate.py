@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from smcpin import __version__
 from smcpin._validate import finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, make_actuator
-from smcpin.columns import on_columns
+from smcpin.columns import broadcast, on_columns
 from smcpin.errors import InputError, ShapeError, SimulationDiverged, SimulationError
 from smcpin.loads import LoadTorque
 from smcpin.loads import describe as describe_load
@@ -204,20 +204,13 @@ def _rollouts(
     if isinstance(uncertainties, Uncertainty) or not isinstance(uncertainties, Sequence) or not len(uncertainties):
         raise InputError("uncertainties must be a non-empty list, one Uncertainty (or None) per rollout")
     plants = [plant or PlantOptions()] if plant is None or isinstance(plant, PlantOptions) else list(plant)
-    B = max(len(uncertainties), len(plants))
-    if len(uncertainties) not in (1, B) or len(plants) not in (1, B) or not plants:
-        raise InputError(
-            f"{len(uncertainties)} uncertainties and {len(plants)} plant options: give one of each, or one per rollout"
-        )
-    us = list(uncertainties) * (B if len(uncertainties) == 1 else 1)
-    ps = plants * (B if len(plants) == 1 else 1)
+    if not plants:
+        raise InputError("plant must be PlantOptions or a non-empty list, one per rollout")
+    us, ps = broadcast(uncertainties=list(uncertainties), plant_options=plants)
     for u in us:
         if u is not None and not isinstance(u, Uncertainty):
             raise InputError(f"an uncertainty must be an smcpin.Uncertainty or None, got {type(u).__name__}")
-    for o in ps:
-        if not isinstance(o, PlantOptions):
-            raise InputError(f"plant options must be smcpin.PlantOptions, got {type(o).__name__}")
-    return us, ps
+    return us, ps  # the plant checks its options
 
 
 # -- build -------------------------------------------------------------------------------
