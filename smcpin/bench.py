@@ -16,7 +16,8 @@ median and min-max over the rounds:
   splits into law, plant and bookkeeping;
 - 64 rollouts stepped together by :func:`smcpin.simulate_many` on the Panda, per law (the
   out-of-tree example law of ``examples/custom_law.py`` included) and per way the rollouts
-  share their models (:data:`BATCH_CASES`), against the same law's single run;
+  share their models (:data:`BATCH_CASES`, one with Pinocchio's pool on two threads),
+  against the same law's single run, beside the pooled Pinocchio calls' own cost;
 - the raw cost of the Pinocchio calls a step makes;
 - ``smcpin reproduce lee1991 --no-figures`` end to end, in a fresh interpreter.
 """
@@ -182,6 +183,17 @@ def pinocchio_calls(robot: Robot, calls: int = 2000) -> dict[str, float]:
         "computeFrameJacobian": lambda: pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED),
         "numpy a + b * c (n)": lambda: v + a * tau,
     }
+    # the floor of a batched RK4 step: 4 pooled aba and 1 pooled rnea per rollout
+    B = BATCH_ROLLOUTS
+    pool, Q, V, T, out_ = (
+        pin.ModelPool(model, 1),
+        np.tile(q[:, None], B),
+        np.tile(v[:, None], B),
+        np.tile(tau[:, None], B),
+        np.empty((model.nv, B)),
+    )
+    table[f"abaInParallel per column ({B})"] = lambda: pin.abaInParallel(1, pool, Q, V, T, out_)
+    table[f"rneaInParallel per column ({B})"] = lambda: pin.rneaInParallel(1, pool, Q, V, T, out_)
     out = {}
     for name, fn in table.items():
         best = float("inf")
@@ -190,7 +202,7 @@ def pinocchio_calls(robot: Robot, calls: int = 2000) -> dict[str, float]:
             for _ in range(calls):
                 fn()
             best = min(best, (time.perf_counter() - start) / calls)
-        out[name] = best * 1e6
+        out[name] = best * 1e6 / (B if "per column" in name else 1)
     return out
 
 
@@ -216,6 +228,7 @@ BATCH_ROBOT = "panda"
 #: the rollouts' uncertainty: what they share decides how much of Pinocchio's pool serves them
 BATCH_CASES = {
     "shared models (friction draws)": "one true and one nominal model (1 kg, 10 % mass error), 64 friction draws",
+    "shared models, 2 threads": "the same 64 rollouts, Pinocchio's pooled calls on 2 threads (threads=2)",
     "nominal per rollout": "one true model (1 kg), 64 mass-error draws: a nominal model each",
     "8 payloads x 8": "8 payloads (0.25-2 kg) of 8 rollouts each: rollouts of equal true models pooled",
     "payload per rollout": "64 payloads: a true model each",
@@ -233,7 +246,7 @@ def batch_rollouts(robot: Robot, case: str) -> tuple[list[Any], list[Any]]:
     links, B = len(link_joints(robot.model)), BATCH_ROLLOUTS
     rng = np.random.default_rng(0)
     options = [PlantOptions()] * B
-    if case == "shared models (friction draws)":
+    if case.startswith("shared models"):
         uncs = [Uncertainty(payloads=(Payload(1.0),), model_error=ModelError(0.1, 0.0))] * B
         options = [PlantOptions(damping=rng.uniform(0.0, 0.5, robot.nv)) for _ in range(B)]
     elif case == "nominal per rollout":
@@ -255,7 +268,10 @@ def batch_step_us(robot: Robot, name: str, case: str, duration: float) -> float:
     from smcpin.simulate import simulate_many
 
     uncs, options = batch_rollouts(robot, case)
-    results = simulate_many(robot, make_controller(name), uncertainties=uncs, plant=options, duration=duration)
+    threads = 2 if "2 threads" in case else 1
+    results = simulate_many(
+        robot, make_controller(name), uncertainties=uncs, plant=options, duration=duration, threads=threads
+    )
     return float(results[0].timing["loop_s"]) / (len(results[0].time) * BATCH_ROLLOUTS) * 1e6
 
 
@@ -371,9 +387,15 @@ def table(report: dict[str, Any]) -> str:
             )
         lines.append("")
     lines.append(
-        f"rollouts stepped together (smcpin.simulate_many, {BATCH_ROLLOUTS} rollouts, one core): us per "
-        "rollout-step, and the ratio to the same law's single run above"
+        f"rollouts stepped together (smcpin.simulate_many, {BATCH_ROLLOUTS} rollouts, one thread unless "
+        "said): us per rollout-step, and the ratio to the same law's single run above"
     )
+    calls = report["pinocchio_us"].get(BATCH_ROBOT, {})
+    aba, rnea = (calls.get(f"{k}InParallel per column ({BATCH_ROLLOUTS})") for k in ("aba", "rnea"))
+    if aba and rnea:
+        lines.append(
+            f"  (pooled Pinocchio calls alone, 4 aba + 1 rnea per rollout-step, one thread: {4 * aba + rnea:.2f} us)"
+        )
     for rname, entries in report["batch"].items():
         for e in entries:
             s = e["us_per_rollout_step"]

@@ -279,6 +279,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--control-dt", type=float, default=None, metavar="S", help="control period (default: the law's)")
     sw.add_argument("--workers", type=int, default=1, metavar="W", help="processes (or Dask workers) to use")
     sw.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        metavar="T",
+        help="Pinocchio threads per batch (keep workers x threads within the cores)",
+    )
+    sw.add_argument(
         "--no-batch", action="store_true", help="one run per sample (default: a task's samples stepped together)"
     )
     sw.add_argument(
@@ -614,7 +621,12 @@ def _sweep(args: argparse.Namespace) -> int:
         raise InputError(f"--out {out} is a file, expected a folder")
     try:
         result = sweep.run(
-            spec, folder=out, workers=args.workers, scheduler=args.scheduler, progress=sweep.print_progress
+            spec,
+            folder=out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=sweep.print_progress,
+            threads=args.threads,
         )
     except KeyboardInterrupt:
         print(

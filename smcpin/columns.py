@@ -7,8 +7,8 @@ code path serves a single run and a batch.
 
 :class:`ModelColumns` evaluates Pinocchio's dynamics column by column, each column with
 its own model: columns whose models are the same object or equal are evaluated together
-through Pinocchio's ``ModelPool`` (``rneaInParallel`` / ``abaInParallel``, one thread), a
-lone column by the direct call. Arms whose ``aba`` Pinocchio cannot evaluate (mimic joints)
+through Pinocchio's ``ModelPool`` (``rneaInParallel`` / ``abaInParallel``, on one thread
+unless asked for more), a lone column by the direct call. Arms whose ``aba`` Pinocchio cannot evaluate (mimic joints)
 get ``M(q)^-1 (tau - h)`` with a Cholesky solve instead.
 """
 
@@ -87,6 +87,13 @@ def broadcast(**lists: list[Any]) -> list[list[Any]]:
     return [list(values) * (B if len(values) == 1 else 1) for values in lists.values()]
 
 
+def check_threads(threads: Any) -> int:
+    """A thread count for Pinocchio's pooled calls: a positive integer."""
+    if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
+        raise InputError(f"threads must be a positive integer (Pinocchio threads per batched call), got {threads!r}")
+    return int(threads)
+
+
 def has_mimic(model: pin.Model) -> bool:
     """Whether ``model`` has mimic joints (Pinocchio's ``aba`` does not handle them)."""
     return any(model.joints[j].shortname() == "JointModelMimic" for j in range(1, model.njoints))
@@ -114,11 +121,14 @@ class ModelColumns:
         models: one model per column.
         groups: the columns of each distinct model.
         shared: every column has the same model.
+        threads: the threads each pooled call splits its columns over (the columns' results
+            do not depend on it).
     """
 
-    def __init__(self, models: Sequence[pin.Model]) -> None:
+    def __init__(self, models: Sequence[pin.Model], threads: int = 1) -> None:
         if not models:
             raise ValueError("no models")
+        self.threads = check_threads(threads)
         self.models = list(models)
         self.B = len(self.models)
         self.nv = int(self.models[0].nv)
@@ -136,7 +146,7 @@ class ModelColumns:
     def _make(self, kind: str) -> Dynamics:
         single = pin.rnea if kind == "rnea" else pin.aba
         parallel = pin.rneaInParallel if kind == "rnea" else pin.abaInParallel
-        nv, B = self.nv, self.B
+        nv, B, threads = self.nv, self.B, self.threads
         if B == 1:
             model, data = self.models[0], self.datas[0]
             return lambda q, v, x: single(model, data, q, v, x)[:, None]  # type: ignore[no-any-return]
@@ -145,13 +155,14 @@ class ModelColumns:
             model = self.models[cols[0]]
             # the pool where columns share the model; a lone column calls Pinocchio directly
             # (cheaper; the two agree to rounding, ~1e-12, not to the last bit)
-            calls.append((np.array(cols, dtype=np.intp), pin.ModelPool(model, 1) if len(cols) > 1 else self.datas[g]))
+            scratch = pin.ModelPool(model, threads) if len(cols) > 1 else self.datas[g]
+            calls.append((np.array(cols, dtype=np.intp), scratch))
         if self.shared:
             pool = calls[0][1]
 
             def pooled(q: FloatArray, v: FloatArray, x: FloatArray) -> FloatArray:
                 out = np.empty((nv, B))
-                parallel(1, pool, q, v, x, out)
+                parallel(threads, pool, q, v, x, out)
                 return out
 
             return pooled
@@ -170,7 +181,7 @@ class ModelColumns:
                 out[:, lone_cols] = np.array(rows).T
             for cols, pool in pools:
                 res = np.empty((nv, len(cols)))
-                parallel(1, pool, q[:, cols], v[:, cols], x[:, cols], res)
+                parallel(threads, pool, q[:, cols], v[:, cols], x[:, cols], res)
                 out[:, cols] = res
             return out
 

@@ -38,6 +38,7 @@ class NominalModel:
             are the same object or equal are evaluated together).
         q_start: the robot's default start configuration.
         end_effector: the robot's end-effector frame.
+        threads: Pinocchio threads of the rollouts' pooled calls (see :class:`~smcpin.columns.ModelColumns`).
 
     Attributes:
         model: the first rollout's nominal model (read it, do not modify it); every
@@ -55,9 +56,14 @@ class NominalModel:
     """
 
     def __init__(
-        self, models: pin.Model | Sequence[pin.Model], *, q_start: ArrayLike | None = None, end_effector: str = ""
+        self,
+        models: pin.Model | Sequence[pin.Model],
+        *,
+        q_start: ArrayLike | None = None,
+        end_effector: str = "",
+        threads: int = 1,
     ) -> None:
-        self._columns = ModelColumns([models] if isinstance(models, pin.Model) else list(models))
+        self._columns = ModelColumns([models] if isinstance(models, pin.Model) else list(models), threads)
         self.models = self._columns.models
         self.model = self.models[0]
         self.data = self.model.createData()

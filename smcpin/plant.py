@@ -112,6 +112,7 @@ class Plant:
             rollout (the integrator, ``sim_dt`` and ``saturate`` must then agree).
         disturbance: external joint torques ``tau_ext(t, q, v)`` (see :data:`Disturbance`).
         actuator: ideal torque (default) or DC motors (their current is then state).
+        threads: Pinocchio threads of the rollouts' pooled calls (see :class:`~smcpin.columns.ModelColumns`).
     """
 
     def __init__(
@@ -121,6 +122,7 @@ class Plant:
         options: PlantOptions | Sequence[PlantOptions] | None = None,
         disturbance: Disturbance | None = None,
         actuator: Actuator | None = None,
+        threads: int = 1,
     ) -> None:
         models = [model] if isinstance(model, pin.Model) else list(model)
         rollout_options = [options or PlantOptions()] if isinstance(options, PlantOptions | None) else list(options)
@@ -137,7 +139,7 @@ class Plant:
         self.options = first
         self.rollout_options = rollout_options
         self.B = B
-        self.columns = ModelColumns(models)
+        self.columns = ModelColumns(models, threads)
         self.model = models[0]
         self.models = models
         self.data = self.model.createData()

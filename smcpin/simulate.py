@@ -112,6 +112,7 @@ def simulate_many(
     actuator: str | Actuator | None = None,
     motors: Any = None,
     load: LoadTorque | None = None,
+    threads: int = 1,
 ) -> list[Result]:
     """Simulate ``controller`` on the true ``robot`` once per uncertainty, all rollouts
     stepped together: the columns of one closed loop.
@@ -154,6 +155,9 @@ def simulate_many(
             table, or None (the robot's bundled table, else sized from the URDF limits).
         load: external load torque ``tau_L(t, q, v)`` opposing the joints (see
             :mod:`smcpin.loads`), logged as the signal ``load``.
+        threads: the threads Pinocchio splits each batched call's columns over (rollouts
+            that share a model); the results do not depend on it. Keep ``threads`` times
+            the processes running at once (a sweep's workers) within the machine's cores.
 
     With DC motors the plant also logs ``current`` [A] and the true joint
     ``acceleration``, and ``torque`` is the motors' joint torque at each sample.
@@ -169,7 +173,7 @@ def simulate_many(
     uncertainties, plants = _rollouts(uncertainties, plant)
     options = dict(
         duration=duration, control_dt=control_dt, delay=delay, q0=q0, v0=v0, disturbance=disturbance,
-        settle=settle, progress=progress, actuator=actuator, motors=motors, load=load,
+        settle=settle, progress=progress, actuator=actuator, motors=motors, load=load, threads=threads,
     )  # fmt: skip
     run = _build(robot, controller, reference, uncertainties, plants, **options)
     outcome = _loop(run, _settle(run), progress)
@@ -258,6 +262,7 @@ def _build(
     motors: Any,
     load: LoadTorque | None,
     progress: bool = False,
+    threads: int = 1,
 ) -> _Run:
     """Validate the arguments and make the plant, the nominal model, the tabulated
     reference and the initial state of every rollout."""
@@ -290,8 +295,8 @@ def _build(
     _check_command_kind(controller, the_actuator)
     trues, nominals = _models(robot, resolved, the_actuator)
     pushes = _external_torque(disturbance, load, robot.q_start, np.zeros(robot.nv))
-    the_plant = Plant(trues, control_dt, plants, pushes, the_actuator)
-    nominal = NominalModel(nominals, q_start=robot.q_start, end_effector=robot.end_effector)
+    the_plant = Plant(trues, control_dt, plants, pushes, the_actuator, threads)
+    nominal = NominalModel(nominals, q_start=robot.q_start, end_effector=robot.end_effector, threads=threads)
     if isinstance(the_actuator, DCMotors):
         nominal.motors = list(the_actuator.motors)  # the catalogue data the designer has
     samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)

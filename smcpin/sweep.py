@@ -41,6 +41,7 @@ import numpy as np
 
 from smcpin._io import make_folder, write_text_atomic
 from smcpin._validate import check_seed, finite_float
+from smcpin.columns import check_threads
 from smcpin.errors import InputError, SmcpinError
 
 JOURNAL = "samples.jsonl"
@@ -241,10 +242,10 @@ def _reference(spec: SweepSpec, robot: Any, law: Any) -> Any:
     return None if spec.reference is None else reference_from_text(spec.reference, robot, law.output, spec.duration)
 
 
-def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job]) -> list[dict[str, Any]]:
+def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job], threads: int = 1) -> list[dict[str, Any]]:
     """Samples of one controller stepped together as the columns of one run
-    (:func:`smcpin.simulate_many`), reduced to rows; a failing run fails its rows, never the
-    sweep."""
+    (:func:`smcpin.simulate_many`, its pooled calls on ``threads`` threads), reduced to
+    rows; a failing run fails its rows, never the sweep."""
     from smcpin.plant import PlantOptions
     from smcpin.simulate import simulate_many
 
@@ -261,6 +262,7 @@ def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job]) -> list[dict
             plant=[PlantOptions(damping=d["friction"]) for d in draws],
             duration=spec.duration,
             control_dt=spec.control_dt,
+            threads=threads,
         )
     except Exception as err:  # a failing task fails its rows, never the sweep
         message = str(err) if isinstance(err, SmcpinError) else f"{type(err).__name__}: {err}"
@@ -319,12 +321,12 @@ def law_paths(spec: SweepSpec, elsewhere: bool) -> dict[str, str]:
 
 
 def run_chunk(
-    spec_dict: dict[str, Any], jobs: list[dict[str, Any]], paths: dict[str, str] | None = None
+    spec_dict: dict[str, Any], jobs: list[dict[str, Any]], paths: dict[str, str] | None = None, threads: int = 1
 ) -> list[dict[str, Any]]:
     """A task: samples of one controller in one process (the unit of work for processes and
     Dask), stepped together (or one by one with ``batch=False``). ``paths``: the import path
     of each controller, for a worker process where a law registered by name in the parent
-    is not known."""
+    is not known; ``threads``: Pinocchio threads of each batch's pooled calls."""
     if paths:
         from smcpin.controllers import REGISTRY, available, find, register
 
@@ -338,7 +340,7 @@ def run_chunk(
     for name in dict.fromkeys(j.controller for j in todo):
         group = [j for j in todo if j.controller == name]
         for part in [group] if spec.batch else [[j] for j in group]:
-            rows.extend(run_rollouts(spec, name, part))
+            rows.extend(run_rollouts(spec, name, part, threads))
     order = {j.id: k for k, j in enumerate(todo)}
     return sorted(rows, key=lambda r: order[r["id"]])
 
@@ -514,10 +516,14 @@ def run(
     scheduler: str | None = None,
     chunk: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    threads: int = 1,
 ) -> Sweep:
-    """Run (or resume, when ``folder`` holds part of it) the sweep ``spec``."""
+    """Run (or resume, when ``folder`` holds part of it) the sweep ``spec``: on ``workers``
+    processes (or Dask workers), each batch's pooled Pinocchio calls on ``threads`` threads
+    (keep ``workers * threads`` within the cores; the rows do not depend on either)."""
     if not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}")
+    threads = check_threads(threads)
     check_references(spec)  # before anything is written or run
     out = Sweep(spec)
     journal = lock = None
@@ -558,12 +564,12 @@ def run(
         if tasks:
             paths = law_paths(spec, elsewhere=scheduler is not None or workers > 1)
             if scheduler is not None:
-                _run_dask(spec, tasks, paths, scheduler, workers, record)
+                _run_dask(spec, tasks, paths, scheduler, workers, record, threads)
             elif workers == 1:
                 for task in tasks:
-                    record(run_chunk(spec.to_dict(), task))
+                    record(run_chunk(spec.to_dict(), task, None, threads))
             else:
-                _run_processes(spec, tasks, paths, workers, record)
+                _run_processes(spec, tasks, paths, workers, record, threads)
     finally:
         if journal is not None:
             journal.close()
@@ -575,7 +581,7 @@ def run(
 
 
 def _run_processes(
-    spec: SweepSpec, tasks: list[list[dict[str, Any]]], paths: dict[str, str], workers: int, record: Any
+    spec: SweepSpec, tasks: list[list[dict[str, Any]]], paths: dict[str, str], workers: int, record: Any, threads: int
 ) -> None:
     import concurrent.futures as cf
     import multiprocessing as mp
@@ -583,7 +589,7 @@ def _run_processes(
     context = mp.get_context("spawn")  # a clean interpreter per worker (Pinocchio, OpenMP)
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context)
     try:
-        futures = [pool.submit(run_chunk, spec.to_dict(), task, paths) for task in tasks]
+        futures = [pool.submit(run_chunk, spec.to_dict(), task, paths, threads) for task in tasks]
         for future in cf.as_completed(futures):
             record(future.result())
     except BaseException:
@@ -620,6 +626,7 @@ def _run_dask(
     scheduler: str,
     workers: int,
     record: Any,
+    threads: int,
 ) -> None:
     try:
         from distributed import Client, as_completed
@@ -642,7 +649,7 @@ def _run_dask(
         except Exception as err:
             raise InputError(f"cannot use the Dask scheduler at {scheduler}: {type(err).__name__}: {err}") from None
     try:
-        futures = [client.submit(run_chunk, spec.to_dict(), task, paths, pure=False) for task in tasks]
+        futures = [client.submit(run_chunk, spec.to_dict(), task, paths, threads, pure=False) for task in tasks]
         for future in as_completed(futures):
             record(future.result())
     finally:

@@ -96,6 +96,27 @@ def test_rollouts_that_share_their_models_are_pooled_and_agree_to_rounding():
         _equal(r, alone, rtol=1e-9)
 
 
+def test_pooled_calls_on_two_threads_give_the_same_bits():
+    """The pool's threads split the columns; each column is computed as on one thread."""
+    robot = smcpin.load_robot("panda")
+    light, heavy = (
+        smcpin.Uncertainty(payloads=(smcpin.Payload(m),), model_error=smcpin.ModelError(0.1)) for m in (0.5, 2.0)
+    )
+    # equal models pooled (two groups of three) and a lone column
+    uncs = [light] * 3 + [heavy] * 3 + [smcpin.Uncertainty(payloads=(smcpin.Payload(1.0),))]
+    options = [smcpin.PlantOptions(damping=0.1 * b) for b in range(len(uncs))]
+    one, two = (
+        smcpin.simulate_many(robot, "fosmc", uncertainties=uncs, plant=options, duration=0.1, threads=t)
+        for t in (1, 2)
+    )
+    for a, b in zip(one, two, strict=True):
+        np.testing.assert_array_equal(a.q, b.q)
+        np.testing.assert_array_equal(a.torque, b.torque)
+    for bad in (0, 1.5, True):
+        with pytest.raises(smcpin.InputError, match="threads must be a positive integer"):
+            smcpin.simulate_many(robot, "ctm", duration=0.01, threads=bad)
+
+
 def test_measurement_noise_is_each_rollouts_own():
     robot = smcpin.load_robot("lee1991")
     plants = [smcpin.PlantOptions(noise_q=1e-4, noise_v=1e-3, seed=s) for s in (1, 2)]
@@ -246,7 +267,7 @@ def test_sweeps_take_gains_reference_and_control_period():
         gains={"ctm": {"Kp": 100.0, "Kv": 20.0}},
         reference="sinusoid amplitude=0.2 frequency=1",
     )
-    rows = {r["controller"]: r for r in sweep.run(spec).rows}
+    rows = {r["controller"]: r for r in sweep.run(spec, threads=2).rows}
     reference = smcpin.parse_reference(
         "sinusoid amplitude=0.2 frequency=1", defaults={"start": [0.0, 0.0], "offset": [0.0, 0.0]}
     )
