@@ -176,7 +176,11 @@ class Plant:
         self._noise_q = np.array([o.noise_q for o in rollout_options])
         self._noise_v = np.array([o.noise_v for o in rollout_options])
         self.noisy = bool(self._noise_q.any() or self._noise_v.any())
-        self._advance = self._rk4 if first.integrator == "rk4" else self._euler
+        #: ``step(t, q, v, tau) -> (q, v)``: one control period from ``(q, v)`` at time ``t``
+        #: under the joint torque ``tau`` (held), built once for the integrator and its substeps
+        self.step: Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]] = (
+            self._make_step(first.integrator)
+        )
         self.check_stiffness()
         # DC motors: the armature current is state; the plant measures it
         self.current = np.zeros((nv, B))
@@ -249,14 +253,20 @@ class Plant:
         return float(pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q))
 
     # -- integration ----------------------------------------------------------------------
-    def step(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Advance one control period from ``(q, v)`` at time ``t`` under joint torque ``tau``."""
-        advance, dt = self._advance, self.dt
-        if self.substeps == 1:
-            return advance(t, q, v, tau, dt)
-        for i in range(self.substeps):
-            q, v = advance(t + i * dt, q, v, tau, dt)
-        return q, v
+    def _make_step(
+        self, integrator: str
+    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+        dt, substeps = self.dt, self.substeps
+        one = self._make_rk4(dt) if integrator == "rk4" else lambda t, q, v, tau: self._euler(t, q, v, tau, dt)
+        if substeps == 1:
+            return one
+
+        def repeated(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+            for i in range(substeps):
+                q, v = one(t + i * dt, q, v, tau)
+            return q, v
+
+        return repeated
 
     def _euler(
         self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, dt: float
@@ -265,20 +275,26 @@ class Plant:
         v = v + dt * self._acceleration(t, q, v, tau)
         return self._integrate(q, v * dt), v
 
-    def _rk4(self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
-        # classical RK4 in the tangent space at q; stage configurations by q (+) dq, which is
-        # q + dq where the configuration is a vector (what pin.integrate computes there)
-        f, integrate, h = self._acceleration, self._integrate, 0.5 * dt
-        vector = self._vector_space
-        a1 = f(t, q, v, tau)
-        v2 = v + h * a1
-        a2 = f(t + h, q + v * h if vector else integrate(q, v * h), v2, tau)
-        v3 = v + h * a2
-        a3 = f(t + h, q + v2 * h if vector else integrate(q, v2 * h), v3, tau)
-        v4 = v + dt * a3
-        a4 = f(t + dt, q + v3 * dt if vector else integrate(q, v3 * dt), v4, tau)
-        dq = (dt / 6.0) * (v + 2.0 * (v2 + v3) + v4)
-        return q + dq if vector else integrate(q, dq), v + (dt / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+    def _make_rk4(
+        self, dt: float
+    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+        """One step ``dt`` of classical RK4 in the tangent space at q, its names bound once
+        (it is the hot path); stage configurations by q (+) dq, which is q + dq where the
+        configuration is a vector (what pin.integrate computes there)."""
+        f, integrate, vector, h, s = self._acceleration, self._integrate, self._vector_space, 0.5 * dt, dt / 6.0
+
+        def rk4(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+            a1 = f(t, q, v, tau)
+            v2 = v + h * a1
+            a2 = f(t + h, q + v * h if vector else integrate(q, v * h), v2, tau)
+            v3 = v + h * a2
+            a3 = f(t + h, q + v2 * h if vector else integrate(q, v2 * h), v3, tau)
+            v4 = v + dt * a3
+            a4 = f(t + dt, q + v3 * dt if vector else integrate(q, v3 * dt), v4, tau)
+            dq = s * (v + 2.0 * (v2 + v3) + v4)
+            return q + dq if vector else integrate(q, dq), v + s * (a1 + 2.0 * (a2 + a3) + a4)
+
+        return rk4
 
     def friction_time_constants(self, q: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
         """Per joint, at ``q`` (default neutral), for the first rollout: the viscous time

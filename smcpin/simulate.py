@@ -573,12 +573,15 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                 if k == 0 and getattr(u, "shape", None) != shape:
                     _bad_command(controller, u, shape)
                 U[k] = u
-                for name, log, buf, shape in pairs:
+                for name, log, buf, size in pairs:
                     value = law_signals.get(name)  # the buffer, or an array the law put in its place
-                    if value is not buf and getattr(value, "shape", None) != shape:
-                        _bad_signal(controller, name, value, shape)
+                    if value is not buf and getattr(value, "shape", None) != size:
+                        _bad_signal(controller, name, value, size)
                     log[k] = value
-                applied = U[k - n_delay] if k >= n_delay else (early[k] if early else U[0])
+                if n_delay:
+                    applied = U[k - n_delay] if k >= n_delay else (early[k] if early else U[0])
+                else:
+                    applied = u
                 if load is not None:
                     LOAD[k] = load(t, q, v)  # type: ignore[index]
                 if motor:
