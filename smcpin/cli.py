@@ -141,7 +141,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="control period [s] (default: the controller's, 0.001; 0.0005 for vsc-pi and vsc-linear)",
     )
-    sim.add_argument("--integrator", default="rk4", choices=["euler", "rk4"], help="plant integrator (default rk4)")
+    sim.add_argument(
+        "--integrator",
+        default="auto",
+        choices=["auto", "rk4", "rosenbrock", "euler"],  # smcpin.plant.INTEGRATORS (not imported for --help)
+        help="plant integrator (default auto: rk4, or rosenbrock where joint friction is too stiff for it)",
+    )
     sim.add_argument(
         "--sim-dt", type=float, default=None, metavar="S", help="integration step [s], divides the control period"
     )

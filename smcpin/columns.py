@@ -87,6 +87,11 @@ def broadcast(**lists: list[Any]) -> list[list[Any]]:
     return [list(values) * (B if len(values) == 1 else 1) for values in lists.values()]
 
 
+def symmetric(M: FloatArray) -> FloatArray:
+    """The symmetric matrix whose upper triangle is that of ``M``."""
+    return np.triu(M) + np.triu(M, 1).T  # type: ignore[no-any-return]
+
+
 def check_threads(threads: Any) -> int:
     """A thread count for Pinocchio's pooled calls: a positive integer."""
     if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
@@ -199,6 +204,10 @@ class ModelColumns:
                 _, a, info = dposv(M, tau[:, b] - pin.nonLinearEffects(model, data, q[:, b], v[:, b]))
                 out[:, b] = np.nan if info else a
         return out
+
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """``M(q)`` of each column, ``(B, nv, nv)``, symmetric (crba fills the upper triangle)."""
+        return np.array(self.each(lambda m, d, qb: symmetric(pin.crba(m, d, qb)), q))
 
     def each(self, fn: Callable[..., Any], *columns: FloatArray) -> list[Any]:
         """``fn(model, data, *column_b)`` for every column ``b`` (one model and data each)."""

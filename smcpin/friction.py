@@ -19,3 +19,12 @@ def friction_torque(v: FloatArray, damping: FloatArray, coulomb: FloatArray) -> 
     if coulomb.any():
         tau = tau + coulomb * np.tanh(v / COULOMB_SMOOTHING)
     return tau  # type: ignore[no-any-return]
+
+
+def friction_slope(v: FloatArray, damping: FloatArray, coulomb: FloatArray) -> FloatArray:
+    """``d friction_torque / dv`` per joint: ``damping + coulomb / v_s * sech^2(v / v_s)``
+    [N m s/rad] (the diagonal of the friction's Jacobian, for an implicit integrator)."""
+    slope = damping + 0.0 * v
+    if coulomb.any():
+        slope = slope + (coulomb / COULOMB_SMOOTHING) / np.cosh(np.minimum(np.abs(v) / COULOMB_SMOOTHING, 350.0)) ** 2
+    return slope  # type: ignore[no-any-return]

@@ -20,7 +20,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin._validate import vector
-from smcpin.columns import ModelColumns, per_rollout
+from smcpin.columns import ModelColumns, per_rollout, symmetric
 from smcpin.errors import ShapeError
 from smcpin.friction import friction_torque
 from smcpin.robots import configuration, continuous_mask, dof_names, frame_id, joint_coordinates
@@ -96,9 +96,7 @@ class NominalModel:
 
     def mass_matrix(self, q: ArrayLike) -> FloatArray:
         """``M(q)`` of each column, ``(B, nv, nv)`` (symmetric)."""
-        qq = self._q(q)
-
-        return np.array(self._columns.each(lambda m, d, qb: _symmetric(pin.crba(m, d, qb)), qq))
+        return self._columns.mass_matrix(self._q(q))
 
     def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> FloatArray:
         """``h(q, v)`` per column ``(nv, B)``: Coriolis, centrifugal, gravity and the nominal
@@ -124,7 +122,7 @@ class NominalModel:
         q0 = self.q_start if q is None else np.asarray(q, dtype=float)
         if q0.shape != (self.nq,):
             raise ShapeError("q", f"({self.nq},)", q0.shape)
-        M = self._per_model(lambda m, d: _symmetric(pin.crba(m, d, q0)))
+        M = self._per_model(lambda m, d: symmetric(pin.crba(m, d, q0)))
         if diagonal:
             M = M * np.eye(self.nv)
         return M
@@ -135,7 +133,7 @@ class NominalModel:
         Q = np.asarray(configurations, dtype=float)
         if Q.ndim != 2 or Q.shape[1] != self.nq or Q.shape[0] == 0:
             raise ShapeError("configurations", f"(k, {self.nq}) with k >= 1", Q.shape)
-        return self._per_model(lambda m, d: np.mean([_symmetric(pin.crba(m, d, q)) for q in Q], axis=0))
+        return self._per_model(lambda m, d: np.mean([symmetric(pin.crba(m, d, q)) for q in Q], axis=0))
 
     def mean_inertia_along(self, reference: Any) -> FloatArray:
         """:meth:`mean_inertia` over the configurations of a joint-space reference's samples
@@ -251,7 +249,3 @@ class NominalModel:
 
     def __repr__(self) -> str:
         return f"NominalModel({self.model.name!r}, nq={self.nq}, nv={self.nv}, rollouts={self.size})"
-
-
-def _symmetric(M: FloatArray) -> FloatArray:
-    return np.triu(M) + np.triu(M, 1).T  # type: ignore[no-any-return]

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from smcpin._validate import check_seed, finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, IdealTorque
-from smcpin.columns import ModelColumns, broadcast, integrator, on_columns, per_rollout
+from smcpin.columns import ModelColumns, broadcast, integrator, matvec, on_columns, per_rollout
 from smcpin.errors import InputError
 from smcpin.friction import friction_torque
 
@@ -33,10 +33,35 @@ FloatArray = NDArray[np.float64]
 #: ``(nv, 1)``.
 Disturbance = Callable[[float, FloatArray, FloatArray], FloatArray]
 
-INTEGRATORS = ("euler", "rk4")
+INTEGRATORS = ("auto", "rk4", "rosenbrock", "euler")
+#: explicit RK4 is stable for ``dt * lambda < 2.78`` along the negative real axis; ``auto``
+#: takes the implicit method where the fastest friction mode ``lambda`` (at the neutral
+#: configuration) has ``dt * lambda`` above this, leaving room for the configurations
+#: where the arm's inertia is smaller
+STIFF_STEP = 2.0
+#: [s] the implicit plant's integration step when no sim_dt is given: it resolves the
+#: stick-slip of the smoothed Coulomb friction (on z1 and xarm7 under payloads, halving it
+#: moves error_max by < 0.5 %; a 1 ms step is stable but off by up to 10 %)
+STIFF_SIM_DT = 1e-4
+#: gamma of the ROS2 Rosenbrock method (Verwer et al. 1999): L-stable, order 2 for any
+#: approximation of the Jacobian
+ROS2_GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 #: with DC motors and no sim_dt, the integration step resolves the fastest electrical
 #: time constant L/R with at least this many steps (halving it then moves a run < 1 %)
 MOTOR_STEPS_PER_TAU = 8
+
+
+class MixedIntegrators(InputError):
+    """``auto`` resolves to different integrators for the rollouts of one plant (some of
+    their joint friction is too stiff for RK4): :func:`smcpin.simulate_many` then steps
+    each kind apart, so that a rollout's result never depends on its companions."""
+
+    def __init__(self, choices: list[str]) -> None:
+        self.choices = choices
+        kinds = "; ".join(
+            f"{c} for rollouts {[b for b, x in enumerate(choices) if x == c]}" for c in dict.fromkeys(choices)
+        )
+        super().__init__(f"integrator auto resolves to {kinds}: one plant steps rollouts of one integrator")
 
 
 @dataclass(frozen=True)
@@ -44,11 +69,15 @@ class PlantOptions:
     """How the true plant is simulated.
 
     Attributes:
-        integrator: ``"rk4"`` (classical Runge-Kutta on the configuration manifold, the
-            default: converged at 1 ms for the papers' arms) or ``"euler"`` (semi-implicit
-            Euler: ``v += dt a``, then ``q = integrate(q, v dt)``).
+        integrator: ``"auto"`` (the default: ``"rk4"`` unless the arm's joint friction is
+            too stiff for it at the step, then ``"rosenbrock"``), ``"rk4"`` (classical
+            Runge-Kutta on the configuration manifold: converged at 1 ms for the papers'
+            arms), ``"rosenbrock"`` (the linearly implicit ROS2 method, second order and
+            L-stable, the joint friction taken implicitly: for light joints with strong URDF
+            damping or Coulomb friction, whose time constants are far below the step) or
+            ``"euler"`` (semi-implicit Euler: ``v += dt a``, then ``q = integrate(q, v dt)``).
         sim_dt: integration step [s]; must divide the control period. None: one step per
-            control period.
+            control period (the implicit method: steps of at most ``STIFF_SIM_DT``, 0.1 ms).
         saturate: clip the joint torque at the URDF effort limits (joints without a
             positive finite limit are not clipped).
         damping: extra viscous friction [N m s/rad] beyond the URDF's (scalar or per joint).
@@ -59,7 +88,7 @@ class PlantOptions:
         max_position, max_velocity: bounds on |q| and |v|; a run that leaves them stops.
     """
 
-    integrator: str = "rk4"
+    integrator: str = "auto"
     sim_dt: float | None = None
     saturate: bool = True
     damping: Any = 0.0
@@ -178,15 +207,21 @@ class Plant:
         self.noisy = bool(self._noise_q.any() or self._noise_v.any())
         #: ``step(t, q, v, tau) -> (q, v)``: one control period from ``(q, v)`` at time ``t``
         #: under the joint torque ``tau`` (held), built once for the integrator and its substeps
+        #: the integrator in use (``auto`` resolved)
+        self.integrator = self._resolve(first.integrator)
+        if self.integrator == "rosenbrock" and first.sim_dt is None and self.dt > STIFF_SIM_DT:
+            self.substeps = math.ceil(self.control_dt / STIFF_SIM_DT - 1e-9)
+            self.dt = self.control_dt / self.substeps
         self.step: Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]] = (
-            self._make_step(first.integrator)
+            self._make_step(self.integrator)
         )
         self.check_stiffness()
         # DC motors: the armature current is state; the plant measures it
         self.current = np.zeros((nv, B))
         self.sample_acceleration = np.zeros((nv, B))  # the true qdd at the last sample
         if self.motors is not None:
-            self._motor_advance = self._rk4_motor if first.integrator == "rk4" else self._euler_motor
+            # the motors' own RK4 (its substeps resolve the electrical time constants)
+            self._motor_advance = self._euler_motor if first.integrator == "euler" else self._rk4_motor
 
     def _substeps(self) -> int:
         sim_dt = self.options.sim_dt or self.control_dt
@@ -257,7 +292,12 @@ class Plant:
         self, integrator: str
     ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
         dt, substeps = self.dt, self.substeps
-        one = self._make_rk4(dt) if integrator == "rk4" else lambda t, q, v, tau: self._euler(t, q, v, tau, dt)
+        if integrator == "rk4":
+            one = self._make_rk4(dt)
+        elif integrator == "rosenbrock":
+            one = self._make_rosenbrock(dt)
+        else:
+            one = lambda t, q, v, tau: self._euler(t, q, v, tau, dt)  # noqa: E731
         if substeps == 1:
             return one
 
@@ -296,6 +336,71 @@ class Plant:
 
         return rk4
 
+    def _make_rosenbrock(
+        self, dt: float
+    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+        """One step ``dt`` of ROS2 (Verwer, Spee, Blom & Hundsdorfer 1999), a Rosenbrock-W
+        method on ``y = (q, v)``, ``y' = (v, a(q, v))``:
+
+        ``W k1 = f(y)``, ``W k2 = f(y + dt k1) - 2 k1``, ``y+ = y + dt (3/2 k1 + 1/2 k2)``,
+        ``W = I - gamma dt J``, with ``J = [[0, I], [0, -M^-1 D]]``: the stiff part of the
+        dynamics, ``D`` the friction's slope ``d F / dv`` at ``v``. Second order for any
+        ``J`` (the rest of ``d a / d(q, v)`` is left out) and L-stable, so friction modes
+        far faster than the step decay instead of blowing up. The v-rows of ``W k = r``
+        are ``(M + gamma dt D) k_v = M r_v``; then ``k_q = r_q + gamma dt k_v``. One
+        ``crba`` and one solve per column and step, two dynamics evaluations."""
+        from smcpin.friction import friction_slope
+
+        f, integrate, vector, columns = self._acceleration, self._integrate, self._vector_space, self.columns
+        g = ROS2_GAMMA * dt
+        damping, coulomb = self.damping, self.coulomb
+        diagonal = np.arange(self.nv)
+
+        def ros2(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+            M = columns.mass_matrix(q)
+            W = M.copy()
+            W[:, diagonal, diagonal] += g * np.broadcast_to(friction_slope(v, damping, coulomb), v.shape).T
+            A: FloatArray = np.linalg.solve(W, M)  # type: ignore[assignment]  # (M + g D)^-1 M per column, one solve a step
+            a1 = f(t, q, v, tau)
+            k1v = matvec(A, a1)
+            k1q = v + g * k1v
+            q2, v2 = (q + dt * k1q if vector else integrate(q, dt * k1q)), v + dt * k1v
+            a2 = f(t + dt, q2, v2, tau)
+            k2v = matvec(A, a2 - 2.0 * k1v)
+            k2q = (v2 - 2.0 * k1q) + g * k2v
+            dq = dt * (1.5 * k1q + 0.5 * k2q)
+            return (q + dq if vector else integrate(q, dq)), v + dt * (1.5 * k1v + 0.5 * k2v)
+
+        return ros2
+
+    def _resolve(self, integrator: str) -> str:
+        """``auto``: RK4 unless the fastest friction mode is too fast for it at the step."""
+        if self.motors is not None:  # the motors' RK4, its step resolving the electrical time constants
+            if integrator == "rosenbrock":
+                raise InputError("the rosenbrock integrator does not drive DC motors: use rk4 or euler with them")
+            return "euler" if integrator == "euler" else "rk4"
+        if integrator != "auto":
+            return integrator
+        choices = ["rosenbrock" if self.dt * rate > STIFF_STEP else "rk4" for rate in self.friction_rates()]
+        if len(set(choices)) > 1:
+            raise MixedIntegrators(choices)
+        return choices[0]
+
+    def friction_rates(self, q: FloatArray | None = None) -> FloatArray:
+        """Per rollout, the largest eigenvalue of ``M(q)^-1 D`` [1/s], ``D`` the friction's
+        slope at rest (viscous plus smoothed Coulomb), ``q`` default neutral: the fastest
+        decay its joint friction imposes (0 without friction), ``(B,)``."""
+        from scipy.linalg import eigh
+
+        from smcpin.friction import friction_slope
+
+        if not (self.damping.any() or self.coulomb.any()):
+            return np.zeros(self.B)
+        q = pin.neutral(self.model) if q is None else np.asarray(q, dtype=float)
+        M = self.columns.mass_matrix(np.repeat(q.reshape(-1, 1), self.B, axis=1))
+        slope = np.broadcast_to(friction_slope(np.zeros((self.nv, 1)), self.damping, self.coulomb), (self.nv, self.B))
+        return np.array([float(eigh(np.diag(slope[:, b]), M[b], eigvals_only=True)[-1]) for b in range(self.B)])
+
     def friction_time_constants(self, q: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
         """Per joint, at ``q`` (default neutral), for the first rollout: the viscous time
         constant ``M_jj / d_j`` and that of the smoothed Coulomb friction, ``M_jj v_s / c_j``
@@ -312,14 +417,17 @@ class Plant:
         return viscous, dry
 
     def check_stiffness(self) -> None:
-        """Warn (:class:`~smcpin.errors.StiffnessWarning`) when the integration step is longer
-        than a joint's friction time constant: explicit RK4 and Euler lose stability there."""
-        if not (self.damping.any() or self.coulomb.any()):
+        """Warn (:class:`~smcpin.errors.StiffnessWarning`) when an explicit integrator's step
+        is too long for the fastest friction mode (``dt * lambda > STIFF_STEP``, the rule
+        ``auto`` uses): explicit RK4 and Euler lose stability there (the Rosenbrock method
+        does not). The warning names the joint of the shortest friction time constant."""
+        explicit = self.integrator != "rosenbrock" or self.motors is not None
+        if not explicit or not (self.damping.any() or self.coulomb.any()):
             return
         viscous, dry = self.friction_time_constants()
         tau = np.minimum(viscous, dry)
         j = int(np.argmin(tau))
-        if self.dt > tau[j]:
+        if self.dt * float(self.friction_rates().max()) > STIFF_STEP:
             import warnings
 
             from smcpin.errors import StiffnessWarning

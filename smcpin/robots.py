@@ -101,7 +101,7 @@ ERD_ARMS: dict[str, dict[str, Any]] = {
     "ur5_limited": {"end_effector": "tool0"},
     "ur10_limited": {"end_effector": "tool0"},
     "kinova": {"end_effector": "j2s6s200_end_effector"},
-    "z1": {},
+    "z1": {"lock": ("jointGripper",)},
     "xarm7": {},
     "double_pendulum": {},
     "double_pendulum_simple": {},
@@ -190,9 +190,15 @@ def dof_names(model: pin.Model) -> list[str]:
 
 
 def frame_id(model: pin.Model, name: str) -> int:
+    """The frame named ``name``; where a link and the fixed joint leading to it share the
+    name, the link's (body) frame."""
     if not model.existFrame(name):
         raise UnknownNameError("frame", name, [f.name for f in model.frames])
-    return int(model.getFrameId(name))
+    matches = [k for k, f in enumerate(model.frames) if f.name == name]
+    if len(matches) > 1:
+        bodies = [k for k in matches if model.frames[k].type == pin.FrameType.BODY]
+        return bodies[0] if bodies else matches[-1]
+    return matches[0]
 
 
 def joint_coordinates(model: pin.Model, q: FloatArray) -> FloatArray:

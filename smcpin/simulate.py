@@ -36,7 +36,7 @@ from smcpin.loads import LoadTorque
 from smcpin.loads import describe as describe_load
 from smcpin.nominal import NominalModel
 from smcpin.outputs import JointOutput, Output
-from smcpin.plant import Disturbance, Plant, PlantOptions
+from smcpin.plant import Disturbance, MixedIntegrators, Plant, PlantOptions
 from smcpin.references import Reference, ReferenceSamples
 from smcpin.result import Result
 from smcpin.robots import Robot, configuration, dof_names, load_robot
@@ -175,7 +175,10 @@ def simulate_many(
         duration=duration, control_dt=control_dt, delay=delay, q0=q0, v0=v0, disturbance=disturbance,
         settle=settle, progress=progress, actuator=actuator, motors=motors, load=load, threads=threads,
     )  # fmt: skip
-    run = _build(robot, controller, reference, uncertainties, plants, **options)
+    try:
+        run = _build(robot, controller, reference, uncertainties, plants, **options)
+    except MixedIntegrators as mixed:  # stiff and non-stiff rollouts: each kind stepped apart
+        return _apart(mixed.choices, robot, controller, reference, uncertainties, plants, options)
     outcome = _loop(run, _settle(run), progress)
     results = _results(run, outcome)
     if outcome.failure is None or "failed" not in outcome.status:
@@ -196,6 +199,33 @@ def simulate_many(
             results[b] = result
         return results
     raise _failure(outcome, results)
+
+
+def _apart(
+    kinds: list[Any],
+    robot: Robot | str,
+    controller: Controller | str,
+    reference: Reference | None,
+    uncertainties: list[Uncertainty | None],
+    plants: list[PlantOptions],
+    options: dict[str, Any],
+) -> list[Result]:
+    """The rollouts of each kind (``kinds[b]`` for rollout ``b``) as a run of their own, the
+    results back in the rollouts' order."""
+    results: list[Result | None] = [None] * len(kinds)
+    for kind in dict.fromkeys(kinds):
+        group = [b for b, k in enumerate(kinds) if k == kind]
+        again = simulate_many(  # the law is reset for each run: its state gets a column per rollout
+            robot,
+            controller,
+            reference,
+            uncertainties=[uncertainties[b] for b in group],
+            plant=[plants[b] for b in group],
+            **options,
+        )
+        for b, result in zip(group, again, strict=True):
+            results[b] = result
+    return [r for r in results if r is not None]
 
 
 def _rollouts(
@@ -910,6 +940,7 @@ def _settings(
         "duration": duration,
         "control_dt": control_dt,
         "sim_dt": plant.dt,
+        "integrator": plant.integrator,  # the one in use (the plant options may say auto)
         "delay": delay,
         "q0": q0.tolist(),
         "v0": v0.tolist(),

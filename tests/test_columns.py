@@ -106,8 +106,7 @@ def test_pooled_calls_on_two_threads_give_the_same_bits():
     uncs = [light] * 3 + [heavy] * 3 + [smcpin.Uncertainty(payloads=(smcpin.Payload(1.0),))]
     options = [smcpin.PlantOptions(damping=0.1 * b) for b in range(len(uncs))]
     one, two = (
-        smcpin.simulate_many(robot, "fosmc", uncertainties=uncs, plant=options, duration=0.1, threads=t)
-        for t in (1, 2)
+        smcpin.simulate_many(robot, "fosmc", uncertainties=uncs, plant=options, duration=0.1, threads=t) for t in (1, 2)
     )
     for a, b in zip(one, two, strict=True):
         np.testing.assert_array_equal(a.q, b.q)
@@ -115,6 +114,23 @@ def test_pooled_calls_on_two_threads_give_the_same_bits():
     for bad in (0, 1.5, True):
         with pytest.raises(smcpin.InputError, match="threads must be a positive integer"):
             smcpin.simulate_many(robot, "ctm", duration=0.01, threads=bad)
+
+
+def test_rollouts_whose_friction_needs_the_implicit_plant_are_stepped_apart():
+    """``auto`` picks the integrator per rollout (RK4, or the implicit method where the
+    friction is too stiff for it): a batch mixing both steps each kind apart, so every
+    rollout equals its run alone; a plant of mixed rollouts says so in one line."""
+    robot = smcpin.load_robot("chain-3")
+    plants = [smcpin.PlantOptions(damping=d) for d in (0.0, 200.0, 0.05, 200.0)]
+    many = smcpin.simulate_many(robot, "smc-thm1", plant=plants, duration=0.1, settle=0.02)
+    assert [r.settings["integrator"] for r in many] == ["rk4", "rosenbrock", "rk4", "rosenbrock"]
+    assert [r.timing["rollouts"] for r in many] == [2, 2, 2, 2]
+    for p, together in zip(plants, many, strict=True):
+        _equal(together, smcpin.simulate(robot, "smc-thm1", plant=p, duration=0.1, settle=0.02), rtol=1e-12)
+    with pytest.raises(
+        smcpin.InputError, match=r"auto resolves to rk4 for rollouts \[0\]; rosenbrock for rollouts \[1\]"
+    ):
+        smcpin.Plant([robot.model] * 2, 1e-3, plants[:2])
 
 
 def test_measurement_noise_is_each_rollouts_own():

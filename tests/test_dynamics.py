@@ -67,7 +67,7 @@ def test_coulomb_friction_opposes_motion():
 
 def _energy_drift(robot, integrator, dt, duration=1.0, seed=3):
     rng = np.random.default_rng(seed)
-    plant = Plant(robot.model, dt, PlantOptions(integrator=integrator))
+    plant = Plant(robot.model, dt, PlantOptions(integrator=integrator, sim_dt=dt))
     q, v = rng.uniform(-1, 1, robot.nq)[:, None], rng.uniform(-2, 2, robot.nv)[:, None]
     e0 = plant.energy(q, v)
     drift = 0.0
@@ -92,12 +92,43 @@ def test_energy_is_conserved_to_the_integrators_order(name):
     assert 1.6 < euler[0] / euler[1] < 2.6  # first order
     assert _energy_drift(robot, "rk4", 1e-3) < 1e-7
     assert rk4[0] / rk4[1] > 10.0  # fourth order: ideally 16
+    ros2 = [_energy_drift(robot, "rosenbrock", dt) for dt in (2e-3, 1e-3)]
+    assert 3.0 < ros2[0] / ros2[1] < 5.0  # second order (without friction W = I: an explicit RK2)
+
+
+def test_the_implicit_plant_takes_a_stiff_damper_at_its_closed_form():
+    """A 1-link chain without gravity, at rest, under a constant torque tau with
+    viscous friction d: ``I v' = tau - d v``, ``v(t) = tau/d (1 - exp(-d t / I))``. With
+    ``d / I`` 1e5 times the step's rate, explicit RK4 blows up; ROS2 (L-stable, exact
+    Jacobian here) decays to ``tau / d`` and follows the closed form once the fast mode
+    has died (its error there is the O(dt^2) of the slow motion: none)."""
+    import warnings
+
+    d, tau, dt = 50.0, 0.2, 1e-3
+    robot = smcpin.make_chain(1, masses=0.01, lengths=0.1, damping=d)
+    robot.model.gravity = pin.Motion.Zero()
+    I = float(pin.crba(robot.model, robot.model.createData(), np.array([-np.pi / 2]))[0, 0])
+    assert d / I * dt > 1e3
+    for integrator, stable in (("rosenbrock", True), ("rk4", False)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", smcpin.errors.StiffnessWarning)
+            plant = Plant(robot.model, dt, PlantOptions(integrator=integrator))
+        q, v = np.array([[-np.pi / 2]]), np.zeros((1, 1))
+        with np.errstate(all="ignore"):
+            for k in range(20):
+                q, v = plant.step(k * dt, q, v, np.array([[tau]]))
+        if stable:
+            assert v[0, 0] == pytest.approx(tau / d * (1 - np.exp(-d * 20 * dt / I)), rel=1e-9)
+        else:
+            assert not abs(v[0, 0]) < 1e3  # explicit: the fast mode grew without bound
+    assert Plant(robot.model, dt).integrator == "rosenbrock"  # what auto takes here
 
 
 def test_plant_warns_when_its_step_is_longer_than_a_joints_friction_time_constant():
     """z1's last joint: M_66 ~ 8e-4 kg m^2 with d = 1 N m s/rad is a 0.8 ms viscous time
-    constant; with its gripper's smoothed Coulomb friction far shorter. The Panda (d = 0.003)
-    and the papers' arms are fine at 1 ms."""
+    constant, its smoothed Coulomb friction (1 N m at 1 mrad/s) far shorter: explicit RK4
+    at 1 ms warns; the default (auto) takes the implicit method there and does not. The
+    Panda (d = 0.003) and the papers' arms are fine with RK4 at 1 ms."""
     import warnings
 
     z1 = smcpin.load_robot("z1")
@@ -107,9 +138,10 @@ def test_plant_warns_when_its_step_is_longer_than_a_joints_friction_time_constan
     from smcpin.friction import COULOMB_SMOOTHING
 
     np.testing.assert_allclose(dry, inertia * COULOMB_SMOOTHING / np.array(z1.model.friction), rtol=1e-12)
-    with pytest.warns(smcpin.errors.StiffnessWarning, match="jointGripper"):
-        smcpin.Plant(z1.model, 1e-3)
-    for name in ("panda", "lee1991", "ferrara2007"):
+    with pytest.warns(smcpin.errors.StiffnessWarning, match="joint6"):
+        smcpin.Plant(z1.model, 1e-3, PlantOptions(integrator="rk4"))
+    for name in ("panda", "lee1991", "ferrara2007", "z1", "xarm7"):
         with warnings.catch_warnings():
             warnings.simplefilter("error", smcpin.errors.StiffnessWarning)
-            smcpin.Plant(smcpin.load_robot(name).model, 1e-3)
+            plant = smcpin.Plant(smcpin.load_robot(name).model, 1e-3)
+        assert plant.integrator == ("rosenbrock" if name in ("z1", "xarm7") else "rk4")

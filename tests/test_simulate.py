@@ -74,6 +74,27 @@ def test_euler_is_available_but_less_accurate(lee):
     assert np.all(np.abs(np.subtract(fine, rk4)) < np.abs(np.subtract(euler, rk4)) / 5)
 
 
+@pytest.mark.parametrize("name", ["z1", "xarm7"])
+def test_stiff_joint_friction_runs_converged_at_the_default_step(name):
+    """z1 and xarm7 carry URDF damping and Coulomb friction with time constants of 1e-4 to
+    1e-7 s on light joints. The default plant takes the friction implicitly there: a run
+    under a payload and mass error is stable at the 1 ms control period (integrated in
+    steps of 0.1 ms), and halving the integration step moves error_max by < 1 % (the
+    samples, 1 ms apart, are the same instants); rollouts stepped together equal runs
+    alone."""
+    robot = smcpin.load_robot(name)
+    uncs = [smcpin.Uncertainty(payloads=(smcpin.Payload(m),), model_error=smcpin.ModelError(0.1)) for m in (0.2, 0.5)]
+    kw = dict(duration=0.5, settle=0.2)
+    many = smcpin.simulate_many(robot, "ctm", uncertainties=uncs, **kw)
+    assert many[0].settings["integrator"] == "rosenbrock" and many[0].settings["sim_dt"] == pytest.approx(1e-4)
+    for u, r in zip(uncs, many, strict=True):
+        half = smcpin.simulate(robot, "ctm", uncertainty=u, plant=PlantOptions(sim_dt=5e-5), **kw)
+        e1, e2 = max(r.metrics()["error_max"]), max(half.metrics()["error_max"])
+        assert abs(e1 - e2) < 0.01 * e2
+        alone = smcpin.simulate(robot, "ctm", uncertainty=u, **kw)
+        np.testing.assert_allclose(r.q, alone.q, rtol=1e-12, atol=1e-14)
+
+
 def test_payload_degrades_computed_torque(lee):
     errs = [
         max(smcpin.simulate(lee, "ctm", duration=2.0, delay=2e-3, uncertainty=u).metrics()["error_max"])
