@@ -70,6 +70,9 @@ class Controller(ABC):
     #: a law that reads the motor currents: the simulator writes the measured current
     #: into :attr:`current` before every :meth:`compute`
     measures_current: ClassVar[bool] = False
+    #: a law meant to track under model error and unknown payload (the papers' sliding
+    #: mode laws), which ``smcpin matrix`` holds to its pass criteria; baselines are not
+    robust: ClassVar[bool] = False
 
     def __init__(self, params: ControllerParams | None = None, **overrides: Any) -> None:
         if params is not None and overrides:

@@ -316,6 +316,8 @@ class FOSMCParams(SurfaceParams):
 class FirstOrderSMC(CompensatedInverseDynamics):
     """Ferrara & Magnani eq. (16): first order sliding mode on ``S = T x`` (it chatters)."""
 
+    robust = True
+
     name = "fosmc"
     description = "Ferrara & Magnani (2007) first-order sliding mode, eq. (16)"
     Params = FOSMCParams
@@ -416,6 +418,8 @@ class SOSMCParams(SurfaceParams):
 class SubOptimalSOSMC(CompensatedInverseDynamics):
     """Ferrara & Magnani eqs. (18)-(21): Bartolini-Ferrara-Usai sub-optimal second order
     sliding mode on ``y1 = S``; ``nu2 = int(eta)`` is continuous."""
+
+    robust = True
 
     name = "sosmc"
     description = "Ferrara & Magnani (2007) sub-optimal second-order sliding mode, eqs. (18)-(21)"

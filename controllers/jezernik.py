@@ -105,6 +105,8 @@ class PIParams(VSCParams):
 class DecentralizedVSC(Controller):
     """Base of Jezernik, Curk & Harnik's laws; subclasses give the observer."""
 
+    robust = True
+
     command_kind: ClassVar[str] = "voltage"
     command_unit: ClassVar[str] = "V"
     measures_current: ClassVar[bool] = True

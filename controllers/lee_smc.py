@@ -90,6 +90,8 @@ class LeeSMC(Controller):
     Subclasses choose the switching function (Theorem 1 or 2).
     """
 
+    robust = True
+
     Params = LeeSMCParams
     params: LeeSMCParams
     theorem: ClassVar[int] = 0

@@ -86,6 +86,8 @@ class SuperTwisting(Controller):
     misses: ``s`` and ``ds/dt`` reach zero in finite time while ``|dd/dt|`` stays below
     about ``k2`` (and ``k1`` is large enough); the command is continuous."""
 
+    robust = True  # smcpin matrix holds it to the pass criteria
+
     name = "super-twisting"
     description = "super-twisting sliding mode on computed torque (an example of a user's law)"
     Params = SuperTwistingParams

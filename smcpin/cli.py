@@ -313,6 +313,16 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", default=None, metavar="PATH", help="write every measurement as JSON")
     bench.add_argument("--quick", action="store_true", help="2 short rounds (a smoke run; the ratios are noisier)")
 
+    mx = sub.add_parser("matrix", help="every law on every arm under a standard scenario: pass/fail table")
+    mx.add_argument("--robot", action="append", default=None, metavar="R", help="an arm (repeat; default: 13 arms)")
+    mx.add_argument(
+        "--controller", action="append", default=None, metavar="C", help="a law (repeat; default: every registered law)"
+    )
+    mx.add_argument("--scenario", default="standard", metavar="NAME", help="standard (default), nominal or heavy")
+    mx.add_argument("--json", default=None, metavar="PATH", help="write the cells as JSON")
+    mx.add_argument("--png", default=None, metavar="PATH", help="draw the heat map of error_max")
+    mx.add_argument("--workers", type=int, default=1, metavar="W", help="processes to use")
+
     plot = sub.add_parser("plot", help="figures of a saved result: tracking error, command, logged signals")
     plot.add_argument("result", help="a result file written by 'smcpin simulate --save'")
     plot.add_argument("--out", default=".", metavar="DIR", help="folder for the PNG files (default: here)")
@@ -341,6 +351,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _bench(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "matrix":
+            return _matrix(args)
     except SimulationDiverged as err:
         print(f"smcpin: {err}", file=sys.stderr)
         return 1
@@ -662,6 +674,29 @@ def _bench(args: argparse.Namespace) -> int:
 
         size = write_text_atomic(args.json, json.dumps(report, indent=2))
         print(f"wrote {args.json} ({size} bytes)")
+    return 0
+
+
+def _matrix(args: argparse.Namespace) -> int:
+    from smcpin import matrix
+
+    _writable(args.json, "--json")
+    _writable(args.png, "--png")
+    scenario = matrix.scenario(args.scenario)
+
+    def progress(done: int, total: int) -> None:
+        print(f"\rmatrix: {done}/{total} cells", end="" if done < total else "\n", file=sys.stderr, flush=True)
+
+    report = matrix.run(
+        args.robot or matrix.DEFAULT_ROBOTS, args.controller, scenario, workers=args.workers, progress=progress
+    )
+    print(matrix.table(report))
+    if args.json:
+        path = matrix.write_json(report, args.json)
+        print(f"wrote {path} ({path.stat().st_size} bytes)")
+    if args.png:
+        path = matrix.heat_map(report, args.png)
+        print(f"wrote {path} ({path.stat().st_size} bytes)")
     return 0
 
 

@@ -149,7 +149,9 @@ def test_bad_simulation_arguments(lee, kwargs, error, message):
 
 
 def test_bad_plant_options():
-    with pytest.raises(smcpin.InputError, match="unknown integrator .verlet.; expected one of auto, rk4, rosenbrock, euler"):
+    with pytest.raises(
+        smcpin.InputError, match=r"unknown integrator 'verlet'; expected one of auto, rk4, rosenbrock, euler"
+    ):
         PlantOptions(integrator="verlet")
     with pytest.raises(smcpin.InputError, match="noise_q must be non-negative"):
         PlantOptions(noise_q=-1.0)

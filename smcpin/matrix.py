@@ -1,0 +1,337 @@
+"""``smcpin matrix``: every law on every arm under one standard scenario, pass or fail.
+
+A cell is one law on one arm: a few rollouts of the scenario (:data:`SCENARIOS`), scaled
+to the arm, stepped together by :func:`smcpin.simulate_many` with the law's default gains
+on the robot's default reference. A cell passes when every rollout completes, tracks
+within ``ERROR_LIMIT`` (the largest joint error over the run, in the output's unit: rad
+for joint outputs) and commands torques within the URDF effort limits; its chattering is
+reported as the total variation of the command (``control_tv``), beside the peak.
+
+The scenario, for rollout ``b`` of a cell (seeded by the scenario's seed and ``b`` alone,
+so every law meets the same draws on an arm):
+
+- a payload of ``payload_fraction`` of the arm's mass at its end-effector frame;
+- a nominal model with per-link mass and length errors drawn uniformly in
+  ``[-mass_error, mass_error]`` and ``[-length_error, length_error]``;
+- extra viscous friction per joint drawn in ``[0, friction_rate * M_jj(q_start)]``
+  [N m s/rad]: a decay rate of up to ``friction_rate`` [1/s] on each joint, whatever the
+  arm's size.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from smcpin._io import write_text_atomic
+from smcpin.errors import InputError, SmcpinError
+
+#: [rad] (output unit) the largest tracking error a passing cell may have
+ERROR_LIMIT = 1e-2
+#: the arms of the matrix when none are named: the papers' arms, example-robot-data
+#: arms and generated chains
+DEFAULT_ROBOTS = (
+    "lee1991",
+    "ferrara2007",
+    "jezernik1994",
+    "panda",
+    "ur5",
+    "ur10",
+    "kinova",
+    "z1",
+    "xarm7",
+    "double_pendulum",
+    "asr_twodof",
+    "chain-5",
+    "chain-7-spatial",
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A standard robustness scenario, scaled to each arm (see the module's docstring)."""
+
+    name: str
+    description: str
+    payload_fraction: float = 0.2
+    mass_error: float = 0.1
+    length_error: float = 0.05
+    friction_rate: float = 1.0  # [1/s]
+    rollouts: int = 3
+    duration: float = 1.0  # [s] of the default reference
+    settle: float = 0.5  # [s] holding the start before t = 0
+    seed: int = 0
+
+
+SCENARIOS = {
+    "standard": Scenario(
+        "standard",
+        "payload 20 % of the arm's mass at the end effector, mass errors within 10 % and length errors "
+        "within 5 % per link, extra friction up to 1/s x M_jj per joint; 3 draws, 1 s after 0.5 s settling",
+    ),
+    "nominal": Scenario(
+        "nominal",
+        "the exact model, no payload, no extra friction: what a law does when nothing is unknown",
+        payload_fraction=0.0,
+        mass_error=0.0,
+        length_error=0.0,
+        friction_rate=0.0,
+        rollouts=1,
+    ),
+    "heavy": Scenario(
+        "heavy",
+        "payload 50 % of the arm's mass, mass errors within 20 % and length errors within 5 %, extra "
+        "friction up to 1/s x M_jj; 3 draws, 1 s after 0.5 s settling",
+        payload_fraction=0.5,
+        mass_error=0.2,
+    ),
+}
+
+
+def scenario(name: str) -> Scenario:
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise InputError(f"unknown scenario {name!r}; expected one of {', '.join(SCENARIOS)}") from None
+
+
+def rollouts(robot: Any, sc: Scenario) -> tuple[list[Any], list[Any]]:
+    """The uncertainty and plant options of each rollout of ``sc`` on ``robot``."""
+    import pinocchio as pin
+
+    from smcpin.plant import PlantOptions
+    from smcpin.robots import link_joints
+    from smcpin.uncertainty import ModelError, Payload, Uncertainty
+
+    links = len(link_joints(robot.model))
+    mass = float(pin.computeTotalMass(robot.model))
+    inertia = np.diag(pin.crba(robot.model, robot.model.createData(), robot.q_start)).copy()
+    payloads = (Payload(sc.payload_fraction * mass),) if sc.payload_fraction > 0 else ()
+    uncertainties, plants = [], []
+    for b in range(sc.rollouts):
+        rng = np.random.default_rng([sc.seed, b])
+        error = ModelError(
+            mass=rng.uniform(-sc.mass_error, sc.mass_error, links),
+            length=rng.uniform(-sc.length_error, sc.length_error, links),
+        )
+        uncertainties.append(Uncertainty(payloads=payloads, model_error=error))
+        plants.append(PlantOptions(damping=rng.uniform(0.0, 1.0, robot.nv) * sc.friction_rate * inertia))
+    return uncertainties, plants
+
+
+def run_cell(robot_name: str, controller: str, sc: Scenario) -> dict[str, Any]:
+    """One law on one arm: the cell's row (a failing run fails its cell, never the matrix)."""
+    from smcpin.controllers import make_controller
+    from smcpin.sweep import cached_robot
+
+    start = time.perf_counter()
+    cell: dict[str, Any] = {"robot": robot_name, "controller": controller, "robust": False}
+    try:
+        robot = cached_robot(robot_name)
+        law = make_controller(controller)
+        cell["robust"] = bool(law.robust)
+        uncertainties, plants = rollouts(robot, sc)
+        results = _simulate(robot, law, uncertainties, plants, sc)
+    except SmcpinError as err:
+        cell.update(status="failed", message=str(err).splitlines()[0])
+    except Exception as err:  # a law's own bug fails its cell
+        cell.update(status="failed", message=f"{type(err).__name__}: {err}".splitlines()[0])
+    else:
+        cell.update(_reduce(robot, law, results))
+    cell["pass"] = bool(
+        cell.get("status") == "completed" and cell["error_max"] < ERROR_LIMIT and cell["torque_use"] <= 1.0
+    )
+    cell["seconds"] = time.perf_counter() - start
+    return cell
+
+
+def _simulate(robot: Any, law: Any, uncertainties: list[Any], plants: list[Any], sc: Scenario) -> list[Any]:
+    import warnings
+
+    from smcpin.errors import SimulationError, StiffnessWarning
+    from smcpin.simulate import simulate_many
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StiffnessWarning)  # a cell that cannot cope shows it in its numbers
+        try:
+            return simulate_many(
+                robot, law, uncertainties=uncertainties, plant=plants, duration=sc.duration, settle=sc.settle
+            )
+        except SimulationError as err:  # the law failed: what it ran before counts as diverged
+            if not err.results:
+                raise
+            return list(err.results)
+
+
+def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
+    """The cell's figures over its rollouts: the worst of each."""
+    status = "completed"
+    if any(r.status != "completed" for r in results):
+        status = next(r.status for r in results if r.status != "completed")
+    limit = np.array(robot.model.effortLimit, dtype=float)
+    limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
+    error, tail, use, tv = [], [], [], []
+    for r in results:
+        if len(r.time) < 2:
+            continue
+        m = r.metrics()
+        error.append(max(m["error_max"]))
+        tail.append(max(m["error_tail_max"]))
+        tv.append(max(m["control_tv"]))
+        # what the law asks of the joints: the command where it is a torque, else the motors' torque
+        tau = r.command if law.command_kind == "torque" else r.torque
+        use.append(float(np.max(np.abs(tau[:, : limit.size]).max(axis=0) / limit)))
+    out: dict[str, Any] = {
+        "status": status,
+        "error_max": max(error) if error else math.inf,
+        "error_tail_max": max(tail) if tail else math.inf,
+        "torque_use": max(use) if use else math.inf,
+        "control_tv": max(tv) if tv else math.inf,
+        "integrator": results[0].settings.get("integrator", ""),
+    }
+    diverged = [r.divergence for r in results if r.divergence is not None]
+    if diverged:
+        d = diverged[0]
+        out["message"] = f"diverged at t = {d['time']:.3f} s: {d['quantity']} of {d['joint']}"
+    return out
+
+
+def _cell_task(args: tuple[str, str, dict[str, Any]]) -> dict[str, Any]:
+    robot_name, controller, sc = args
+    return run_cell(robot_name, controller, Scenario(**sc))
+
+
+def run(
+    robots: Sequence[str] = DEFAULT_ROBOTS,
+    controllers: Sequence[str] | None = None,
+    sc: Scenario | str = "standard",
+    *,
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Every law on every arm: ``{"scenario", "robots", "controllers", "cells", "seconds"}``
+    with one cell per (robot, controller), robots outer."""
+    from smcpin.controllers import REGISTRY, find, import_path
+
+    sc = scenario(sc) if isinstance(sc, str) else sc
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise InputError(f"workers must be a positive integer, got {workers!r}")
+    names = list(controllers) if controllers else list(REGISTRY)
+    # a law by its import path, so that worker processes find it too
+    paths = {name: import_path(find(name)) for name in names}
+    if workers > 1:
+        for name, path in paths.items():
+            if path.startswith("__main__:"):
+                raise InputError(f"controller {name!r} is defined in the script being run: use one worker")
+    from smcpin.sweep import cached_robot
+
+    for name in robots:
+        cached_robot(name)  # a bad robot name fails here, before anything runs
+    tasks = [(r, paths[c], asdict(sc)) for r in robots for c in names]
+    start = time.perf_counter()
+    cells: list[dict[str, Any]] = []
+    if workers == 1:
+        for task in tasks:
+            cells.append(_cell_task(task))
+            if progress is not None:
+                progress(len(cells), len(tasks))
+    else:
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+            for cell in pool.map(_cell_task, tasks, chunksize=1):
+                cells.append(cell)
+                if progress is not None:
+                    progress(len(cells), len(tasks))
+    for cell, name in zip(cells, [c for _ in robots for c in names], strict=True):
+        cell["controller"] = name  # as the user named it (workers found it by its import path)
+    return {
+        "scenario": asdict(sc),
+        "error_limit": ERROR_LIMIT,
+        "robots": list(robots),
+        "controllers": names,
+        "cells": cells,
+        "seconds": time.perf_counter() - start,
+        "workers": workers,
+    }
+
+
+def table(report: dict[str, Any]) -> str:
+    """The pass/fail table: one row per cell, then the robust laws' tally."""
+    cells = report["cells"]
+    width = max([len(c["controller"]) for c in cells] + [10])
+    lines = [
+        f"scenario {report['scenario']['name']}: {report['scenario']['description']}",
+        f"pass: every rollout completes, error_max < {report['error_limit']:g} (rad for joint outputs), "
+        "commanded torque within the URDF effort limits",
+        "",
+        f"{'robot':<17}{'controller':<{width + 2}}{'':<6}{'error_max':>11}{'tail_max':>11}{'torque/limit':>14}"
+        f"{'control_tv':>12}  note",
+    ]
+    for c in cells:
+        verdict = "pass" if c["pass"] else "FAIL"
+        note = c.get("message", "")
+        if c.get("integrator") == "rosenbrock":
+            note = (note + "; " if note else "") + "implicit plant"
+        lines.append(
+            f"{c['robot']:<17}{c['controller']:<{width + 2}}{verdict:<6}{_num(c.get('error_max')):>11}"
+            f"{_num(c.get('error_tail_max')):>11}{_num(c.get('torque_use'), '.2f'):>14}"
+            f"{_num(c.get('control_tv'), '.3g'):>12}  {note}"
+        )
+    robust = [c for c in cells if c["robust"]]
+    passed = sum(c["pass"] for c in robust)
+    lines += [
+        "",
+        f"robust law x arm cells passing: {passed} of {len(robust)}; all cells: {sum(c['pass'] for c in cells)} "
+        f"of {len(cells)}; {report['seconds']:.0f} s on {report['workers']} worker(s)",
+    ]
+    return "\n".join(lines)
+
+
+def _num(x: Any, fmt: str = ".2e") -> str:
+    if x is None:
+        return "-"
+    return "inf" if not math.isfinite(x) else format(x, fmt)
+
+
+def write_json(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
+    """The report as JSON, atomically (infinite figures as null)."""
+    clean = json.loads(json.dumps(report, default=float).replace("Infinity", "null").replace("NaN", "null"))
+    write_text_atomic(path, json.dumps(clean, indent=1, sort_keys=True) + "\n")
+    return Path(path)
+
+
+def heat_map(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
+    """A heat map of log10(error_max) per cell, failing cells marked, as PNG (atomically)."""
+    from matplotlib.figure import Figure
+
+    from smcpin.plotting import save_figure
+
+    robots, names = report["robots"], report["controllers"]
+    grid = np.full((len(robots), len(names)), np.nan)
+    passed = np.zeros_like(grid, dtype=bool)
+    for c in report["cells"]:
+        i, j = robots.index(c["robot"]), names.index(c["controller"])
+        e = c.get("error_max", math.inf)
+        grid[i, j] = math.log10(e) if e is not None and math.isfinite(e) and e > 0 else 2.0
+        passed[i, j] = c["pass"]
+    fig = Figure(figsize=(1.0 + 0.8 * len(names), 1.0 + 0.45 * len(robots)), layout="constrained")
+    ax = fig.add_subplot()
+    image = ax.imshow(np.clip(grid, -6, 2), cmap="viridis", vmin=-6, vmax=2, aspect="auto")
+    for i in range(len(robots)):
+        for j in range(len(names)):
+            ax.text(j, i, "" if passed[i, j] else "x", ha="center", va="center", color="red", fontsize=12)
+    ax.set_xticks(range(len(names)), names, rotation=45, ha="right")
+    ax.set_yticks(range(len(robots)), robots)
+    ax.set_title(f"log10 error_max [rad], scenario {report['scenario']['name']} (x: fails)")
+    fig.colorbar(image, ax=ax)
+    return save_figure(fig, path)
