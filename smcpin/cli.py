@@ -188,7 +188,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--lock-joints",
         default=None,
         metavar="J1,J2",
-        help="joints to lock ('none' for none; default: the robot's, e.g. the Panda's fingers)",
+        help="joints to lock ('none' for none; default: the robot's grippers and fingers)",
+    )
+    sim.add_argument(
+        "--chain",
+        default=None,
+        metavar="BASE:TIP",
+        help="keep only the joints between two frames, e.g. a mobile manipulator's arm (TIP: the end effector)",
     )
     sim.add_argument("--package-dir", action="append", default=[], metavar="DIR", help="folder for package:// meshes")
     sim.add_argument(
@@ -404,7 +410,13 @@ def _simulate(args: argparse.Namespace) -> int:
     locks = None
     if args.lock_joints is not None:
         locks = [] if args.lock_joints.strip().lower() == "none" else [j for j in args.lock_joints.split(",") if j]
-    robot = load_robot(args.robot, lock_joints=locks, package_dirs=args.package_dir)
+    chain = None
+    if args.chain is not None:
+        base, _, tip = args.chain.partition(":")
+        if not base or not tip:
+            raise InputError(f"--chain {args.chain!r}: expected BASE:TIP, two frame names")
+        chain = (base, tip)
+    robot = load_robot(args.robot, lock_joints=locks, package_dirs=args.package_dir, chain=chain)
     params = _key_values(args.gain, "gain")
     if args.output is not None:
         from smcpin.controllers import find

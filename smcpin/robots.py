@@ -11,6 +11,7 @@ import contextlib
 import logging
 import math
 import os
+import re
 import sys
 import tempfile
 import warnings
@@ -254,12 +255,50 @@ def joint_coordinates_limits(model: pin.Model) -> FloatArray:
 
 
 def list_robots() -> dict[str, str]:
-    """Bundled robots and example-robot-data arms, name -> one-line description."""
+    """Bundled robots and every example-robot-data robot, name -> one-line description
+    (with the DOF it loads with, or why it cannot be used)."""
     out = {name: info.description for name, info in BUNDLED.items()}
     out["chain-N"] = "generated planar N-link chain (e.g. chain-5); chain-N-spatial for 3-D axes"
-    for name in ERD_ARMS:
-        out[name] = "example-robot-data arm"
+    for name in erd_names():
+        try:
+            model, loader, _, _ = _erd_model(name)
+            locked = _erd_locks(name, model)
+            kind = _erd_kind(name, loader)
+            nv = model.nv - sum(model.joints[model.getJointId(j)].nv for j in locked)
+            note = f", {len(locked)} gripper/finger joints locked" if locked else ""
+            out[name] = f"example-robot-data {kind}: {nv} DOF{note}"
+        except (URDFError, UnknownNameError) as err:
+            out[name] = f"example-robot-data, cannot be used: {err}"
     return out
+
+
+def erd_names() -> list[str]:
+    """Every robot example-robot-data knows."""
+    try:
+        from example_robot_data.robots_loader import ROBOTS
+    except ImportError:  # pragma: no cover - a dependency
+        return list(ERD_ARMS)
+    return sorted(ROBOTS)
+
+
+#: joint names of grippers and fingers, locked by default where the rest of the robot moves
+GRIPPER_JOINT = re.compile(r"finger|gripper|thumb|knuckle|jaw|pinky|index|middle|ring|little|hand", re.I)
+
+
+def _erd_kind(name: str, loader: Any) -> str:
+    if loader.free_flyer:
+        return "robot, base welded to the world"
+    return "hand" if name.endswith("_hand") else "arm"
+
+
+def _erd_locks(name: str, model: pin.Model) -> tuple[str, ...]:
+    """The joints locked by default: a known arm's list, else its gripper and finger joints
+    (by name) unless they are all it has (a hand)."""
+    if name in ERD_ARMS:
+        return tuple(ERD_ARMS[name].get("lock", ()))
+    moving = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0]
+    grippers = tuple(j for j in moving if GRIPPER_JOINT.search(j))
+    return grippers if len(grippers) < len(moving) else ()
 
 
 def load_urdf(
@@ -384,6 +423,18 @@ def _lock(
         keep = [i for i in keep if not (jm.idx_q <= i < jm.idx_q + jm.nq)]
     if not keep:
         raise InputError(f"locking {', '.join(names)} leaves {path.name} without a movable joint")
+    model = pin.Model(model)
+    # a joint's frame named like a link's confuses the reduction's frame lookup: the joint's
+    # frame takes a suffix (the link keeps its name, and frame_id finds the link anyway)
+    bodies = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
+    for k, f in enumerate(model.frames):
+        if f.name in bodies and f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT):
+            frame = model.frames[k]
+            frame.name = f"{f.name}<joint>"
+            model.frames[k] = frame
+    for jid in ids:  # a locked joint goes away: its name may follow its frame's
+        if model.names[jid] in bodies:
+            model.names[jid] = f"{model.names[jid]}<joint>"
     try:
         reduced, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q0)
     except (RuntimeError, ValueError) as err:
@@ -412,6 +463,7 @@ def load_robot(
     package_dirs: Sequence[str | os.PathLike[str]] = (),
     mimic: bool | None = None,
     gravity: float | None = None,
+    chain: tuple[str, str] | None = None,
 ) -> Robot:
     """Load a robot by bundled name, example-robot-data name, chain name or URDF path.
 
@@ -419,7 +471,11 @@ def load_robot(
         spec: ``"lee1991"``, ``"ferrara2007"``, ``"chain-7"`` / ``"chain-7-spatial"``, an
             example-robot-data arm (``"panda"``, ``"ur5"``, ``"kinova"``, ...) or a path to a
             ``.urdf`` file.
-        lock_joints: joints to fix; None uses the robot's default (the Panda's fingers).
+        lock_joints: joints to fix; None uses the robot's default (grippers and fingers,
+            e.g. the Panda's, unless the robot is a hand).
+        chain: ``(base_frame, tip_frame)``: keep only the joints between the two frames (the
+            others locked, ``tip_frame`` the end effector), e.g. the arm of a mobile
+            manipulator (example-robot-data robots and URDF files).
         package_dirs: extra folders for ``package://`` meshes.
         mimic: override the robot's mimic setting (bundled robots know theirs).
         gravity: override gravity magnitude [m/s^2].
@@ -430,6 +486,12 @@ def load_robot(
     """
     text = os.fspath(spec)
     locks = tuple(lock_joints) if lock_joints is not None else None
+    if chain is not None:
+        if not (isinstance(chain, tuple | list) and len(chain) == 2 and all(isinstance(f, str) and f for f in chain)):
+            raise InputError(f"chain must be two frame names (base, tip), got {chain!r}")
+        chain = (str(chain[0]), str(chain[1]))
+        if text in BUNDLED or _chain.spec_from_name(text) is not None:
+            raise InputError("chain= keeps a sub-chain of an example-robot-data robot or a URDF file, not of " + text)
     if text in BUNDLED:
         info = BUNDLED[text]
         q0 = None if info.q_start is None else np.array(info.q_start)
@@ -451,15 +513,23 @@ def load_robot(
     chain_spec = _chain.spec_from_name(text)
     if chain_spec is not None:
         return make_chain(chain_spec, name=text)
-    if text in ERD_ARMS:
-        return _load_erd(text, locks, package_dirs, gravity)
+    if text in ERD_ARMS or text in erd_names():
+        return _load_erd(text, locks, package_dirs, gravity, chain)
     if text.endswith(".urdf") or os.sep in text or Path(text).exists():
+        ee = None
+        if chain is not None:
+            with _captured_stderr():
+                kinematic = pin.buildModelFromUrdf(text, mimic=bool(mimic)) if Path(text).is_file() else None
+            if kinematic is not None:
+                locks = tuple(sorted(set(locks or ()) | set(off_chain_joints(kinematic, *chain))))
+                ee = chain[1]
         return load_urdf(
             text,
             package_dirs=package_dirs,
             mimic=bool(mimic),
             gravity=9.81 if gravity is None else gravity,
             lock_joints=locks or (),
+            end_effector=ee,
         )
     choices = [*BUNDLED, "chain-N", "chain-N-spatial", *ERD_ARMS, "<path>.urdf"]
     raise UnknownNameError("robot", text, choices)
@@ -492,7 +562,8 @@ def robot_from_spec(spec: dict[str, Any]) -> Robot:
     if kind == "bundled":
         return load_robot(spec["name"], lock_joints=spec.get("lock_joints") or None)
     if kind == "erd":
-        return load_robot(spec["name"], lock_joints=spec.get("lock_joints"))
+        chain = spec.get("chain")
+        return load_robot(spec["name"], lock_joints=spec.get("lock_joints"), chain=tuple(chain) if chain else None)
     if kind == "chain":
         return make_chain(_chain.ChainSpec(**spec["chain"]))
     if kind == "urdf":
@@ -506,46 +577,85 @@ def robot_from_spec(spec: dict[str, Any]) -> Robot:
     raise InputError(f"cannot rebuild a robot from {spec!r}")
 
 
+def _erd_model(name: str) -> tuple[pin.Model, Any, str, str]:
+    """The example-robot-data robot's kinematic model (no geometry), its loader, its URDF
+    file and the loader's model folder."""
+    try:
+        from example_robot_data.robots_loader import ROBOTS, getModelPath
+    except ImportError as err:  # pragma: no cover - a dependency
+        raise URDFError("example-robot-data is not installed: pip install example-robot-data-loaders") from err
+    loader = ROBOTS[name]
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    try:
+        model_path = getModelPath(sub)
+    except (RuntimeError, ValueError, OSError) as err:
+        raise URDFError(f"its URDF {sub} is not in the installed example-robot-data ({err})") from None
+    urdf = os.path.join(model_path, sub)
+    if not os.path.isfile(urdf):
+        raise URDFError(f"its URDF {sub} is not a file in the installed example-robot-data")
+    _check_urdf_syntax(Path(urdf))
+    try:
+        with _captured_stderr():
+            model = pin.buildModelFromUrdf(urdf)
+    except (RuntimeError, ValueError, OSError) as err:
+        raise URDFError(f"Pinocchio cannot load its URDF: {str(err).splitlines()[0]}") from None
+    if model.nv == 0:
+        raise URDFError("it has no movable joint")
+    return model, loader, urdf, model_path
+
+
 def _load_erd(
     name: str,
     locks: tuple[str, ...] | None,
     package_dirs: Sequence[str | os.PathLike[str]],
     gravity: float | None,
+    chain: tuple[str, str] | None = None,
 ) -> Robot:
+    from example_robot_data.robots_loader import readParamsFromSrdf
+
     try:
-        from example_robot_data.robots_loader import ROBOTS, getModelPath, readParamsFromSrdf
-    except ImportError as err:  # pragma: no cover - a dependency
-        raise URDFError("example-robot-data is not installed: pip install example-robot-data-loaders") from err
-    loader = ROBOTS[name]
-    if loader.free_flyer:  # pragma: no cover - ERD_ARMS lists fixed-base arms only
-        raise URDFError(f"example-robot-data robot {name!r} has a floating base")
-    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-    model_path = getModelPath(sub)
-    urdf = os.path.join(model_path, sub)
+        full, loader, urdf, model_path = _erd_model(name)
+    except URDFError as err:
+        raise URDFError(f"example-robot-data robot {name!r} cannot be used: {err}") from None
     dirs = [os.path.join(model_path, "../.."), *map(str, package_dirs)]
-    info = ERD_ARMS[name]
-    lock = tuple(info.get("lock", ())) if locks is None else locks
+    info = ERD_ARMS.get(name, {})
     # the SRDF reference posture, when there is one, is a sensible start configuration
-    full = pin.buildModelFromUrdf(urdf)
     q0 = pin.neutral(full)
     if loader.srdf_filename:
         srdf = os.path.join(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
         try:
-            q0 = np.asarray(readParamsFromSrdf(full, srdf, False, loader.has_rotor_parameters, loader.ref_posture))
+            with _captured_stderr():
+                q0 = np.asarray(readParamsFromSrdf(full, srdf, False, loader.has_rotor_parameters, loader.ref_posture))
         except (RuntimeError, ValueError, OSError, KeyError) as err:
             warnings.warn(f"{name}: no reference posture in {srdf} ({err}); starting from neutral", stacklevel=3)
             q0 = pin.neutral(full)
+    end_effector = info.get("end_effector")
+    lock = _erd_locks(name, full) if locks is None else locks
+    if chain is not None:
+        lock = tuple(sorted(set(lock) | set(off_chain_joints(full, *chain))))
+        end_effector = chain[1]
+    kind = _erd_kind(name, loader)
     return load_urdf(
         urdf,
         package_dirs=dirs,
         gravity=9.81 if gravity is None else gravity,
         lock_joints=lock,
         q_start=q0,
-        end_effector=info.get("end_effector"),
+        end_effector=end_effector,
         name=name,
-        spec={"kind": "erd", "name": name, "lock_joints": list(lock)},
-        description="example-robot-data arm",
+        spec={"kind": "erd", "name": name, "lock_joints": list(lock), "chain": list(chain) if chain else None},
+        description=f"example-robot-data {kind}",
     )
+
+
+def off_chain_joints(model: pin.Model, base: str, tip: str) -> list[str]:
+    """The moving joints not on the kinematic path from frame ``base`` down to frame ``tip``
+    (lock them to keep only that sub-chain, e.g. a mobile manipulator's arm)."""
+    b, t = (model.frames[frame_id(model, f)].parentJoint for f in (base, tip))
+    path = set(model.supports[t]) - set(model.supports[b])
+    if not path:
+        raise InputError(f"frame {tip!r} is not below frame {base!r}: no joint between them")
+    return [model.names[j] for j in range(1, model.njoints) if j not in path and model.joints[j].nv > 0]
 
 
 def _check_urdf_syntax(path: Path) -> dict[str, str]:
@@ -593,9 +703,20 @@ def _check_urdf_syntax(path: Path) -> dict[str, str]:
     roots = sorted(links - children)
     if len(roots) != 1:
         raise URDFError(f"malformed URDF {path}: expected one root link, found {roots or 'none'}")
+    # links welded to the root (fixed joints all the way up) never move: their inertia is moot
+    parent_joint = {joint.child: joint for joint in robot.joints}
+    welded = set(roots)
+    for link in links:
+        chain: list[str] = []
+        at = link
+        while at in parent_joint and parent_joint[at].type == "fixed" and len(chain) <= len(links):
+            chain.append(at)
+            at = parent_joint[at].parent
+        if at in welded:
+            welded.update(chain)
     for link in robot.links:
         inertial = link.inertial
-        if inertial is None:
+        if inertial is None or link.name in welded:
             continue
         if inertial.mass is not None and not inertial.mass >= 0:
             raise URDFError(f"malformed URDF {path}: link {link.name!r} has mass {inertial.mass}, expected >= 0")

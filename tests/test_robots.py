@@ -1,0 +1,113 @@
+"""Every example-robot-data robot: loaded with its base welded, grippers locked, or a sub-chain kept."""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import smcpin
+from smcpin.cli import main
+from smcpin.robots import dof_names, erd_names, list_robots
+
+
+def _erd_urdf(name):
+    from example_robot_data.robots_loader import ROBOTS, getModelPath
+
+    loader = ROBOTS[name]
+    sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    return os.path.join(getModelPath(sub), sub)
+
+
+def test_every_example_robot_data_robot_is_listed_with_its_dof_or_why_not(capsys):
+    listing = list_robots()
+    names = erd_names()
+    assert len(names) > 60 and set(names) <= set(listing)
+    for name in names:
+        text = listing[name]
+        assert text.startswith("example-robot-data")
+        assert " DOF" in text or "cannot be used: " in text, text
+    assert listing["hector"].endswith("cannot be used: it has no movable joint")  # a drone without joints
+    assert listing["panda"] == "example-robot-data arm: 7 DOF, 2 gripper/finger joints locked"
+    assert listing["allegro_right_hand"] == "example-robot-data hand: 16 DOF"  # a hand keeps its fingers
+    assert main(["robots"]) == 0
+    assert "so100" in capsys.readouterr().out
+
+
+def test_a_robot_that_cannot_be_used_says_why_in_one_line(capsys):
+    with pytest.raises(smcpin.URDFError, match="'hector' cannot be used: it has no movable joint"):
+        smcpin.load_robot("hector")
+    assert main(["simulate", "--robot", "iris"]) == 2
+    err = capsys.readouterr().err
+    assert "'iris' cannot be used" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ["a1", "so100", "talos_arm"])
+def test_a_floating_base_is_welded_to_the_world(name):
+    """With the base welded, M(q) is the joint block of the floating-base M(q) (the same
+    URDF with a free-flyer root), at the same joint configuration."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robot = smcpin.load_robot(name, lock_joints=[])
+    assert all(robot.model.joints[j].shortname() != "JointModelFreeFlyer" for j in range(1, robot.model.njoints))
+    free = pin.buildModelFromUrdf(_erd_urdf(name), pin.JointModelFreeFlyer())
+    q = pin.randomConfiguration(robot.model, -np.ones(robot.nq), np.ones(robot.nq))
+    qf = np.concatenate([[0, 0, 0, 0, 0, 0, 1.0], q])
+    M, Mf = (pin.crba(m, m.createData(), x) for m, x in ((robot.model, q), (free, qf)))
+    np.testing.assert_allclose(np.triu(M), np.triu(Mf[6:, 6:]), rtol=1e-10, atol=1e-12)
+
+
+def test_grippers_are_locked_by_default_and_on_request_not():
+    so100 = smcpin.load_robot("so100")
+    assert "gripper" not in dof_names(so100.model) and so100.nv == 5  # its jaw (a joint named like a link)
+    assert smcpin.load_robot("so100", lock_joints=[]).nv == 6
+    z1 = smcpin.load_robot("z1")
+    assert "jointGripper" not in dof_names(z1.model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        hand = smcpin.load_robot("allegro_right_hand")
+    assert hand.nv == 16
+
+
+def test_a_sub_chain_keeps_the_arm_of_a_mobile_manipulator():
+    """TIAGo's arm between its torso and its tool: 7 joints, the rest locked at the start
+    posture; its M is the arm block of the whole robot's M there."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        arm = smcpin.load_robot("tiago", chain=("torso_lift_link", "arm_tool_link"))
+        whole = smcpin.load_robot("tiago", lock_joints=[])
+    assert dof_names(arm.model) == [f"arm_{k}_joint" for k in range(1, 8)] and arm.end_effector == "arm_tool_link"
+    idx = [whole.model.joints[whole.model.getJointId(n)].idx_v for n in dof_names(arm.model)]
+    qa = [whole.model.joints[whole.model.getJointId(n)].idx_q for n in dof_names(arm.model)]
+    q = whole.q_start.copy()
+    q[qa] = np.linspace(-0.5, 0.5, 7)
+    M = pin.crba(whole.model, whole.model.createData(), q)[np.ix_(idx, idx)]
+    Ma = pin.crba(arm.model, arm.model.createData(), q[qa])
+    np.testing.assert_allclose(np.triu(Ma), np.triu(M), rtol=1e-10, atol=1e-12)
+    result = smcpin.simulate(arm, "smc-thm2", duration=0.3, settle=0.1)
+    assert result.status == "completed" and np.isfinite(result.q).all()
+    b1_z1 = smcpin.load_robot("b1_z1", chain=("link00", "gripperStator"))  # the z1 on a quadruped
+    assert dof_names(b1_z1.model) == [f"joint{k}" for k in range(1, 7)]
+    with pytest.raises(smcpin.InputError, match="is not below frame"):
+        smcpin.load_robot("tiago", chain=("arm_tool_link", "torso_lift_link"))
+    with pytest.raises(smcpin.InputError, match="chain must be two frame names"):
+        smcpin.load_robot("tiago", chain=("arm_tool_link",))
+    with pytest.raises(smcpin.InputError, match="not of lee1991"):
+        smcpin.load_robot("lee1991", chain=("base", "tip"))
+
+
+@pytest.mark.parametrize(
+    "name", ["so101", "talos_arm", "bravo7_no_ee", "ur5_gripper", "finger_edu", "double_pendulum_continuous"]
+)
+def test_newly_accepted_arms_run_every_kind_of_law(name):
+    """Arms outside the thirteen known before: loaded, and a run of a torque law and of a
+    voltage law completes with finite states (how well they track is the matrix's job)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robot = smcpin.load_robot(name)
+    for law in ("smc-thm1", "vsc-linear"):
+        result = smcpin.simulate(robot, law, duration=0.2, settle=0.05)
+        assert result.status == "completed" and np.isfinite(result.q).all() and np.isfinite(result.torque).all()
