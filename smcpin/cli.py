@@ -325,6 +325,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller", action="append", default=None, metavar="C", help="a law (repeat; default: every registered law)"
     )
     mx.add_argument("--scenario", default="standard", metavar="NAME", help="standard (default), nominal or heavy")
+    mx.add_argument(
+        "--gain",
+        action="append",
+        default=[],
+        metavar="[C.]K=V",
+        help="a gain for every controller (K=V, each must have K) or for one (C.K=V); repeat",
+    )
     mx.add_argument("--json", default=None, metavar="PATH", help="write the cells as JSON")
     mx.add_argument("--png", default=None, metavar="PATH", help="draw the heat map of error_max")
     mx.add_argument("--workers", type=int, default=1, metavar="W", help="processes to use")
@@ -605,7 +612,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _sweep_gains(items: Sequence[str], controllers: Sequence[str]) -> dict[str, dict[str, Any]]:
+def _sweep_gains(items: Sequence[str], controllers: Sequence[str], what: str = "sweep") -> dict[str, dict[str, Any]]:
     """``--gain K=V`` for every controller, ``--gain CONTROLLER.K=V`` for one."""
     gains: dict[str, dict[str, Any]] = {}
     for item in items:
@@ -613,7 +620,9 @@ def _sweep_gains(items: Sequence[str], controllers: Sequence[str]) -> dict[str, 
         owner, dot, name = key.rpartition(".")
         targets = [owner] if dot else list(controllers)
         if dot and owner not in controllers:
-            raise InputError(f"--gain {item}: {owner!r} is not a --controller of this sweep ({', '.join(controllers)})")
+            raise InputError(
+                f"--gain {item}: {owner!r} is not a --controller of this {what} ({', '.join(controllers)})"
+            )
         value = _key_values([f"{name}={item.partition('=')[2]}" if sep else item], "gain")
         for target in targets:
             gains.setdefault(target, {}).update(value)
@@ -699,8 +708,12 @@ def _matrix(args: argparse.Namespace) -> int:
     def progress(done: int, total: int) -> None:
         print(f"\rmatrix: {done}/{total} cells", end="" if done < total else "\n", file=sys.stderr, flush=True)
 
+    from smcpin.controllers import REGISTRY
+
+    controllers = args.controller or list(REGISTRY)
+    gains = _sweep_gains(args.gain, controllers, "matrix")
     report = matrix.run(
-        args.robot or matrix.DEFAULT_ROBOTS, args.controller, scenario, workers=args.workers, progress=progress
+        args.robot or matrix.DEFAULT_ROBOTS, controllers, scenario, gains=gains, workers=args.workers, progress=progress
     )
     print(matrix.table(report))
     if args.json:

@@ -127,8 +127,9 @@ def rollouts(robot: Any, sc: Scenario) -> tuple[list[Any], list[Any]]:
     return uncertainties, plants
 
 
-def run_cell(robot_name: str, controller: str, sc: Scenario) -> dict[str, Any]:
-    """One law on one arm: the cell's row (a failing run fails its cell, never the matrix)."""
+def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One law on one arm, with ``gains`` over the law's defaults: the cell's row (a failing
+    run fails its cell, never the matrix)."""
     from smcpin.controllers import make_controller
     from smcpin.sweep import cached_robot
 
@@ -136,7 +137,7 @@ def run_cell(robot_name: str, controller: str, sc: Scenario) -> dict[str, Any]:
     cell: dict[str, Any] = {"robot": robot_name, "controller": controller, "robust": False}
     try:
         robot = cached_robot(robot_name)
-        law = make_controller(controller)
+        law = make_controller(controller, **(gains or {}))
         cell["robust"] = bool(law.robust)
         uncertainties, plants = rollouts(robot, sc)
         results = _simulate(robot, law, uncertainties, plants, sc)
@@ -204,9 +205,9 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
     return out
 
 
-def _cell_task(args: tuple[str, str, dict[str, Any]]) -> dict[str, Any]:
-    robot_name, controller, sc = args
-    return run_cell(robot_name, controller, Scenario(**sc))
+def _cell_task(args: tuple[str, str, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
+    robot_name, controller, sc, gains = args
+    return run_cell(robot_name, controller, Scenario(**sc), gains)
 
 
 def run(
@@ -214,17 +215,25 @@ def run(
     controllers: Sequence[str] | None = None,
     sc: Scenario | str = "standard",
     *,
+    gains: dict[str, dict[str, Any]] | None = None,
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
-    """Every law on every arm: ``{"scenario", "robots", "controllers", "cells", "seconds"}``
-    with one cell per (robot, controller), robots outer."""
-    from smcpin.controllers import REGISTRY, find, import_path
+    """Every law on every arm: ``{"scenario", "robots", "controllers", "gains", "cells",
+    "seconds"}`` with one cell per (robot, controller), robots outer; ``gains``: per
+    controller, the gains that replace its defaults."""
+    from smcpin.controllers import REGISTRY, find, import_path, make_controller
 
     sc = scenario(sc) if isinstance(sc, str) else sc
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}")
     names = list(controllers) if controllers else list(REGISTRY)
+    gains = {name: dict(g) for name, g in (gains or {}).items()}
+    for name in gains:
+        if name not in names:
+            raise InputError(f"gains for {name!r}, which is not a controller of the matrix ({', '.join(names)})")
+    for name in names:
+        make_controller(name, **gains.get(name, {}))  # a bad law or gain fails here, before anything runs
     # a law by its import path, so that worker processes find it too
     paths = {name: import_path(find(name)) for name in names}
     if workers > 1:
@@ -235,7 +244,7 @@ def run(
 
     for name in robots:
         cached_robot(name)  # a bad robot name fails here, before anything runs
-    tasks = [(r, paths[c], asdict(sc)) for r in robots for c in names]
+    tasks = [(r, paths[c], asdict(sc), gains.get(c, {})) for r in robots for c in names]
     start = time.perf_counter()
     cells: list[dict[str, Any]] = []
     if workers == 1:
@@ -259,6 +268,7 @@ def run(
         "error_limit": ERROR_LIMIT,
         "robots": list(robots),
         "controllers": names,
+        "gains": gains,
         "cells": cells,
         "seconds": time.perf_counter() - start,
         "workers": workers,
@@ -269,12 +279,18 @@ def table(report: dict[str, Any]) -> str:
     """The pass/fail table: one row per cell, then the robust laws' tally."""
     cells = report["cells"]
     width = max([len(c["controller"]) for c in cells] + [10])
+    rwidth = max([len(c["robot"]) for c in cells] + [15]) + 2
     lines = [
         f"scenario {report['scenario']['name']}: {report['scenario']['description']}",
         f"pass: every rollout completes, error_max < {report['error_limit']:g} (rad for joint outputs), "
         "commanded torque within the URDF effort limits",
+        *(
+            [f"gains over the defaults: {json.dumps(report['gains'], sort_keys=True)}"]
+            if any(report.get("gains", {}).values())
+            else []
+        ),
         "",
-        f"{'robot':<17}{'controller':<{width + 2}}{'':<6}{'error_max':>11}{'tail_max':>11}{'torque/limit':>14}"
+        f"{'robot':<{rwidth}}{'controller':<{width + 2}}{'':<6}{'error_max':>11}{'tail_max':>11}{'torque/limit':>14}"
         f"{'control_tv':>12}  note",
     ]
     for c in cells:
@@ -283,12 +299,14 @@ def table(report: dict[str, Any]) -> str:
         if c.get("integrator") == "rosenbrock":
             note = (note + "; " if note else "") + "implicit plant"
         lines.append(
-            f"{c['robot']:<17}{c['controller']:<{width + 2}}{verdict:<6}{_num(c.get('error_max')):>11}"
+            f"{c['robot']:<{rwidth}}{c['controller']:<{width + 2}}{verdict:<6}{_num(c.get('error_max')):>11}"
             f"{_num(c.get('error_tail_max')):>11}{_num(c.get('torque_use'), '.2f'):>14}"
             f"{_num(c.get('control_tv'), '.3g'):>12}  {note}"
         )
     robust = [c for c in cells if c["robust"]]
     passed = sum(c["pass"] for c in robust)
+    per_law = {name: [c for c in cells if c["controller"] == name] for name in report["controllers"]}
+    lines += ["", "per law: " + ", ".join(f"{n} {sum(c['pass'] for c in cs)}/{len(cs)}" for n, cs in per_law.items())]
     lines += [
         "",
         f"robust law x arm cells passing: {passed} of {len(robust)}; all cells: {sum(c['pass'] for c in cells)} "

@@ -475,7 +475,8 @@ def load_robot(
             e.g. the Panda's, unless the robot is a hand).
         chain: ``(base_frame, tip_frame)``: keep only the joints between the two frames (the
             others locked, ``tip_frame`` the end effector), e.g. the arm of a mobile
-            manipulator (example-robot-data robots and URDF files).
+            manipulator (example-robot-data robots and URDF files); also written into the
+            name: ``"tiago@torso_lift_link:arm_tool_link"`` (wherever a robot is named).
         package_dirs: extra folders for ``package://`` meshes.
         mimic: override the robot's mimic setting (bundled robots know theirs).
         gravity: override gravity magnitude [m/s^2].
@@ -486,6 +487,14 @@ def load_robot(
     """
     text = os.fspath(spec)
     locks = tuple(lock_joints) if lock_joints is not None else None
+    if "@" in text and not Path(text).exists():  # NAME@BASE:TIP: a sub-chain, by name alone
+        text, _, frames = text.partition("@")
+        base, _, tip = frames.partition(":")
+        if not base or not tip:
+            raise InputError(f"robot {os.fspath(spec)!r}: expected NAME@BASE:TIP, two frame names after the @")
+        if chain is not None and tuple(chain) != (base, tip):
+            raise InputError(f"robot {os.fspath(spec)!r} names a sub-chain, and chain= another")
+        chain = (base, tip)
     if chain is not None:
         if not (isinstance(chain, tuple | list) and len(chain) == 2 and all(isinstance(f, str) and f for f in chain)):
             raise InputError(f"chain must be two frame names (base, tip), got {chain!r}")
@@ -642,7 +651,7 @@ def _load_erd(
         lock_joints=lock,
         q_start=q0,
         end_effector=end_effector,
-        name=name,
+        name=f"{name}@{chain[0]}:{chain[1]}" if chain else name,
         spec={"kind": "erd", "name": name, "lock_joints": list(lock), "chain": list(chain) if chain else None},
         description=f"example-robot-data {kind}",
     )

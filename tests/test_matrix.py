@@ -13,7 +13,7 @@ import pytest
 import smcpin
 from smcpin import matrix
 from smcpin.cli import main
-from smcpin.controllers import REGISTRY, Controller, register
+from smcpin.controllers import REGISTRY, Controller, make_controller, register
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))  # the out-of-tree example laws
 
@@ -109,8 +109,20 @@ def test_the_command_line_writes_table_json_and_heat_map(tmp_path, capsys):
     one = matrix.run(["lee1991", "chain-3"], ["ctm", "smc-thm2"], "nominal")
     for a, b in zip(one["cells"], report["cells"], strict=True):
         assert a["error_max"] == pytest.approx(b["error_max"], rel=1e-12) and a["pass"] == b["pass"]
+    # gains over the defaults, for one law or for all
+    tuned = matrix.run(["lee1991"], ["ctm", "smc-thm1"], "nominal", gains={"smc-thm1": {"kx1": 20.0}})
+    alone = smcpin.simulate("lee1991", make_controller("smc-thm1", kx1=20.0), duration=1.0, settle=0.5)
+    assert tuned["cells"][1]["error_max"] == pytest.approx(max(alone.metrics()["error_max"]), rel=1e-12)
+    assert tuned["gains"] == {"smc-thm1": {"kx1": 20.0}}
+    assert (
+        main(["matrix", "--robot", "chain-2", "--controller", "ctm", "--gain", "ctm.Kp=100", "--scenario", "nominal"])
+        == 0
+    )
+    assert 'gains over the defaults: {"ctm": {"Kp": 100.0}}' in capsys.readouterr().out
     for bad, message in (
         (["--robot", "nosuch"], "unknown robot"),
+        (["--controller", "ctm", "--gain", "kx1=3"], "controller 'ctm' has no parameter kx1"),
+        (["--controller", "ctm", "--gain", "fosmc.rho=3"], "'fosmc' is not a --controller of this matrix"),
         (["--scenario", "mild"], "unknown scenario 'mild'"),
         (["--json", str(tmp_path)], "is a folder"),
     ):

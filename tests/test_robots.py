@@ -89,12 +89,17 @@ def test_a_sub_chain_keeps_the_arm_of_a_mobile_manipulator():
     np.testing.assert_allclose(np.triu(Ma), np.triu(M), rtol=1e-10, atol=1e-12)
     result = smcpin.simulate(arm, "smc-thm2", duration=0.3, settle=0.1)
     assert result.status == "completed" and np.isfinite(result.q).all()
+    by_name = smcpin.load_robot("tiago@torso_lift_link:arm_tool_link")  # the same, in the robot's name
+    assert by_name.name == "tiago@torso_lift_link:arm_tool_link" and by_name.nv == 7
+    np.testing.assert_array_equal(by_name.q_start, arm.q_start)
     b1_z1 = smcpin.load_robot("b1_z1", chain=("link00", "gripperStator"))  # the z1 on a quadruped
     assert dof_names(b1_z1.model) == [f"joint{k}" for k in range(1, 7)]
     with pytest.raises(smcpin.InputError, match="is not below frame"):
         smcpin.load_robot("tiago", chain=("arm_tool_link", "torso_lift_link"))
     with pytest.raises(smcpin.InputError, match="chain must be two frame names"):
         smcpin.load_robot("tiago", chain=("arm_tool_link",))
+    with pytest.raises(smcpin.InputError, match="expected NAME@BASE:TIP"):
+        smcpin.load_robot("tiago@torso_lift_link")
     with pytest.raises(smcpin.InputError, match="not of lee1991"):
         smcpin.load_robot("lee1991", chain=("base", "tip"))
 
