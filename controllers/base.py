@@ -100,6 +100,9 @@ class Controller(ABC):
         self.dt = 0.0
         self.size = 0
         self.current: FloatArray | None = None
+        #: what the law's design rule chose for this run, and the figures of its condition
+        #: (recorded in the run's settings); empty where nothing was designed
+        self.design: dict[str, Any] = {}
 
     # -- lifecycle ------------------------------------------------------------------------
     def reset(
@@ -132,6 +135,7 @@ class Controller(ABC):
         self.size = B
         self.signals = {}
         self.signal_units = {}
+        self.design = {}
         self.current = np.zeros((nominal.nv, B)) if self.measures_current else None
         self.setup(nominal, q0, v0, reference)
 

@@ -44,16 +44,27 @@ from smcpin.references import ReferenceSamples
 
 FloatArray = NDArray[np.float64]
 
-INERTIA_CHOICES = ("start", "diagonal", "mean")
+INERTIA_CHOICES = ("designed", "start", "diagonal", "mean")
+#: reference configurations the J_N design looks at (evenly spaced over the run)
+DESIGN_SAMPLES = 51
+#: the largest eigenvalue of M^-1 J_N the J_N design allows: above 1 the estimate's error
+#: alternates sign each sample, by at most half its size at 1.5 (see design_inertia)
+EIGENVALUE_CAP = 1.5
+#: a designed J_N whose worst contraction exceeds this warns (DesignWarning): the
+#: disturbance estimate then takes tens of samples to settle after a change
+SLOW_CONTRACTION = 0.95
 
 
 @dataclass(frozen=True)
 class LeeSMCParams(ControllerParams):
     """Gains of Lee's sliding mode controllers; the defaults are the paper's (section 5).
 
-    ``J_N`` is the constant nominal inertia: with ``inertia="start"`` (default) the nominal
-    model's M at the start configuration, ``"diagonal"`` its diagonal, ``"mean"`` M
-    averaged along the reference; or an explicit ``J_N`` matrix (n x n, positive definite).
+    ``J_N`` is the constant nominal inertia: with ``inertia="designed"`` (default) the rule
+    of :func:`design_inertia` (the nominal M at the start or averaged along the reference,
+    scaled so that the time-delay estimate of eq. (19) contracts over the reference and the
+    declared bounds); ``"start"`` the nominal M at the start configuration (the paper's
+    choice), ``"diagonal"`` its diagonal, ``"mean"`` M averaged along the reference; or an
+    explicit ``J_N`` matrix (n x n, positive definite).
     """
 
     Kp: Any = 400.0  # [1/s^2] sliding surface (6): integral-of-error gain
@@ -61,7 +72,7 @@ class LeeSMCParams(ControllerParams):
     kx1: float = 50.0  # [1/s] linear feedback of s, eq. (22)
     kx2: float = 10.0  # [rad/s^2] gain of the continuous switching term, eq. (22) / (34)
     delta: float = 0.05  # [rad/s] boundary of the switching function, eq. (22) / (35)
-    inertia: str = "start"  # how J_N is chosen: "start", "diagonal" or "mean"
+    inertia: str = "designed"  # how J_N is chosen: "designed", "start", "diagonal" or "mean"
     J_N: Any = None  # [kg m^2] explicit constant nominal inertia (overrides `inertia`)
 
     def __post_init__(self) -> None:
@@ -137,6 +148,9 @@ class LeeSMC(Controller):
             if J.shape != (n, n):
                 raise ShapeError("J_N", f"({n}, {n})", J.shape)
             return J.copy()
+        if p.inertia == "designed":
+            J_N, self.design = design_inertia(nominal, reference)
+            return J_N
         if p.inertia == "mean":
             return nominal.mean_inertia_along(reference)
         return nominal.constant_inertia(diagonal=p.inertia == "diagonal")
@@ -225,6 +239,99 @@ class LeeSMCTheorem2(LeeSMC):
 
 
 # -- design helpers -------------------------------------------------------------------------
+def design_inertia(nominal: NominalModel, reference: ReferenceSamples) -> tuple[FloatArray, dict[str, Any]]:
+    """Lee (1991) eq. (19)'s constant ``J_N``, designed for the arm, its reference and the
+    declared bounds (``nominal.bounds``).
+
+    The time-delay estimate ``tau_D(t) = tau(t - h) - J_N qdd_hat(t)`` is exact but for the
+    change over one sample; at a frozen configuration its error is multiplied each sample by
+    ``I - M(q)^-1 J_N`` (the estimate of ``qdd`` enters through ``J_N``, the plant answers
+    through ``M``), so it converges where that map's spectral radius, the contraction, is
+    below 1: where every eigenvalue ``lambda`` of ``M^-1 J_N`` (those of the pencil
+    ``(J_N, M)``, real and positive) lies in ``(0, 2)``; below 1 the error decays without
+    changing sign (``J_N`` smaller than the inertia, the usual rule of time-delay control),
+    above it it alternates sign each sample. For a candidate ``J`` (the nominal M at the
+    start configuration, or averaged along the reference) the eigenvalues of ``(J, M)``
+    over the reference's configurations and the declared set of true arms lie in
+    ``[lo, hi]``: a payload up to the bound at its frame makes M larger (``lo`` from that
+    model), the mass and length error bounds scale M by :meth:`Bounds.inertia_range`. Then
+    ``J_N = c J`` with ``c = min(2 / (lo + hi), EIGENVALUE_CAP / hi)``: the eigenvalues
+    centred on 1 where their spread allows, else capped at 1.5, with the worst contraction
+    ``rho = max(1 - c lo, c hi - 1)`` (< 1 for any positive definite ``J``); the candidate
+    with the smaller ``rho`` is kept, and a ``rho`` above ``SLOW_CONTRACTION`` warns. The
+    cap is measured: with eigenvalues up to 2 (``c = 2 / (lo + hi)`` alone) the command
+    chattered on the UR10 and four arms of ``smcpin matrix`` failed; capped at 1 (the
+    monotone rule) Kinova's estimate converged too slowly (contraction 0.95, 1.2e-2 rad of
+    error); at 1.5 both pass. The bounds are exact for mass errors and payloads (each
+    link's inertia scales, so the true M lies between the scaled nominal ones); the length
+    errors' shift of the centres of mass makes their part an approximation.
+
+    Returns ``J_N`` (``(n, n)``, or ``(B, n, n)`` with a nominal model per rollout) and the
+    design's record: the candidate, the scale, the contraction and ``[lo, hi] * c``.
+    """
+    import warnings
+
+    import pinocchio as pin
+    from scipy.linalg import eigh
+
+    from smcpin.bounds import Bounds
+    from smcpin.columns import symmetric
+    from smcpin.errors import DesignWarning
+
+    bounds = nominal.bounds or Bounds()
+    shrink, grow = bounds.inertia_range()  # the least and the most a true inertia may be, over the nominal
+    position = reference.position
+    if position.ndim == 2 and position.shape[1] == nominal.nv and len(position):
+        index = np.unique(np.linspace(0, len(position) - 1, min(DESIGN_SAMPLES, len(position))).round().astype(int))
+        configurations = [nominal.configuration(position[k]) for k in index]
+    else:  # an output not in joint coordinates: the start configuration alone
+        configurations = [nominal.q_start]
+
+    def design(model: Any, data: Any) -> tuple[FloatArray, dict[str, Any]]:
+        Ms = [symmetric(pin.crba(model, data, q)) for q in configurations]
+        heavy = Ms
+        if bounds.payload > 0:
+            loaded = nominal.with_payload(model, bounds.payload, bounds.frame)
+            loaded_data = loaded.createData()
+            heavy = [symmetric(pin.crba(loaded, loaded_data, q)) for q in configurations]
+        start = symmetric(pin.crba(model, data, nominal.q_start))
+        best: tuple[float, str, float, float, float, FloatArray] | None = None
+        for base, J in (("start", start), ("mean", np.mean(Ms, axis=0))):
+            # lambda(J, M_true) = lambda(J, M_nominal) / (M_true / M_nominal)
+            hi = max(float(eigh(J, M, eigvals_only=True)[-1]) for M in Ms) / shrink
+            lo = min(float(eigh(J, M, eigvals_only=True)[0]) for M in heavy) / grow
+            c = min(2.0 / (lo + hi), EIGENVALUE_CAP / hi)
+            rho = max(1.0 - c * lo, c * hi - 1.0)
+            if best is None or rho < best[0]:
+                best = (rho, base, c, lo, hi, J)
+        assert best is not None
+        rho, base, c, lo, hi, J = best
+        record = {
+            "J_N": f"{c:.4g} x the nominal M {'at the start' if base == 'start' else 'averaged along the reference'}",
+            "base": base,
+            "scale": c,
+            "contraction": rho,
+            "eigenvalues": [lo * c, hi * c],
+            "configurations": len(configurations),
+            "condition": f"eigenvalues of M^-1 J_N in (0, {EIGENVALUE_CAP:g}] along the reference, within the bounds",
+        }
+        return c * J, record
+
+    per_rollout = nominal.per_model(design)
+    worst = max(rec["contraction"] for _, rec in per_rollout)
+    if worst > SLOW_CONTRACTION:
+        warnings.warn(
+            f"Lee's J_N design: the time-delay estimate's worst contraction is {worst:.3f} over the reference and "
+            f"the declared bounds (it must stay below 1, and converges slowly above {SLOW_CONTRACTION}): the "
+            "inertia varies too much along this motion for one constant J_N",
+            DesignWarning,
+            stacklevel=2,
+        )
+    if nominal.shared:
+        return per_rollout[0][0], per_rollout[0][1]
+    return np.array([J for J, _ in per_rollout]), {"rollouts": [rec for _, rec in per_rollout]}
+
+
 @dataclass(frozen=True)
 class Lemma1:
     """Lemma 1 of Lee (1991) for a sliding surface with gains Kp, Kv and decay rate lambda.

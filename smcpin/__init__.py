@@ -12,6 +12,7 @@ __version__ = "0.1.0"
 
 from smcpin import _checkout  # noqa: F401  (in a source checkout: finds smcpin.controllers)
 from smcpin.actuators import DCMotor, DCMotors, IdealTorque, load_motor_table, size_motors
+from smcpin.bounds import Bounds
 from smcpin.errors import (
     GainError,
     InputError,
@@ -41,6 +42,7 @@ from smcpin.simulate import simulate, simulate_many
 from smcpin.uncertainty import ModelError, Payload, Uncertainty, nominal_model, true_model
 
 __all__ = [
+    "Bounds",
     "Constant",
     "CosineRiseHold",
     "CriticallyDampedExponential",

@@ -69,6 +69,11 @@ class StiffnessWarning(UserWarning):
     diverge or be inaccurate; a shorter integration step (``sim_dt``) resolves it."""
 
 
+class DesignWarning(UserWarning):
+    """A law's design rule met its condition only barely (or not): the run goes on with
+    what the rule chose, recorded in the run's settings under ``design``."""
+
+
 class SimulationError(SmcpinError, RuntimeError):
     """A simulation could not be carried out.
 

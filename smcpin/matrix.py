@@ -140,7 +140,7 @@ def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, An
         law = make_controller(controller, **(gains or {}))
         cell["robust"] = bool(law.robust)
         uncertainties, plants = rollouts(robot, sc)
-        results = _simulate(robot, law, uncertainties, plants, sc)
+        results = _simulate(robot, law, uncertainties, plants, sc, declared(robot, sc))
     except SmcpinError as err:
         cell.update(status="failed", message=str(err).splitlines()[0])
     except Exception as err:  # a law's own bug fails its cell
@@ -154,17 +154,37 @@ def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, An
     return cell
 
 
-def _simulate(robot: Any, law: Any, uncertainties: list[Any], plants: list[Any], sc: Scenario) -> list[Any]:
+def declared(robot: Any, sc: Scenario) -> Any:
+    """The bounds a designer declares for the scenario: its payload and error bounds (the
+    draws fall within them); the laws' design rules choose their gains from these."""
+    import pinocchio as pin
+
+    from smcpin.bounds import Bounds
+
+    mass = float(pin.computeTotalMass(robot.model))
+    return Bounds(payload=sc.payload_fraction * mass, mass_error=sc.mass_error, length_error=sc.length_error)
+
+
+def _simulate(
+    robot: Any, law: Any, uncertainties: list[Any], plants: list[Any], sc: Scenario, bounds: Any = None
+) -> list[Any]:
     import warnings
 
-    from smcpin.errors import SimulationError, StiffnessWarning
+    from smcpin.errors import DesignWarning, SimulationError, StiffnessWarning
     from smcpin.simulate import simulate_many
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", StiffnessWarning)  # a cell that cannot cope shows it in its numbers
+        warnings.simplefilter("ignore", DesignWarning)
         try:
             return simulate_many(
-                robot, law, uncertainties=uncertainties, plant=plants, duration=sc.duration, settle=sc.settle
+                robot,
+                law,
+                uncertainties=uncertainties,
+                plant=plants,
+                duration=sc.duration,
+                settle=sc.settle,
+                bounds=bounds,
             )
         except SimulationError as err:  # the law failed: what it ran before counts as diverged
             if not err.results:

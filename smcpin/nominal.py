@@ -21,9 +21,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from smcpin._validate import vector
 from smcpin.columns import ModelColumns, per_rollout, symmetric
-from smcpin.errors import ShapeError
+from smcpin.errors import InputError, ShapeError
 from smcpin.friction import friction_torque
-from smcpin.robots import configuration, continuous_mask, dof_names, frame_id, joint_coordinates
+from smcpin.robots import attach_inertia, configuration, continuous_mask, dof_names, frame_id, joint_coordinates
 
 FloatArray = NDArray[np.float64]
 
@@ -53,6 +53,7 @@ class NominalModel:
         joint_names: one name per velocity coordinate.
         q_start: the robot's default start configuration ``(nq,)``.
         motors: the DC motors' nominal (catalogue) data, one per joint, when motor-driven.
+        bounds: the declared uncertainty bounds (:class:`smcpin.Bounds`), for design rules.
     """
 
     def __init__(
@@ -84,6 +85,9 @@ class NominalModel:
         self.end_effector = end_effector
         self.q_start = pin.neutral(self.model) if q_start is None else np.array(q_start, dtype=float)
         self.motors: list[Any] | None = None
+        #: the uncertainty the designer declares (:class:`~smcpin.uncertainty.Bounds`):
+        #: design rules may choose gains from it, never correct the model with it
+        self.bounds: Any = None
 
     # -- dynamics, per column ---------------------------------------------------------------
     def _make_inverse_dynamics(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
@@ -143,6 +147,25 @@ class NominalModel:
         if position.ndim != 2 or position.shape[1] != self.nv:
             return self.mean_inertia(np.array([self.q_start]))
         return self.mean_inertia(np.array([self.configuration(x) for x in position]))
+
+    def with_payload(self, model: pin.Model, mass: float, frame: str | None = None) -> pin.Model:
+        """A copy of one of the nominal models carrying a point mass [kg] at ``frame``
+        (default the end effector): what a design rule checks a declared payload bound on."""
+        name = frame or self.end_effector
+        if not name:
+            raise InputError("a payload bound needs a frame: the robot has no end effector")
+        return attach_inertia(model.copy(), name, pin.Inertia(float(mass), np.zeros(3), np.zeros((3, 3))))
+
+    def per_model(self, fn: Callable[[pin.Model, pin.Data], Any]) -> list[Any]:
+        """``fn(model, data)`` once per distinct nominal model, as a value per rollout (the
+        same object for rollouts that share the model)."""
+        cols = self._columns
+        out: list[Any] = [None] * self.size
+        for i, g in enumerate(cols.groups):
+            value = fn(self.models[g[0]], cols.datas[i])
+            for b in g:
+                out[b] = value
+        return out
 
     def _per_model(self, fn: Callable[[pin.Model, pin.Data], FloatArray]) -> FloatArray:
         """``fn(model, data)`` once per distinct model: one value when shared, else a stack

@@ -213,6 +213,18 @@ def joint_coordinates(model: pin.Model, q: FloatArray) -> FloatArray:
     return np.asarray(pin.difference(model, pin.neutral(model), np.asarray(q, dtype=float)))
 
 
+def attach_inertia(model: pin.Model, frame: str, inertia: pin.Inertia) -> pin.Model:
+    """Add a rigid body's spatial ``inertia`` (expressed in ``frame``) to the body that
+    carries the frame, in place: the inertia moves to the frame's parent joint with the
+    frame placement (``placement.act``), which keeps the composite mass, centre of mass and
+    rotational inertia exact. Returns ``model``."""
+    f = model.frames[frame_id(model, frame)]
+    if f.parentJoint == 0:
+        raise InputError(f"payload frame {frame!r} is fixed to the world: it would carry nothing")
+    model.inertias[f.parentJoint] = model.inertias[f.parentJoint] + f.placement.act(inertia)
+    return model
+
+
 def link_joints(model: pin.Model) -> list[int]:
     """Ids of the joints that carry a link: every joint but the universe and the mimic
     joints (rotors that follow a link joint). The nominal model's per-link errors are

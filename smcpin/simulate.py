@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from smcpin import __version__
 from smcpin._validate import finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, make_actuator
+from smcpin.bounds import Bounds
 from smcpin.columns import broadcast, on_columns
 from smcpin.errors import InputError, ShapeError, SimulationDiverged, SimulationError
 from smcpin.loads import LoadTorque
@@ -113,6 +114,7 @@ def simulate_many(
     motors: Any = None,
     load: LoadTorque | None = None,
     threads: int = 1,
+    bounds: Bounds | None = None,
 ) -> list[Result]:
     """Simulate ``controller`` on the true ``robot`` once per uncertainty, all rollouts
     stepped together: the columns of one closed loop.
@@ -155,6 +157,9 @@ def simulate_many(
             table, or None (the robot's bundled table, else sized from the URDF limits).
         load: external load torque ``tau_L(t, q, v)`` opposing the joints (see
             :mod:`smcpin.loads`), logged as the signal ``load``.
+        bounds: the uncertainty the designer declares (:class:`smcpin.Bounds`: a payload bound
+            at a frame, mass and length error bounds), from which a law's design rule chooses
+            the gains it is not given (Lee's ``J_N``); default: nothing declared.
         threads: the threads Pinocchio splits each batched call's columns over (rollouts
             that share a model); the results do not depend on it. Keep ``threads`` times
             the processes running at once (a sweep's workers) within the machine's cores.
@@ -174,6 +179,7 @@ def simulate_many(
     options = dict(
         duration=duration, control_dt=control_dt, delay=delay, q0=q0, v0=v0, disturbance=disturbance,
         settle=settle, progress=progress, actuator=actuator, motors=motors, load=load, threads=threads,
+        bounds=bounds,
     )  # fmt: skip
     try:
         run = _build(robot, controller, reference, uncertainties, plants, **options)
@@ -293,6 +299,7 @@ def _build(
     load: LoadTorque | None,
     progress: bool = False,
     threads: int = 1,
+    bounds: Bounds | None = None,
 ) -> _Run:
     """Validate the arguments and make the plant, the nominal model, the tabulated
     reference and the initial state of every rollout."""
@@ -329,15 +336,21 @@ def _build(
     nominal = NominalModel(nominals, q_start=robot.q_start, end_effector=robot.end_effector, threads=threads)
     if isinstance(the_actuator, DCMotors):
         nominal.motors = list(the_actuator.motors)  # the catalogue data the designer has
+    if bounds is not None and not isinstance(bounds, Bounds):
+        raise InputError(f"bounds must be smcpin.Bounds, got {type(bounds).__name__}")
+    nominal.bounds = bounds or Bounds()
     samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
     q, v = np.repeat(qi[:, None], B, axis=1), np.repeat(vi[:, None], B, axis=1)
     _reset(controller, nominal, control_dt, *the_plant.measure(q, v), samples)
     base = _settings(robot, controller, reference, duration, control_dt, the_plant, delay, qi, vi)
     base.update(settle=n_settle * control_dt, actuator=the_actuator.to_dict(), load=describe_load(load))
+    base.update(bounds=nominal.bounds.to_dict())
+    design = controller.design  # one record, or one per rollout (a nominal model each)
+    designs = design["rollouts"] if "rollouts" in design else [design] * B
     settings = [
-        {**base, "uncertainty": u.to_dict(), "plant": o.to_dict()}
-        for u, o in zip(resolved, the_plant.rollout_options, strict=True)
+        {**base, "uncertainty": u.to_dict(), "plant": o.to_dict(), "design": dict(d)}
+        for u, o, d in zip(resolved, the_plant.rollout_options, designs, strict=True)
     ]
     load_columns = None if load is None else on_columns(load, robot.nv, "load torque")  # validated above
     return _Run(

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smcpin._validate import check_seed, finite_float, vector
 from smcpin.errors import InputError, ShapeError
-from smcpin.robots import frame_id, link_joints
+from smcpin.robots import attach_inertia, link_joints
 
 FloatArray = NDArray[np.float64]
 
@@ -169,11 +169,7 @@ def true_model(model: pin.Model, payloads: Sequence[Payload] = (), end_effector:
         name = payload.frame or end_effector
         if name is None:
             raise InputError("payload frame not given and the robot has no end effector")
-        frame = out.frames[frame_id(out, name)]
-        joint = frame.parentJoint
-        if joint == 0:
-            raise InputError(f"payload frame {name!r} is fixed to the world: it would carry nothing")
-        out.inertias[joint] = out.inertias[joint] + frame.placement.act(payload.spatial_inertia())
+        attach_inertia(out, name, payload.spatial_inertia())
     return out
 
 

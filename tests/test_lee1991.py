@@ -55,7 +55,7 @@ def test_one_sample_of_the_law_is_eqs_18_to_22(lee, name, rng):
     """Two samples of the controller against the equations written out by hand, with the
     surface large against delta so that the two switching functions differ."""
     nominal = smcpin.NominalModel(lee.model, q_start=lee.q_start)
-    ctrl = make_controller(name)
+    ctrl = make_controller(name, inertia="start")
     h = 1e-3
     q0, v0 = np.array([0.1, -0.2]), np.array([0.3, 0.1])
     ref = exp.reference().evaluate(np.arange(5) * h)
@@ -217,7 +217,7 @@ def test_j_n_choices(lee):
     np.testing.assert_allclose(
         Js["mean"], np.mean([nominal.mass_matrix(q[:, None])[0] for q in samples.position], axis=0)
     )
-    with pytest.raises(smcpin.GainError, match="inertia must be one of"):
+    with pytest.raises(smcpin.GainError, match="inertia must be one of designed, start, diagonal, mean"):
         make_controller("smc-thm1", inertia="average")
     with pytest.raises(smcpin.ShapeError, match="J_N"):
         smcpin.simulate(lee, make_controller("smc-thm1", J_N=np.eye(3)), duration=0.01)
@@ -287,3 +287,95 @@ def test_reproduce_command_line(tmp_path, capsys):
     ]
     assert len(list((tmp_path / "out" / "runs").glob("*.npz"))) == 9
     assert main(["reproduce", "nope"]) == 2
+
+
+def _pencil(J, M):
+    """The eigenvalues of M^-1 J (real: M positive definite, J symmetric)."""
+    from scipy.linalg import eigh
+
+    return eigh(J, M, eigvals_only=True)
+
+
+@pytest.mark.filterwarnings("ignore::smcpin.errors.DesignWarning")  # kinova's contraction is slow: the point
+@pytest.mark.parametrize("name", ["lee1991", "kinova", "panda", "chain-6-spatial"])
+def test_designed_j_n_meets_the_time_delay_condition_on_drawn_true_arms(name):
+    """The design's condition, checked independently: on true arms drawn within the
+    declared bounds (per-link mass errors, a payload up to the bound), at the reference's
+    configurations, every eigenvalue of M_true^-1 J_N lies in the recorded [lo, hi], inside
+    (0, 1.5]: the disturbance estimate of eq. (19) contracts, as fast as the recorded
+    contraction says."""
+    from smcpin.controllers.lee_smc import EIGENVALUE_CAP
+    from smcpin.robots import link_joints
+
+    robot = smcpin.load_robot(name)
+    bounds = smcpin.Bounds(payload=0.2 * pin.computeTotalMass(robot.model), mass_error=0.1)
+    nominal = smcpin.NominalModel(robot.model, q_start=robot.q_start, end_effector=robot.end_effector)
+    nominal.bounds = bounds
+    samples = robot.default_reference(1.0).evaluate(np.linspace(0.0, 1.0, 201))
+    ctrl = make_controller("smc-thm1")
+    ctrl.reset(nominal, 1e-3, robot.q_start[:, None], np.zeros((robot.nv, 1)), samples)
+    J_N, design = ctrl.J_N, ctrl.design
+    lo, hi = design["eigenvalues"]
+    assert 0 < lo < hi <= EIGENVALUE_CAP + 1e-12 and design["contraction"] == pytest.approx(max(1 - lo, hi - 1))
+    assert design["contraction"] < 1
+    rng = np.random.default_rng(7)
+    links = len(link_joints(robot.model))
+    seen = []
+    for draw in range(6):
+        # nominal = (1 - error) true, so the true arm is the URDF's scaled by 1 / (1 - error)
+        error = rng.uniform(-0.1, 0.1, links)
+        true = smcpin.nominal_model(robot.model, smcpin.ModelError(mass=error / (error - 1.0), length=0.0))
+        payload = rng.uniform(0.0, bounds.payload) if draw else bounds.payload
+        true = smcpin.true_model(true, (smcpin.Payload(payload),), robot.end_effector) if payload > 0 else true
+        data = true.createData()
+        for x in samples.position[::10]:
+            M = pin.crba(true, data, nominal.configuration(x))
+            M = np.triu(M) + np.triu(M, 1).T
+            seen.extend(_pencil(J_N, M))
+    assert lo - 1e-9 <= min(seen) and max(seen) <= hi + 1e-9
+    assert max(seen) <= EIGENVALUE_CAP + 1e-9 and min(seen) > 0
+
+
+def test_designed_j_n_tracks_where_the_start_inertia_does_not():
+    """Kinova along its default reference: M(q)^-1 J_N at the start configuration reaches
+    eigenvalues far above 2 (the estimate diverges: 0.9 rad of error, torques 200x the
+    limits); the designed J_N keeps them in (0, 1.5] and the law tracks within 1e-2 rad, its
+    torques within the limits, under a payload and mass error inside the declared bounds."""
+    robot = smcpin.load_robot("kinova")
+    mass = pin.computeTotalMass(robot.model)
+    bounds = smcpin.Bounds(payload=0.2 * mass, mass_error=0.1)
+    truth = smcpin.Uncertainty(payloads=(smcpin.Payload(0.15 * mass),), model_error=smcpin.ModelError(-0.08))
+    limit = np.array(robot.model.effortLimit)
+    runs = {
+        choice: smcpin.simulate(
+            robot,
+            make_controller("smc-thm1", inertia=choice),
+            uncertainty=truth,
+            duration=1.0,
+            settle=0.5,
+            bounds=bounds,
+        )
+        for choice in ("designed", "start")
+    }
+    designed, start = runs["designed"], runs["start"]
+    assert designed.settings["design"]["base"] in ("start", "mean") and designed.settings["bounds"]["payload"] > 0
+    assert (
+        max(designed.metrics()["error_max"]) < 1e-2 and np.abs(designed.command).max(axis=0).max() <= limit.min() * 10
+    )
+    assert (np.abs(designed.command) <= limit).all()
+    assert max(start.metrics()["error_max"]) > 0.1  # the paper's choice, on this arm
+    assert start.settings["design"] == {}
+
+
+def test_a_design_that_barely_meets_its_condition_warns():
+    """Bounds so wide that one constant J_N can only contract slowly: a DesignWarning, and
+    the run goes on with what the rule chose."""
+    robot = smcpin.load_robot("lee1991")
+    wide = smcpin.Bounds(payload=20.0, mass_error=0.8, length_error=0.3)
+    with pytest.warns(smcpin.errors.DesignWarning, match="worst contraction is 0.99"):
+        result = smcpin.simulate(robot, "smc-thm1", duration=0.05, bounds=wide)
+    assert result.settings["design"]["contraction"] > 0.95
+    with pytest.raises(smcpin.InputError, match="mass_error bound must be below 1"):
+        smcpin.Bounds(mass_error=1.0)
+    with pytest.raises(smcpin.InputError, match=r"bounds must be smcpin\.Bounds"):
+        smcpin.simulate(robot, "smc-thm1", duration=0.05, bounds={"payload": 1.0})
