@@ -51,6 +51,24 @@ def _key_values(items: Sequence[str], what: str) -> dict[str, Any]:
     return out
 
 
+def _bounds(items: Sequence[str]) -> Any:
+    """``--bound NAME=VALUE`` as :class:`smcpin.Bounds` (None when none is given)."""
+    if not items:
+        return None
+    import dataclasses
+
+    from smcpin.bounds import Bounds
+
+    values = _key_values(items, "--bound")
+    names = {f.name for f in dataclasses.fields(Bounds)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise InputError(f"--bound {', '.join(unknown)}: expected one of {', '.join(sorted(names))}")
+    if "frame" in values:
+        values["frame"] = str(values["frame"])
+    return Bounds(**values)
+
+
 def _writable(path: str | None, what: str) -> None:
     """Refuse an output path that cannot be written, before the run rather than after it."""
     if path is None:
@@ -94,6 +112,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="NAME=VALUE",
         help="controller parameter, repeatable; vectors comma-separated (e.g. Kp=400 or Kv=40,30)",
+    )
+    sim.add_argument(
+        "--bound",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="declared uncertainty for the laws' design rules: payload=KG, frame=NAME, mass_error=X, length_error=X",
     )
     sim.add_argument(
         "--payload",
@@ -476,6 +501,7 @@ def _simulate(args: argparse.Namespace) -> int:
             actuator=args.actuator,
             motors=args.motors,
             load=load,
+            bounds=_bounds(args.bound),
         )
     except (SimulationDiverged, SimulationError) as err:
         partial = getattr(err, "result", None)

@@ -263,6 +263,7 @@ def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job], threads: int
             duration=spec.duration,
             control_dt=spec.control_dt,
             threads=threads,
+            bounds=declared(spec),
         )
     except Exception as err:  # a failing task fails its rows, never the sweep
         message = str(err) if isinstance(err, SmcpinError) else f"{type(err).__name__}: {err}"
@@ -285,6 +286,14 @@ def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job], threads: int
             steps=int(result.timing["steps"]), loop_s=float(result.timing["loop_s"]) / len(jobs), rollouts=len(jobs)
         )
     return rows
+
+
+def declared(spec: SweepSpec) -> Any:
+    """The bounds a sweep declares to the laws' design rules: its largest payload and its
+    error bounds (every draw falls within them)."""
+    from smcpin.bounds import Bounds
+
+    return Bounds(payload=max(spec.payloads), mass_error=spec.mass_error, length_error=spec.length_error)
 
 
 def check_references(spec: SweepSpec) -> None:

@@ -197,3 +197,20 @@ def test_junk_result_file_is_refused(tmp_path):
     junk.write_bytes(b"not an archive")
     with pytest.raises(smcpin.InputError, match="not an smcpin result file"):
         smcpin.load_result(junk)
+
+
+def test_simulate_declares_bounds_for_the_design(tmp_path, capsys):
+    out = tmp_path / "run.json"
+    argv = ["simulate", "--robot", "lee1991", "--controller", "smc-thm1", "--duration", "0.05", "--json", str(out)]
+    assert main([*argv, "--bound", "payload=0.5", "--bound", "mass_error=0.1"]) == 0
+    import json
+
+    run = json.loads(out.read_text())["runs"][0]
+    assert run["settings"]["bounds"] == {"payload": 0.5, "frame": None, "mass_error": 0.1, "length_error": 0.0}
+    assert run["settings"]["design"]["base"] in ("start", "mean") and 0 < run["settings"]["design"]["contraction"] < 1
+    capsys.readouterr()
+    assert main([*argv, "--bound", "mass=0.1"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        "--bound mass: expected one of frame, length_error, mass_error, payload" in err and len(err.splitlines()) == 1
+    )

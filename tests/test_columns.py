@@ -295,6 +295,7 @@ def test_sweeps_take_gains_reference_and_control_period():
             uncertainty=smcpin.Uncertainty(payloads=(smcpin.Payload(0.5),)),
             duration=0.4,
             control_dt=2e-3,
+            bounds=smcpin.Bounds(payload=0.5),  # what the sweep declares: its largest payload, its error bounds
         )
         assert rows[name]["steps"] == 201
         assert rows[name]["error_max"] == pytest.approx(max(alone.metrics()["error_max"]), rel=1e-12)
