@@ -43,7 +43,8 @@ FloatArray = NDArray[np.float64]
 
 #: the paper's gains for its two outputs; other output counts take the first entry per channel
 PAPER_GAINS = {"Kv": (7.0, 10.0), "Kp": (35.0, 70.0), "Ki": (20.0, 45.0), "Gamma_s": (5.0, 10.0)}
-#: the paper's known part M of eq. (13) for its two-joint arm [N m]
+#: the paper's known part M of eq. (13) for its two-joint arm [N m] (``reproduce
+#: ferrara2007`` passes it; on any other arm these constants mean nothing)
 PAPER_M = (100.0, 100.0)
 
 
@@ -303,10 +304,10 @@ class FOSMCParams(SurfaceParams):
 
     rho: float = 10.0  # [1] gain of the discontinuous term, condition (17)
     Gamma_s: Any = None  # [1/s] linear feedback of S; paper diag(5, 10)
-    # [N m] the known part of eq. (13): a constant vector, or "nominal" for the nominal
-    # model's non-inertial torques -h_hat(q, qd) each sample; None: the paper's (100, 100)
-    # on a 2-joint arm, "nominal" on any other
-    M: Any = None
+    # [N m] the known part of eq. (13): a constant vector (the paper's (100, 100) for its
+    # arm: PAPER_M), or "nominal" (the default): the nominal model's non-inertial torques
+    # -h_hat(q, qd) each sample
+    M: Any = "nominal"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -327,7 +328,7 @@ class FirstOrderSMC(CompensatedInverseDynamics):
         p, r = self.params, self.r
         self._T = p.surface_gains(r)
         self._Gamma = _paper_gain("Gamma_s", p.Gamma_s, r)
-        M = p.M if p.M is not None else (PAPER_M if self.n == 2 else "nominal")
+        M = "nominal" if p.M is None else p.M
         if isinstance(M, str):
             if M != "nominal":
                 raise GainError(f"M must be a vector of {self.n} torques or 'nominal', got {M!r}")

@@ -43,6 +43,8 @@ def _ferrara_run(name, duration=10.0, control_dt=1e-3, **params):
     out = LinearJointOutput([[1, 0], [1, 1]], names=["theta1", "theta1+theta2"])
     ref = smcpin.CriticallyDampedExponential(amplitude=[1.6, 3.2], rate=8.0)
     unc = smcpin.Uncertainty(payloads=(smcpin.Payload(50.0, "tip"),))
+    if name in ("fosmc", "fosmc-smooth"):
+        params.setdefault("M", [100.0, 100.0])  # the paper's known part, for its arm
     ctrl = make_controller(name, output=out, B0_configuration=[0.0, np.pi / 2], **params)
     return smcpin.simulate(
         robot,

@@ -86,7 +86,8 @@ def run(
     progress: Any = None,
     **_: Any,
 ) -> Reproduction:
-    from smcpin.controllers import make_controller
+    from smcpin.controllers import find, make_controller
+    from smcpin.controllers.ferrara import PAPER_M, FOSMCParams
 
     arm = load_robot(robot)
     uncertainty = Uncertainty(payloads=(Payload(LOAD, "tip"),))
@@ -94,7 +95,10 @@ def run(
     for name in controllers:
         if progress is not None:
             progress(name)
-        law = make_controller(name, output=output(), B0_configuration=list(B0_CONFIGURATION))
+        # the paper's known part M of eq. (13), for its arm (the laws default to the nominal -h_hat)
+        cls = find(name)
+        paper = {"M": list(PAPER_M)} if issubclass(cls.Params, FOSMCParams) else {}
+        law = make_controller(name, output=output(), B0_configuration=list(B0_CONFIGURATION), **paper)
         out.runs[name] = simulate(
             arm,
             law,
