@@ -33,8 +33,10 @@ continuous. Disturbance observers:
   model speed; its error dynamics are stable only while ``l dt`` stays below about 0.83 for
   the default ``l_P, l_I`` (checked at reset, for any ``l_P, l_I``).
 
-Sliding-mode poles (the paper's): ``-l = -500`` for the observer, ``-25, -25`` for the
-switching surface (``Kv = 50``, ``Kp = 625``).
+Sliding-mode poles (the paper's, :data:`PAPER_GAINS`): ``-l = -500`` for the observer,
+``-25, -25`` for the switching surface (``Kv = 50``, ``Kp = 625``). By default the gains are
+designed from the control period (:func:`design_poles`): the observer's pole at
+``0.25 / dt`` (the paper's 500 at its 0.5 ms) and the surface's double pole a decade below.
 """
 
 from __future__ import annotations
@@ -55,6 +57,28 @@ from smcpin.references import ReferenceSamples
 
 FloatArray = NDArray[np.float64]
 
+#: the paper's gains (section 5): observer pole -500, sliding poles -25, -25
+PAPER_GAINS = {"observer_pole": 500.0, "Kv": 50.0, "Kp": 625.0}
+#: the designed observer pole times the control period: the paper's 500 x 0.5 ms
+OBSERVER_POLE_X_DT = 0.25
+#: how much slower than the observer the switching surface's double pole is designed: the
+#: usual decade of time-scale separation (the paper's poles are 20x apart)
+POLE_SEPARATION = 10.0
+
+
+def design_poles(dt: float) -> dict[str, float]:
+    """Jezernik, Curk & Harnik's poles from the control period ``dt`` [s]: the observer
+    pole ``l = OBSERVER_POLE_X_DT / dt`` (the observer tracks within a few samples, and the
+    sampled PI estimator stays stable, ``l dt < 0.83``), the sliding surface's double pole
+    ``p = l / POLE_SEPARATION`` (``Kv = 2 p``, ``Kp = p^2``), so that the disturbance
+    estimate the surface relies on (10) settles before the surface moves. At the paper's
+    0.5 ms: ``l = 500``, ``p = 50`` (the paper's 25 are measured too slow on other arms:
+    with them the voltage laws passed 2 and 4 of the 13 arms of ``smcpin matrix``, with
+    ``p = l / 10`` 11 each)."""
+    l = OBSERVER_POLE_X_DT / dt
+    p = l / POLE_SEPARATION
+    return {"observer_pole": l, "Kv": 2.0 * p, "Kp": p * p}
+
 
 @dataclass(frozen=True)
 class VSCParams(ControllerParams):
@@ -68,17 +92,19 @@ class VSCParams(ControllerParams):
     bought from (:attr:`NominalModel.motors`).
     """
 
-    Kv: Any = 50.0  # [1/s]   sliding poles -25, -25: Kv = 50
-    Kp: Any = 625.0  # [1/s^2] Kp = 625
-    observer_pole: float = 500.0  # l [1/s]: the observer's pole, the paper's -500
+    Kv: Any = None  # [1/s]   None: designed (design_poles); the paper's 50 (poles -25, -25)
+    Kp: Any = None  # [1/s^2] None: designed; the paper's 625
+    observer_pole: Any = None  # l [1/s]: None: designed from the period; the paper's 500
     J: Any = None  # [kg m^2]
     torque_constant: Any = None  # [N m/A] N K_m per joint
     voltage: Any = None  # [V] U per joint
 
     def __post_init__(self) -> None:
         for name in ("Kv", "Kp"):
-            check_gain(name, getattr(self, name))
-        object.__setattr__(self, "observer_pole", positive_gain("observer_pole", self.observer_pole))
+            if getattr(self, name) is not None:
+                check_gain(name, getattr(self, name))
+        if self.observer_pole is not None:
+            object.__setattr__(self, "observer_pole", positive_gain("observer_pole", self.observer_pole))
         if isinstance(self.J, str) and self.J != "mean":
             raise GainError(f"J must be 'mean', None or one positive inertia per joint, got {self.J!r}")
         if self.J is not None and not isinstance(self.J, str):
@@ -118,7 +144,14 @@ class DecentralizedVSC(Controller):
         p, n = self.params, nominal.nv
         self._error = nominal.coordinate_error  # r - q, wrapped on continuous joints
         # every gain an (n, 1) column that broadcasts over the rollouts
-        self._Kv, self._Kp = column("Kv", p.Kv, n), column("Kp", p.Kp, n)
+        designed = design_poles(self.dt)
+        if p.Kv is None or p.Kp is None or p.observer_pole is None:
+            self.design = {
+                "rule": f"observer pole {OBSERVER_POLE_X_DT:g} / dt, sliding double pole {POLE_SEPARATION:g}x slower",
+                **{k: v for k, v in designed.items() if getattr(p, k) is None},
+            }
+        gains = {k: designed[k] if getattr(p, k) is None else getattr(p, k) for k in designed}
+        self._Kv, self._Kp = column("Kv", gains["Kv"], n), column("Kp", gains["Kp"], n)
         motors = nominal.motors
         if (p.torque_constant is None or p.voltage is None) and motors is None:
             raise InputError(
@@ -146,7 +179,7 @@ class DecentralizedVSC(Controller):
             raise GainError(f"the nominal inertia J must be positive, got {J[:, 0].tolist()}")
         #: the constant nominal inertia per joint: (n, 1), or (n, B) with one per rollout
         self.J = J
-        self._l = p.observer_pole
+        self._l = float(gains["observer_pole"])
         self._qdd_hat = np.zeros((n, self.size))  # the last estimated acceleration (10)
         self._sigma = self.add_signal("sigma", n, "rad/s^2 (sigma*)")
         self._h_hat = self.add_signal("h_hat", n, "N m")

@@ -144,10 +144,43 @@ def test_sampled_pi_estimator_refuses_an_unstable_pole():
         assert (radius < 1.0) == stable, (a, radius)
         eig = np.roots([1.0, -(2 - 2 * a - a * a), 1 - 2 * a])  # the closed form
         np.testing.assert_allclose(radius, np.abs(eig).max(), rtol=1e-9)
-    _reset_one_joint("vsc-pi", 1.6e-3)  # a = 0.8: accepted
+    _reset_one_joint("vsc-pi", 1.6e-3, observer_pole=500.0)  # a = 0.8: accepted
     with pytest.raises(smcpin.GainError, match="unstable"):
-        _reset_one_joint("vsc-pi", 2e-3)  # a = 1
-    _reset_one_joint("vsc-linear", 2e-3)  # the exactly sampled linear observer has no limit
+        _reset_one_joint("vsc-pi", 2e-3, observer_pole=500.0)  # a = 1
+    _reset_one_joint("vsc-linear", 2e-3, observer_pole=500.0)  # the exactly sampled linear observer has no limit
+
+
+@pytest.mark.parametrize("dt", [2.5e-4, 5e-4, 1e-3, 2e-3])
+def test_designed_poles_follow_the_period_and_keep_the_sampled_estimator_stable(dt):
+    """The rule: l = 0.25 / dt (the paper's 500 at 0.5 ms), a double sliding pole l / 10
+    (Kv = 2 p, Kp = p^2); the sampled PI estimator is then stable at every period (a = l dt
+    = 0.25 < 0.83), and given gains are kept."""
+    from smcpin.controllers.jezernik import PAPER_GAINS, sampled_pi_radius
+
+    law = _reset_one_joint("vsc-pi", dt)
+    l, p = 0.25 / dt, 0.025 / dt
+    assert law._l == pytest.approx(l) and law.design["observer_pole"] == pytest.approx(l)
+    np.testing.assert_allclose(law._Kv, [[2 * p]])
+    np.testing.assert_allclose(law._Kp, [[p * p]])
+    assert sampled_pi_radius(np.array([2 * l]), np.array([l * l]), dt) < 1.0
+    paper = _reset_one_joint("vsc-pi", dt, **PAPER_GAINS) if dt <= 1.6e-3 else None
+    if paper is not None:
+        assert paper.design == {} and paper._l == 500.0 and paper._Kp[0, 0] == 625.0
+
+
+def test_designed_poles_track_where_the_papers_do_not():
+    """Under the matrix's standard scenario (a payload of 20 % of the arm's mass, 10 % mass
+    errors, friction draws), the voltage laws with the designed poles track within 1e-2 rad
+    on arms where the paper's poles (tuned for its SCARA) do not."""
+    from smcpin import matrix
+    from smcpin.controllers.jezernik import PAPER_GAINS
+
+    sc = matrix.scenario("standard")
+    for robot in ("ur10", "chain-5"):
+        designed = matrix.run_cell(robot, "vsc-linear", sc)
+        paper = matrix.run_cell(robot, "vsc-linear", sc, PAPER_GAINS)
+        assert designed["pass"] and designed["error_max"] < 1e-2, (robot, designed)
+        assert not paper["pass"] and paper["error_max"] > designed["error_max"], (robot, paper)
 
 
 def test_bad_loads_and_motor_arguments_are_named():

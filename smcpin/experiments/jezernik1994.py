@@ -85,6 +85,7 @@ def run(
 ) -> Reproduction:
     from smcpin.actuators import dc_motors
     from smcpin.controllers import make_controller
+    from smcpin.controllers.jezernik import PAPER_GAINS
 
     arm = load_robot(robot)
     out = Reproduction(robot=robot)
@@ -96,7 +97,7 @@ def run(
             progress(name)
         result = simulate(
             arm,
-            make_controller(name),
+            make_controller(name, **PAPER_GAINS),  # the paper's poles
             duration=DURATION,
             control_dt=control_dt,
             actuator="dc-motor",
