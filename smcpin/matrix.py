@@ -112,9 +112,9 @@ def rollouts(robot: Any, sc: Scenario) -> tuple[list[Any], list[Any]]:
     from smcpin.uncertainty import ModelError, Payload, Uncertainty
 
     links = len(link_joints(robot.model))
-    mass = float(pin.computeTotalMass(robot.model))
     inertia = np.diag(pin.crba(robot.model, robot.model.createData(), robot.q_start)).copy()
-    payloads = (Payload(sc.payload_fraction * mass),) if sc.payload_fraction > 0 else ()
+    bound = declared(robot, sc).payload  # the draws' payload is the bound the scenario declares
+    payloads = (Payload(bound),) if bound > 0 else ()
     uncertainties, plants = [], []
     for b in range(sc.rollouts):
         rng = np.random.default_rng([sc.seed, b])

@@ -20,6 +20,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin._validate import vector
+from smcpin.bounds import Bounds
 from smcpin.columns import ModelColumns, per_rollout, symmetric
 from smcpin.errors import InputError, ShapeError
 from smcpin.friction import friction_torque
@@ -85,9 +86,9 @@ class NominalModel:
         self.end_effector = end_effector
         self.q_start = pin.neutral(self.model) if q_start is None else np.array(q_start, dtype=float)
         self.motors: list[Any] | None = None
-        #: the uncertainty the designer declares (:class:`~smcpin.uncertainty.Bounds`):
-        #: design rules may choose gains from it, never correct the model with it
-        self.bounds: Any = None
+        #: the uncertainty the designer declares (:class:`~smcpin.bounds.Bounds`, set by the
+        #: simulator): design rules may choose gains from it, never correct the model with it
+        self.bounds: Bounds | None = None
 
     # -- dynamics, per column ---------------------------------------------------------------
     def _make_inverse_dynamics(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
@@ -170,14 +171,8 @@ class NominalModel:
     def _per_model(self, fn: Callable[[pin.Model, pin.Data], FloatArray]) -> FloatArray:
         """``fn(model, data)`` once per distinct model: one value when shared, else a stack
         with one entry per rollout."""
-        cols = self._columns
-        values = [fn(self.models[g[0]], cols.datas[i]) for i, g in enumerate(cols.groups)]
-        if self.shared:
-            return values[0]
-        out = np.empty((self.size, *values[0].shape))
-        for value, g in zip(values, cols.groups, strict=True):
-            out[g] = value
-        return out
+        values = self.per_model(fn)
+        return values[0] if self.shared else np.array(values)
 
     # -- kinematics, per column -------------------------------------------------------------
     def frame_id(self, name: str) -> int:

@@ -41,7 +41,7 @@ INTEGRATORS = ("auto", "rk4", "rosenbrock", "euler")
 STIFF_STEP = 2.0
 #: [s] the implicit plant's integration step when no sim_dt is given: it resolves the
 #: stick-slip of the smoothed Coulomb friction (on z1 and xarm7 under payloads, halving it
-#: moves error_max by < 0.5 %; a 1 ms step is stable but off by up to 10 %)
+#: moves error_max by < 0.5 %; a 1 ms step is stable but off by up to 35 %)
 STIFF_SIM_DT = 1e-4
 #: gamma of the ROS2 Rosenbrock method (Verwer et al. 1999): L-stable, order 2 for any
 #: approximation of the Jacobian
@@ -205,13 +205,16 @@ class Plant:
         self._noise_q = np.array([o.noise_q for o in rollout_options])
         self._noise_v = np.array([o.noise_v for o in rollout_options])
         self.noisy = bool(self._noise_q.any() or self._noise_v.any())
-        #: ``step(t, q, v, tau) -> (q, v)``: one control period from ``(q, v)`` at time ``t``
-        #: under the joint torque ``tau`` (held), built once for the integrator and its substeps
+        #: per rollout, the fastest friction mode at rest [1/s] (see :meth:`friction_rates`):
+        #: what ``auto`` and the stiffness warning decide by
+        self.rest_friction_rates = self.friction_rates()
         #: the integrator in use (``auto`` resolved)
         self.integrator = self._resolve(first.integrator)
         if self.integrator == "rosenbrock" and first.sim_dt is None and self.dt > STIFF_SIM_DT:
             self.substeps = math.ceil(self.control_dt / STIFF_SIM_DT - 1e-9)
             self.dt = self.control_dt / self.substeps
+        #: ``step(t, q, v, tau) -> (q, v)``: one control period from ``(q, v)`` at time ``t``
+        #: under the joint torque ``tau`` (held), built once for the integrator and its substeps
         self.step: Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]] = (
             self._make_step(self.integrator)
         )
@@ -381,7 +384,7 @@ class Plant:
             return "euler" if integrator == "euler" else "rk4"
         if integrator != "auto":
             return integrator
-        choices = ["rosenbrock" if self.dt * rate > STIFF_STEP else "rk4" for rate in self.friction_rates()]
+        choices = ["rosenbrock" if self.dt * rate > STIFF_STEP else "rk4" for rate in self.rest_friction_rates]
         if len(set(choices)) > 1:
             raise MixedIntegrators(choices)
         return choices[0]
@@ -422,17 +425,15 @@ class Plant:
         ``auto`` uses): explicit RK4 and Euler lose stability there (the Rosenbrock method
         does not). The warning names the joint of the shortest friction time constant."""
         explicit = self.integrator != "rosenbrock" or self.motors is not None
-        if not explicit or not (self.damping.any() or self.coulomb.any()):
-            return
-        viscous, dry = self.friction_time_constants()
-        tau = np.minimum(viscous, dry)
-        j = int(np.argmin(tau))
-        if self.dt * float(self.friction_rates().max()) > STIFF_STEP:
+        if explicit and self.dt * float(self.rest_friction_rates.max()) > STIFF_STEP:
             import warnings
 
             from smcpin.errors import StiffnessWarning
             from smcpin.robots import dof_names
 
+            viscous, dry = self.friction_time_constants()
+            tau = np.minimum(viscous, dry)
+            j = int(np.argmin(tau))
             kind = "viscous" if viscous[j] <= dry[j] else "Coulomb (smoothed)"
             warnings.warn(
                 f"the integration step {self.dt:g} s is longer than the {kind} friction time constant "

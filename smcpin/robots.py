@@ -534,7 +534,7 @@ def load_robot(
     chain_spec = _chain.spec_from_name(text)
     if chain_spec is not None:
         return make_chain(chain_spec, name=text)
-    if text in ERD_ARMS or text in erd_names():
+    if text in erd_names():
         return _load_erd(text, locks, package_dirs, gravity, chain)
     if text.endswith(".urdf") or os.sep in text or Path(text).exists():
         ee = None

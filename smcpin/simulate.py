@@ -184,7 +184,13 @@ def simulate_many(
     try:
         run = _build(robot, controller, reference, uncertainties, plants, **options)
     except MixedIntegrators as mixed:  # stiff and non-stiff rollouts: each kind stepped apart
-        return _apart(mixed.choices, robot, controller, reference, uncertainties, plants, options)
+        apart: list[Result | None] = [None] * len(uncertainties)
+        for kind in dict.fromkeys(mixed.choices):
+            group = [b for b, k in enumerate(mixed.choices) if k == kind]
+            again = _subset(group, robot, controller, reference, uncertainties, plants, options)
+            for b, result in zip(group, again, strict=True):
+                apart[b] = result
+        return [r for r in apart if r is not None]
     outcome = _loop(run, _settle(run), progress)
     results = _results(run, outcome)
     if outcome.failure is None or "failed" not in outcome.status:
@@ -193,22 +199,15 @@ def simulate_many(
         # a diverged rollout's non-finite state broke a call for the whole batch (a solve, an
         # SVD): the others run again without it (they never depended on it)
         redo = [b for b, status in enumerate(outcome.status) if status == "failed"]
-        again = simulate_many(
-            run.robot,
-            run.controller,
-            reference,
-            uncertainties=[uncertainties[b] for b in redo],
-            plant=[plants[b] for b in redo],
-            **options,
-        )
+        again = _subset(redo, run.robot, run.controller, reference, uncertainties, plants, options)
         for b, result in zip(redo, again, strict=True):
             results[b] = result
         return results
     raise _failure(outcome, results)
 
 
-def _apart(
-    kinds: list[Any],
+def _subset(
+    group: list[int],
     robot: Robot | str,
     controller: Controller | str,
     reference: Reference | None,
@@ -216,22 +215,16 @@ def _apart(
     plants: list[PlantOptions],
     options: dict[str, Any],
 ) -> list[Result]:
-    """The rollouts of each kind (``kinds[b]`` for rollout ``b``) as a run of their own, the
-    results back in the rollouts' order."""
-    results: list[Result | None] = [None] * len(kinds)
-    for kind in dict.fromkeys(kinds):
-        group = [b for b, k in enumerate(kinds) if k == kind]
-        again = simulate_many(  # the law is reset for each run: its state gets a column per rollout
-            robot,
-            controller,
-            reference,
-            uncertainties=[uncertainties[b] for b in group],
-            plant=[plants[b] for b in group],
-            **options,
-        )
-        for b, result in zip(group, again, strict=True):
-            results[b] = result
-    return [r for r in results if r is not None]
+    """The rollouts ``group`` as a run of their own (the law is reset for it: its state gets
+    a column per rollout), their results in the group's order."""
+    return simulate_many(
+        robot,
+        controller,
+        reference,
+        uncertainties=[uncertainties[b] for b in group],
+        plant=[plants[b] for b in group],
+        **options,
+    )
 
 
 def _rollouts(
