@@ -159,9 +159,11 @@ def list_controllers() -> dict[str, str]:
     return out
 
 
-def make_controller(spec: str | type[Controller], **params: Any) -> Controller:
-    """A law by registered name, entry point or ``module:Class``, with keyword gains (validated)."""
-    return find(spec)(**params)
+def make_controller(spec: str | type[Controller], gains: str | None = None, **params: Any) -> Controller:
+    """A law by registered name, entry point or ``module:Class``, with keyword gains
+    (validated) over a named gain set (``gains``: ``"designed"``, the default, or one of the
+    law's :attr:`~Controller.gain_sets`, e.g. ``"paper"``)."""
+    return find(spec)(gains=gains, **params)
 
 
 def law_class(name: str, path: str | None = None) -> type[Controller] | None:

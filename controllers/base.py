@@ -73,10 +73,22 @@ class Controller(ABC):
     #: a law meant to track under model error and unknown payload (the papers' sliding
     #: mode laws), which ``smcpin matrix`` holds to its pass criteria; baselines are not
     robust: ClassVar[bool] = False
+    #: named gain sets beside the defaults (``"designed"``: the law's design rule, or its
+    #: fixed defaults where it has none): name -> parameters, e.g. ``"paper"``, the gains of
+    #: the law's paper; chosen with ``gains=`` (``--gains`` on the command line)
+    gain_sets: ClassVar[dict[str, dict[str, Any]]] = {}
 
-    def __init__(self, params: ControllerParams | None = None, **overrides: Any) -> None:
-        if params is not None and overrides:
+    def __init__(self, params: ControllerParams | None = None, gains: str | None = None, **overrides: Any) -> None:
+        if params is not None and (overrides or gains):
             raise InputError("give either a Params object or keyword gains, not both")
+        if gains is not None and gains != "designed":
+            sets = type(self).gain_sets
+            if gains not in sets:
+                raise InputError(
+                    f"controller {self.name!r} has no gain set {gains!r}; expected one of: "
+                    f"{', '.join(['designed', *sets])}"
+                )
+            overrides = {**sets[gains], **overrides}
         if params is None:
             names = {f.name for f in dataclasses.fields(self.Params)}
             unknown = sorted(set(overrides) - names)
@@ -163,6 +175,12 @@ class Controller(ABC):
         :meth:`smcpin.result.Result.metrics`."""
         return {}
 
+    @classmethod
+    def check_design(cls, design: dict[str, Any], metrics: dict[str, list[float]]) -> bool | None:
+        """Whether a run's measured figures (``metrics``) met the condition the law's design
+        (``design``, a rollout's record) relied on; None where there is nothing to check."""
+        return None
+
     def evaluation_signals(self, result: Any, rollout: int = 0) -> dict[str, tuple[FloatArray, str]]:
         """Signals computed after a run from the plant's logs of one rollout's ``result``, for
         evaluation only (e.g. the true disturbance a law estimated, to compare with its
@@ -171,6 +189,13 @@ class Controller(ABC):
         return {}
 
     # -- helpers --------------------------------------------------------------------------
+    def add_design(self, records: list[dict[str, Any]]) -> None:
+        """Merge one record per rollout into :attr:`design` (one record when the rollouts
+        share the nominal model, else ``{"rollouts": [...]}``)."""
+        before = self.design.get("rollouts", [self.design] * len(records))
+        merged = [{**old, **new} for old, new in zip(before, records, strict=True)]
+        self.design = merged[0] if self.nominal is None or self.nominal.shared else {"rollouts": merged}
+
     @property
     def output(self) -> Output:
         """The output map the controller tracks (the joint coordinates unless overridden)."""

@@ -10,7 +10,7 @@ column. On an exact model the error obeys ``edd + Kv ed + Kp e = 0``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,6 +47,8 @@ class ComputedTorque(Controller):
     description = "computed torque on the nominal model (one RNEA call)"
     Params = ComputedTorqueParams
     params: ComputedTorqueParams
+    #: Lee (1991)'s gains for its baseline: the defaults
+    gain_sets: ClassVar[dict[str, dict[str, Any]]] = {"paper": {"Kp": 400.0, "Kv": 40.0}}
 
     def setup(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         n = nominal.nv

@@ -25,6 +25,7 @@ term acts in the null space of ``G`` (``null_damping``, ``null_stiffness``; 0 di
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -34,24 +35,54 @@ from numpy.typing import NDArray
 from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain, vector
 from smcpin.columns import dot, matvec
 from smcpin.controllers.base import Controller, ControllerParams
-from smcpin.errors import GainError, InputError, ShapeError
+from smcpin.controllers.design import (
+    POLE_X_DT,
+    design_inertia,
+    gain_range,
+    per_model_inertia,
+    reference_states,
+    true_arms,
+)
+from smcpin.errors import DesignError, GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.outputs import Output, parse_output
 from smcpin.references import ReferenceSamples
 
 FloatArray = NDArray[np.float64]
 
-#: the paper's gains for its two outputs; other output counts take the first entry per channel
+#: the paper's gains for its two outputs (a gain given as ``"paper"``); other output counts
+#: take the first entry per channel
 PAPER_GAINS = {"Kv": (7.0, 10.0), "Kp": (35.0, 70.0), "Ki": (20.0, 45.0), "Gamma_s": (5.0, 10.0)}
 #: the paper's known part M of eq. (13) for its two-joint arm [N m] (``reproduce
 #: ferrara2007`` passes it; on any other arm these constants mean nothing)
 PAPER_M = (100.0, 100.0)
+#: the paper's gains as a named set (``gains="paper"``) for each law; the B0 of its
+#: experiment is the nominal M at a configuration of its arm, here the start's; V_M and
+#: alpha* of the second order law, which the paper leaves open, are the reproduction's
+_PAPER_PID = {"Kp": "paper", "Kv": "paper", "Ki": "paper", "B0": "start"}
+_PAPER_SURFACE = {**_PAPER_PID, "T1": 1.0, "T2": 1.0, "T3": 1.0}
+PAPER_SETS: dict[str, dict[str, Any]] = {
+    "inverse-dynamics": {"Kp": "paper", "Kv": "paper", "B0": "start"},
+    "fosmc": {**_PAPER_SURFACE, "Gamma_s": "paper", "rho": 10.0},
+    "fosmc-smooth": {**_PAPER_SURFACE, "Gamma_s": "paper", "rho": 10.0, "alpha": 0.03, "beta": 0.05},
+    "sosmc": {**_PAPER_SURFACE, "V_M": 400.0, "alpha_star": 0.5, "M": "none"},
+}
+#: a designed linear gain on S times the period, at most: the sampled ``dS/dt = -g S``
+#: then moves S by half of itself per sample
+LOOP_GAIN_X_DT = 1.0
+#: the designed sub-optimal law's sampling ball ``V_M dt^2`` is at most this fraction of
+#: the surface's tolerance
+SAMPLING_BALL = 0.01
+#: margin of the designed V_M over the sub-optimal law's condition
+V_M_MARGIN = 2.0
 
 
 def _paper_gain(name: str, value: Any, r: int) -> FloatArray:
     """The diagonal of a gain for r outputs as an (r, 1) column: the given value (scalar or
-    per channel), or the paper's (its first entry for every channel when r != 2)."""
-    if value is None:
+    per channel), or with ``"paper"`` the paper's (its first entry for every channel when r != 2)."""
+    if isinstance(value, str):
+        if value != "paper":
+            raise GainError(f"gain {name} must be a number, one per output, 'paper' or None (designed), got {value!r}")
         paper = PAPER_GAINS[name]
         value = paper if r == 2 else paper[0]
     if np.ndim(value) > 1:
@@ -59,24 +90,334 @@ def _paper_gain(name: str, value: Any, r: int) -> FloatArray:
     return np.diag(gain_matrix(name, value, r)).reshape(r, 1).copy()
 
 
+def _check_gain_or_paper(name: str, value: Any) -> None:
+    if isinstance(value, str):
+        if value != "paper":
+            raise GainError(f"gain {name} must be a number, one per output, 'paper' or None (designed), got {value!r}")
+    else:
+        check_gain(name, value)
+
+
 def _transpose(A: FloatArray) -> FloatArray:
     """The transpose of a matrix or of each matrix of a stack."""
     return np.swapaxes(A, -1, -2)
 
 
+def surface_error_gain(T1: float, T2: float, T3: float) -> float:
+    """How much output error a bounded S allows on one channel: ``sup |e| <= c sup |S|``
+    with ``c`` the L1 norm of the impulse response of ``e = s / (T3 s^2 + T2 s + T1) S``
+    (the surface (15) with ``S`` as input). For the designed ``S = (d/dt + lambda)^2 int(e)``
+    it is ``2 / (e lambda)``."""
+    from scipy.signal import impulse
+
+    poles = np.roots([T3, T2, T1])
+    if np.any(poles.real >= 0):
+        return math.inf
+    horizon = 40.0 / float(-poles.real.max())
+    t = np.linspace(0.0, horizon, 20001)
+    _, h = impulse(([1.0, 0.0], [T3, T2, T1]), T=t)
+    return float(np.trapezoid(np.abs(h), t))
+
+
+def _disturbance(
+    law: Any, nominal: NominalModel, model: Any, data: Any, B0: FloatArray, states: Any
+) -> tuple[float, float, float]:
+    """What the declared set of true arms about one nominal ``model`` leaves of the
+    disturbance ``L1 B0^-1 dM`` of (12)-(14) along the reference's ``states``, with
+    ``dM = (B0 - B) qdd - C qd - g - M`` (13) and ``M`` the law's known part:
+    ``(max ||dM||, max ||T3 L1 B0^-1 dM||, max |d/dt T3 L1 B0^-1 dM|_inf)`` over the states and
+    the corners of the set (the friction is taken as the nominal model's)."""
+    import pinocchio as pin
+
+    from smcpin.columns import symmetric
+
+    p = law.params
+    zero = np.zeros(nominal.nv)
+    T3 = np.asarray(vector("T3", p.T3 if p.T3 is not None else 1.0, law.r), dtype=float)
+    B0_inv = np.linalg.inv(B0)
+    L1 = [law.output.jacobian(model, data, q) for q in states.q]
+    constant = _known_vector(p.M, law.n)
+
+    def known_part(q: FloatArray, v: FloatArray) -> FloatArray:
+        if constant is not None:
+            return constant[:, 0]
+        return zero if p.M == "none" else -pin.rnea(model, data, q, v, zero)
+
+    known = [known_part(q, v) for q, v in zip(states.q, states.v, strict=True)]
+    dM_bar = a_bar = F_bar = 0.0
+    for true_model, k in true_arms(nominal, model):
+        d = true_model.createData()
+        dist = []
+        for j, (q, v, acc) in enumerate(zip(states.q, states.v, states.a, strict=True)):
+            B = k * symmetric(pin.crba(true_model, d, q))
+            h = k * pin.rnea(true_model, d, q, v, zero)
+            dM = (B0 - B) @ acc - h - known[j]
+            dM_bar = max(dM_bar, float(np.linalg.norm(dM)))
+            dist.append(T3 * (L1[j] @ (B0_inv @ dM)))
+        D = np.array(dist)
+        a_bar = max(a_bar, float(np.linalg.norm(D, axis=1).max()))
+        if len(D) > 1 and states.joint:
+            F_bar = max(F_bar, float(np.abs(np.gradient(D, states.time, axis=0)).max()))
+    return dM_bar, a_bar, F_bar
+
+
+def _warn(message: str) -> None:
+    import warnings
+
+    from smcpin.errors import DesignWarning
+
+    warnings.warn(message, DesignWarning, stacklevel=5)
+
+
+def design_gains(
+    law: CompensatedInverseDynamics, nominal: NominalModel, reference: ReferenceSamples, q0: FloatArray, v0: FloatArray
+) -> dict[str, Any]:
+    """Ferrara & Magnani's gains for this arm, reference, period and the declared bounds,
+    where the parameters leave them open (None); what is given is kept. Records the design
+    in ``law.design``.
+
+    - the PID of (10) with a triple pole at ``lambda = POLE_X_DT / dt`` (``Kv = 3 lambda``,
+      ``Kp = 3 lambda^2``, ``Ki = lambda^3``), and the surface (15) with the PID's own
+      poles, ``S = (d/dt + lambda)^2 int(e)`` (``T = [lambda^2, 2 lambda, 1]``); then
+      ``T A x = -lambda S`` (the discontinuous term of (16) keeps one sign off the surface),
+      and a bounded ``S`` bounds the error: ``sup |e_i| <= 2 / (e lambda) sup |S_i|``
+      (:func:`surface_error_gain`), so the tolerance asks for ``||S|| <= S_tol``;
+    - the disturbance the declared bounds leave, ``a = max ||T3 L1 B0^-1 dM||`` along the
+      reference (:func:`_disturbance`);
+    - first order (16): the reaching condition ``S^T dS/dt <= -gamma ||S||`` of (17) outside
+      ``||S|| <= S_tol``, with ``gamma = lambda S_tol``: for an aligned surface
+      ``((1 + rho) k + Gamma_s) S_tol >= a + gamma`` (``T A x = -k S``), met by
+      ``Gamma_s = lambda`` and the least ``rho >= 1``; for any other surface ``S^T T A x``
+      vanishes off ``S = 0``, so ``Gamma_s`` alone must carry it
+      (``Gamma_s >= (a + gamma) / S_tol``) and ``rho = 2``. The reaching time is at most
+      ``||S(0)|| / gamma`` (recorded);
+    - second order (18)-(21): ``F_bar`` bounds ``|F_i|`` of (21) by the rate of the
+      disturbance (at least ``lambda^2 S_tol``), ``alpha* = 0.6`` (where
+      ``max(1 / alpha*, 4 / (3 - alpha*))`` is least) and ``V_M`` ``V_M_MARGIN`` times
+      ``max(F_bar / alpha*, 4 F_bar / (3 - alpha*))``.
+
+    Raises:
+        DesignError: no gains meet the condition within the control period's limits (a
+            linear gain ``g`` on S with ``g dt > LOOP_GAIN_X_DT``, or a sub-optimal
+            sampling ball ``V_M dt^2`` above ``SAMPLING_BALL S_tol``), or a given
+            ``Gamma_s`` leaves no finite ``rho`` satisfying (17).
+    """
+    p, r, dt = law.params, law.r, law.dt
+    lam = POLE_X_DT / dt
+    designed: list[str] = []
+
+    def gain(name: str, value: float) -> FloatArray:
+        given = getattr(p, name)
+        if given is None:
+            designed.append(name)
+            return np.full((r, 1), float(value))
+        return _paper_gain(name, given, r)
+
+    out: dict[str, Any] = {"Kv": gain("Kv", 3 * lam), "Kp": gain("Kp", 3 * lam**2), "Ki": gain("Ki", lam**3)}
+    if isinstance(p, SurfaceParams):
+        T = []
+        for name, value in (("T1", lam**2), ("T2", 2 * lam), ("T3", 1.0)):
+            if getattr(p, name) is None:
+                designed.append(name)
+                T.append(np.full((r, 1), value))
+            else:
+                T.append(vector(name, getattr(p, name), r).reshape(r, 1))
+        out["T"] = tuple(T)
+    fo, so = isinstance(p, FOSMCParams), isinstance(p, SOSMCParams)
+    open_ = [k for k in ("Gamma_s", "rho") if fo and getattr(p, k) is None]
+    open_ += [k for k in ("V_M", "alpha_star") if so and getattr(p, k) is None]
+    if fo:
+        out["Gamma_s"] = None if p.Gamma_s is None else _paper_gain("Gamma_s", p.Gamma_s, r)
+        out["rho"] = p.rho
+    if so:
+        out["V_M"], out["alpha_star"] = p.V_M, p.alpha_star
+    records: list[dict[str, Any]] = []
+    if (fo or so) and (open_ or designed):
+        T1, T2, T3 = (t[:, 0] for t in out["T"])
+        Kp, Kv, Ki = (out[k][:, 0] for k in ("Kp", "Kv", "Ki"))
+        c_T = max(surface_error_gain(float(a), float(b), float(c)) for a, b, c in zip(T1, T2, T3, strict=True))
+        S_tol = p.tolerance / c_T
+        gamma = lam * S_tol
+        # the surface is aligned with the PID when T A x = -k S: (-T3 Ki, T1 - T3 Kp, T2 - T3 Kv) = -k (T1, T2, T3)
+        k = Kv - T2 / T3
+        aligned = bool(
+            np.all(k > 0)
+            and np.allclose(T3 * Ki, k * T1, rtol=1e-9)
+            and np.allclose(T1 - T3 * Kp, -k * T2, rtol=1e-9, atol=1e-12)
+        )
+        Z, L1, _ = nominal.output_terms(law.output, q0, v0)
+        e0, ed0 = Z - reference.position[0][:, None], matvec(L1, v0) - reference.velocity[0][:, None]
+        S0 = np.linalg.norm(T2[:, None] * e0 + T3[:, None] * ed0, axis=0)  # ||S(0)|| per rollout
+        states = reference_states(nominal, reference)
+        B0s = iter(per_model_inertia(np.asarray(law.B0, dtype=float), nominal))
+        groups = iter(nominal.groups)
+        shared = dict(lam=lam, c_T=c_T, S_tol=S_tol, gamma=gamma, k=k, aligned=aligned, fo=fo, so=so)
+
+        def one(model: Any, data: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+            B0, group = next(B0s), next(groups)
+            dM_bar, a, F = _disturbance(law, nominal, model, data, B0, states)
+            G = gain_range(nominal, model, data, B0, states.q)
+            values, record = _design_sliding(p, out, dt, shared, dM_bar, a, F, G, float(S0[group].max()))
+            if not states.joint:  # the disturbance at the start at rest only: no bound follows
+                record["error_bound"] = None
+                record["note"] = (
+                    "the reference is not in joint coordinates: the design saw the start configuration at rest"
+                )
+            return values, record
+
+        per_rollout = nominal.per_model(one)
+        for key in ("Gamma_s", "rho", "V_M", "alpha_star"):
+            values = [v[0][key] for v in per_rollout if key in v[0]]
+            if values:
+                out[key] = _per_rollout(values, r if key == "Gamma_s" else 1)
+        records = [v[1] for v in per_rollout]
+    gain_record = {
+        k: (np.asarray(v).tolist() if not isinstance(v, tuple) else [np.ravel(t).tolist() for t in v])
+        for k, v in out.items()
+        if v is not None
+    }
+    if designed or open_:
+        records = records or [{"pole": lam}] * nominal.size
+        records = [{**rec, "gains": gain_record} for rec in records]
+        law.add_design(records)
+    return out
+
+
+def _per_rollout(values: list[Any], rows: int) -> Any:
+    """One design value per rollout: the value where every rollout's is the same, else the
+    rollouts' values side by side, ``(rows, B)``."""
+    arrays = [np.asarray(v, dtype=float).reshape(-1, 1) for v in values]
+    if all(np.array_equal(x, arrays[0]) for x in arrays):
+        return values[0]
+    return np.hstack([np.broadcast_to(x, (rows, 1)) for x in arrays])
+
+
+def _design_sliding(
+    p: Any,
+    out: dict[str, Any],
+    dt: float,
+    shared: dict[str, Any],
+    dM_bar: float,
+    a: float,
+    F: float,
+    G: tuple[float, float],
+    S0: float,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The sliding part of :func:`design_gains` for one nominal model: its disturbance
+    figures ``dM_bar, a, F``, the range ``G`` of M^-1 B0 and ``||S(0)||``."""
+    lam, c_T, S_tol, gamma, k, aligned = (shared[x] for x in ("lam", "c_T", "S_tol", "gamma", "k", "aligned"))
+    r = len(k)
+    G_m, G_M = G
+    values: dict[str, Any] = {}
+    record: dict[str, Any] = {
+        "pole": lam,
+        "dM_bar": dM_bar,
+        "disturbance": a,
+        "surface_error_gain": c_T,
+        "S_tolerance": S_tol,
+        "reaching_rate": gamma,
+        "G": [G_m, G_M],
+    }
+    if shared["fo"]:
+        limit = LOOP_GAIN_X_DT / dt
+        Gamma = out["Gamma_s"]
+        if aligned:
+            k_min, k_max = float(k.min()), float(k.max())
+            if Gamma is None:
+                Gamma = np.full((r, 1), lam)
+            need = 1.0 + (a + gamma - float(Gamma.min()) * S_tol) / (k_min * S_tol)
+            rho = max(1.0, need) if p.rho is None else p.rho
+            loop = (1.0 + rho) * k_max + float(Gamma.max())
+            if p.rho is None and loop > limit:  # the period's limit: the largest rho it allows
+                rho = max(1.0, (limit - float(Gamma.max())) / k_max - 1.0)
+                loop = (1.0 + rho) * k_max + float(Gamma.max())
+            # the ball (17) holds S in: ((1 + rho) k + Gamma_s) S_b >= a + lambda S_b
+            reach = (1.0 + rho) * k_min + float(Gamma.min()) - lam
+        else:
+            need_gamma = (a + gamma) / S_tol
+            if Gamma is None:
+                Gamma = np.full((r, 1), min(need_gamma, limit))
+            elif float(Gamma.min()) < need_gamma and p.rho is None:
+                raise DesignError(
+                    f"no finite rho satisfies Ferrara & Magnani's condition (17): on this surface S^T T A x vanishes "
+                    f"off S = 0, where Gamma_s alone must hold ||S|| <= {S_tol:.3g} against the declared bounds' "
+                    f"disturbance {a:.3g} (||T3 L1 B0^-1 dM||): Gamma_s >= {need_gamma:.3g} 1/s, given "
+                    f"{float(Gamma.min()):.3g}"
+                )
+            need, rho = 1.0, 2.0 if p.rho is None else p.rho
+            loop = float(Gamma.max())
+            reach = float(Gamma.min()) - lam
+        ball = a / reach if reach > 0 else (0.0 if a == 0 else math.inf)
+        bound = max(p.tolerance, c_T * ball)  # inf: no ball, no bound (recorded as None)
+        values.update(Gamma_s=Gamma, rho=float(rho))
+        record.update(
+            {
+                "condition": "reaching condition S^T dS/dt <= -gamma ||S|| of (17) for ||S|| >= S_ball",
+                "rho_needed": need,
+                "aligned": aligned,
+                "reaching_gain": loop,
+                "S_ball": ball if math.isfinite(ball) else None,
+                "reaching_time": S0 / gamma,
+                "error_bound": bound if math.isfinite(bound) else None,
+            }
+        )
+        if bound > p.tolerance:
+            _warn(
+                f"Ferrara & Magnani's condition (17): the declared bounds leave a disturbance {a:.3g} "
+                f"(||T3 L1 B0^-1 dM||, dM up to {dM_bar:.3g} N m) that needs a reaching gain beyond the "
+                f"{dt:g} s period's limit {limit:.3g} 1/s; at that gain the design holds the error within "
+                f"{bound:.3g}, not the tolerance {p.tolerance:g}"
+            )
+    if shared["so"]:
+        # (21) with the plant's answer to nu2: d2S/dt2 = F + G eta, G between the least and the
+        # largest eigenvalue of M^-1 B0 (the paper's condition is G = 1); the sub-optimal law
+        # converges for alpha* < 3 G_m / G_M and V_M > max(F / (alpha* G_m), 4 F / (3 G_m - alpha* G_M))
+        alpha = 3.0 * G_m / (4.0 * G_m + G_M) if p.alpha_star is None else p.alpha_star
+        alpha = min(alpha, 1.0)
+        F_bar = max(F, lam * lam * S_tol)
+        spread = 3.0 * G_m - alpha * G_M
+        need_V = max(F_bar / (alpha * G_m), 4.0 * F_bar / spread) if spread > 0 else math.inf
+        limit_V = SAMPLING_BALL * S_tol / (dt * dt)  # the sampled algorithm holds S within about V_M dt^2
+        V_M = min(V_M_MARGIN * need_V, limit_V) if p.V_M is None else p.V_M
+        met = V_M > need_V
+        bound = c_T * max(S_tol, V_M * dt * dt / SAMPLING_BALL) if met else None
+        values.update(V_M=float(V_M), alpha_star=float(alpha))
+        record.update(
+            {
+                "condition": "alpha* < 3 G_m/G_M, V_M > max(F_bar/(alpha* G_m), 4 F_bar/(3 G_m - alpha* G_M)) "
+                "of the sub-optimal law (18)-(21), G in [G_m, G_M] the eigenvalues of M^-1 B0",
+                "F_bar": F_bar,
+                "V_M_needed": need_V,
+                "condition_met": bool(met),
+                "error_bound": bound,  # None: the condition fails, no bound follows
+            }
+        )
+        if not met:
+            _warn(
+                f"the sub-optimal law's condition cannot be met at the {dt:g} s period: the declared bounds give "
+                f"F up to {F_bar:.3g} and the plant answers nu2 by {G_m:.3g} to {G_M:.3g} times, so V_M must exceed "
+                f"{need_V:.3g}; the period allows {limit_V:.3g} (a sampling ball V_M dt^2 within {SAMPLING_BALL:g} "
+                f"x the surface's tolerance {S_tol:.3g}); no error bound follows"
+            )
+    return values, record
+
+
 @dataclass(frozen=True)
 class FerraraParams(ControllerParams):
-    """Parameters shared by Ferrara & Magnani's laws (gains: None = the paper's, section 5).
+    """Parameters shared by Ferrara & Magnani's laws. A gain left None is designed for the
+    arm, the reference, the control period and the declared bounds (:func:`design_gains`);
+    ``"paper"`` gives the paper's (section 5); ``gains="paper"`` gives the paper's set.
 
-    ``B0`` is the constant nominal inertia: given, or the nominal M at ``B0_configuration``
-    (default the robot's start configuration; the paper's B0 is M at theta2 = pi/2).
+    ``B0`` is the constant nominal inertia: a matrix, the nominal M at ``B0_configuration``
+    (the paper's B0 is M at theta2 = pi/2), ``"start"`` (M at the robot's start
+    configuration), or None: designed like Lee's J_N (:func:`~smcpin.controllers.design.design_inertia`).
     ``output`` is ``"joints"``, ``"frame:NAME[:AXES]"`` or an :class:`~smcpin.outputs.Output`.
     """
 
     Kp: Any = None  # [1/s^2] PID on the output error, eq. (10); paper diag(35, 70)
     Kv: Any = None  # [1/s]   paper diag(7, 10)
     Ki: Any = None  # [1/s^3] paper diag(20, 45)
-    B0: Any = None  # [kg m^2] constant nominal inertia (n x n)
+    B0: Any = None  # [kg m^2] constant nominal inertia (n x n), "start" or None (designed)
     B0_configuration: Any = None  # q at which B0 = nominal M(q)
     output: Any = "joints"
     null_damping: float = 10.0  # [1/s]   null-space damping of G when r < n
@@ -85,8 +426,11 @@ class FerraraParams(ControllerParams):
     def __post_init__(self) -> None:
         for name in ("Kp", "Kv", "Ki"):
             if getattr(self, name) is not None:
-                check_gain(name, getattr(self, name))
-        if self.B0 is not None:
+                _check_gain_or_paper(name, getattr(self, name))
+        if isinstance(self.B0, str):
+            if self.B0 != "start":
+                raise GainError(f"B0 must be a matrix, 'start' or None (designed), got {self.B0!r}")
+        elif self.B0 is not None:
             B0 = np.asarray(self.B0, dtype=float)
             if B0.ndim != 2 or B0.shape[0] != B0.shape[1]:
                 raise GainError(f"B0 must be a square matrix, got shape {B0.shape}")
@@ -121,23 +465,29 @@ class CompensatedInverseDynamics(Controller):
         if r > n:
             raise InputError(f"{r} outputs for {n} joints: compensated inverse dynamics needs r <= n")
         self.r, self.n = r, n
-        self._Kv, self._Kp, self._Ki = (_paper_gain(k, getattr(p, k), r) for k in ("Kv", "Kp", "Ki"))
-        if p.B0 is not None:
+        if p.B0 is not None and not isinstance(p.B0, str):
             B0 = np.asarray(p.B0, dtype=float)
             if B0.shape != (n, n):
                 raise ShapeError("B0", f"({n}, {n})", B0.shape)
-        else:
+        elif p.B0 == "start" or p.B0_configuration is not None:
             q_B0 = (
                 nominal.q_start
                 if p.B0_configuration is None
                 else vector("B0_configuration", p.B0_configuration, nominal.nq, broadcast=False)
             )
             B0 = nominal.constant_inertia(q_B0)
+        else:
+            B0, record = design_inertia(nominal, reference, "B0")
+            self.design = record
         #: the constant nominal inertia: (n, n), or (B, n, n) with one nominal model per rollout
         self.B0 = B0
         self._B0_inv = np.linalg.inv(B0)
+        #: the gains this run uses: the given ones, the rest designed (design_gains)
+        self.gains = design_gains(self, nominal, reference, q0, v0)
+        self._Kv, self._Kp, self._Ki = (self.gains[k] for k in ("Kv", "Kp", "Ki"))
         self._data = nominal.model.createData()
         self._constant_map = self.output.kind in ("joints", "linear")  # L1 constant: G^+ once
+        self._wrap = nominal.coordinate_error if self.output.kind == "joints" and nominal.nq != nominal.nv else None
         self._q_posture = np.array(q0, dtype=float)
         self._int_e = np.zeros((r, self.size))
         self._e_prev: FloatArray | None = None
@@ -191,8 +541,9 @@ class CompensatedInverseDynamics(Controller):
         else:  # the output map on each rollout's nominal model
             Z, L1, L2qd = self.nominal.output_terms(self.output, q, v)  # type: ignore[union-attr]
             Zd = matvec(L1, v)
-        # Ferrara & Magnani (2007) eq. (10): e = Z - Z_r (actual minus reference)
-        e = Z - r
+        # Ferrara & Magnani (2007) eq. (10): e = Z - Z_r (actual minus reference); on continuous
+        # joints wrapped to (-pi, pi] (the angle Z and an unwrapped reference may differ by 2 pi)
+        e = Z - r if self._wrap is None else -self._wrap(r, q)
         ed = Zd - rd
         if self._e_prev is not None:
             self._int_e += (0.5 * self.dt) * (e + self._e_prev)
@@ -246,6 +597,7 @@ class InverseDynamics(CompensatedInverseDynamics):
 
     name = "inverse-dynamics"
     description = "Ferrara & Magnani (2007) classical inverse dynamics on the nominal model, eqs. (3)-(5)"
+    gain_sets: ClassVar[dict[str, dict[str, Any]]] = {"paper": PAPER_SETS["inverse-dynamics"]}
 
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         ones = np.ones((self.r, 1))
@@ -279,39 +631,47 @@ class InverseDynamics(CompensatedInverseDynamics):
 
 @dataclass(frozen=True)
 class SurfaceParams(FerraraParams):
-    """The sliding manifold ``S = T x = T1 int(e) + T2 e + T3 ed`` (15); the paper's
-    ``T = [I I I]``. Each ``Ti`` is a positive scalar or one value per output."""
+    """The sliding manifold ``S = T x = T1 int(e) + T2 e + T3 ed`` (15) (the paper's
+    ``T = [I I I]``; None: designed, ``S = (d/dt + lambda)^2 int(e)`` at the PID's pole), each
+    ``Ti`` a positive scalar or one value per output; the known part ``M`` of eq. (13) the
+    law cancels; the output error the design aims at.
+    """
 
-    T1: Any = 1.0  # [1/s^2]
-    T2: Any = 1.0  # [1/s]
-    T3: Any = 1.0  # [1]
+    T1: Any = None  # [1/s^2]
+    T2: Any = None  # [1/s]
+    T3: Any = None  # [1]
+    # [N m] the known part of eq. (13): "nominal" (the default): the nominal model's
+    # non-inertial torques -h_hat(q, qd) each sample; a constant vector (the paper's
+    # (100, 100) N m for its arm: PAPER_M); or "none" (the paper's second order law)
+    M: Any = "nominal"
+    tolerance: float = 1e-2  # [output unit] the output error the design holds S for (after reaching)
 
     def __post_init__(self) -> None:
         super().__post_init__()
         for name in ("T1", "T2", "T3"):
+            if getattr(self, name) is None:
+                continue
             value = np.asarray(getattr(self, name), dtype=float)
             if not np.all(np.isfinite(value)) or np.any(value <= 0):
                 raise GainError(f"gain {name} must be finite and positive, got {value.tolist()}")
-
-    def surface_gains(self, r: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``T1, T2, T3`` as (r, 1) columns."""
-        return tuple(vector(name, getattr(self, name), r).reshape(r, 1) for name in ("T1", "T2", "T3"))  # type: ignore[return-value]
+        if isinstance(self.M, str) and self.M not in ("nominal", "none"):
+            raise GainError(f"M must be a vector of torques, 'nominal' or 'none', got {self.M!r}")
+        object.__setattr__(self, "tolerance", positive_gain("tolerance", self.tolerance))
 
 
 @dataclass(frozen=True)
 class FOSMCParams(SurfaceParams):
-    """First order sliding mode, eq. (16) (gains: None = the paper's)."""
+    """First order sliding mode, eq. (16) (gains: None = designed, condition (17))."""
 
-    rho: float = 10.0  # [1] gain of the discontinuous term, condition (17)
+    rho: Any = None  # [1] gain of the discontinuous term, condition (17); the paper's 10
     Gamma_s: Any = None  # [1/s] linear feedback of S; paper diag(5, 10)
-    # [N m] the known part of eq. (13): a constant vector (the paper's (100, 100) for its
-    # arm: PAPER_M), or "nominal" (the default): the nominal model's non-inertial torques
-    # -h_hat(q, qd) each sample
-    M: Any = "nominal"
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "rho", positive_gain("rho", self.rho))
+        if self.rho is not None:
+            object.__setattr__(self, "rho", positive_gain("rho", self.rho))
+        if self.Gamma_s is not None:
+            _check_gain_or_paper("Gamma_s", self.Gamma_s)
 
 
 class FirstOrderSMC(CompensatedInverseDynamics):
@@ -323,20 +683,17 @@ class FirstOrderSMC(CompensatedInverseDynamics):
     description = "Ferrara & Magnani (2007) first-order sliding mode, eq. (16)"
     Params = FOSMCParams
     params: FOSMCParams
+    gain_sets: ClassVar[dict[str, dict[str, Any]]] = {"paper": PAPER_SETS["fosmc"]}
 
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
-        p, r = self.params, self.r
-        self._T = p.surface_gains(r)
-        self._Gamma = _paper_gain("Gamma_s", p.Gamma_s, r)
-        M = "nominal" if p.M is None else p.M
-        if isinstance(M, str):
-            if M != "nominal":
-                raise GainError(f"M must be a vector of {self.n} torques or 'nominal', got {M!r}")
-            self._M: FloatArray | None = None
-        else:
-            self._M = vector("M", M, self.n).reshape(self.n, 1)
+        p, g = self.params, self.gains
+        self._T = g["T"]
+        self._Gamma = g["Gamma_s"]
+        self._M = _known_vector(p.M, self.n)
+        if isinstance(p.M, str) and p.M == "none":
+            self._M = np.zeros((self.n, 1))
         T3 = self._T[2]
-        self._rho_T3, self._Gamma_T3 = p.rho / T3, self._Gamma / T3
+        self._rho_T3, self._Gamma_T3 = g["rho"] / T3, self._Gamma / T3
         # a constant M on a constant map: its cancellation -L1 B0^-1 M of (16) once
         constant = self._M is not None and self._fast and type(self).known_part is FirstOrderSMC.known_part
         self._cancel = (
@@ -388,6 +745,7 @@ class SmoothFirstOrderSMC(FirstOrderSMC):
     description = "Ferrara & Magnani (2007) first-order sliding mode smoothed, eq. (23)"
     Params = SmoothFOSMCParams
     params: SmoothFOSMCParams
+    gain_sets: ClassVar[dict[str, dict[str, Any]]] = {"paper": PAPER_SETS["fosmc-smooth"]}
 
     def switch(self, t: float, y: Any) -> Any:
         return y / (np.abs(y) + self.params.alpha * float(np.exp(-self.params.beta * t)))
@@ -399,21 +757,25 @@ class SOSMCParams(SurfaceParams):
 
     Convergence needs ``V_M > max(F_bar / alpha*, 4 F_bar / (3 - alpha*))`` with ``F_bar`` a
     bound of ``|F_i|`` in (21) (the part of ``d^2 S / dt^2`` that the law does not set).
-    The defaults, ``alpha* = 0.5`` and ``V_M = 400``, satisfy it for ``F_bar <= 200``
-    (then ``max(2 F_bar, 1.6 F_bar) = 400``), above what the paper's experiment needs: the
-    load's gravity and inertia seen through ``L1 B0^-1`` vary at a few tens of rad/s^3.
+    None: designed (:func:`design_gains`, ``F_bar`` from the declared bounds). The paper
+    leaves both open; its set (``gains="paper"``) takes the reproduction's ``alpha* = 0.5``
+    and ``V_M = 400``, which satisfy it for ``F_bar <= 200`` (then
+    ``max(2 F_bar, 1.6 F_bar) = 400``), above what the paper's experiment needs: the load's
+    gravity and inertia seen through ``L1 B0^-1`` vary at a few tens of rad/s^3.
     """
 
-    V_M: float = 400.0  # [rad/s^3] amplitude of eta = d(nu2)/dt
-    alpha_star: float = 0.5  # in (0, 1]: the reduced gain while y1 moves away from y1M / 2
+    V_M: Any = None  # [rad/s^3] amplitude of eta = d(nu2)/dt
+    alpha_star: Any = None  # in (0, 1]: the reduced gain while y1 moves away from y1M / 2
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "V_M", positive_gain("V_M", self.V_M))
-        a = positive_gain("alpha_star", self.alpha_star)
-        if a > 1.0:
-            raise GainError(f"gain alpha_star must be in (0, 1], got {a}")
-        object.__setattr__(self, "alpha_star", a)
+        if self.V_M is not None:
+            object.__setattr__(self, "V_M", positive_gain("V_M", self.V_M))
+        if self.alpha_star is not None:
+            a = positive_gain("alpha_star", self.alpha_star)
+            if a > 1.0:
+                raise GainError(f"gain alpha_star must be in (0, 1], got {a}")
+            object.__setattr__(self, "alpha_star", a)
 
 
 class SubOptimalSOSMC(CompensatedInverseDynamics):
@@ -426,17 +788,38 @@ class SubOptimalSOSMC(CompensatedInverseDynamics):
     description = "Ferrara & Magnani (2007) sub-optimal second-order sliding mode, eqs. (18)-(21)"
     Params = SOSMCParams
     params: SOSMCParams
+    gain_sets: ClassVar[dict[str, dict[str, Any]]] = {"paper": PAPER_SETS["sosmc"]}
 
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
-        p, r = self.params, self.r
-        self._T = p.surface_gains(r)
-        self._integrator = SubOptimal((r, self.size), p.V_M, p.alpha_star)
+        p, g, r = self.params, self.gains, self.r
+        self._T = g["T"]
+        self._integrator = SubOptimal((r, self.size), g["V_M"], g["alpha_star"])
+        self._cancels = not (isinstance(p.M, str) and p.M == "none")
+        self._M = _known_vector(p.M, self.n)
+
+    def known_part(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """``M`` of eq. (13) that the law cancels (the paper's second order law cancels none)."""
+        if self._M is not None:
+            return self._M
+        return -self.nominal.nonlinear_effects(q, v)  # type: ignore[union-attr]
 
     def nu2(
         self, t: float, x: tuple[FloatArray, FloatArray, FloatArray], L1: FloatArray, L2qd: FloatArray
     ) -> FloatArray:
         S = self.surface(x, self._T)
-        return self._integrator.step(S, self.dt)
+        nu = self._integrator.step(S, self.dt)
+        if not self._cancels:  # eqs. (19)-(21): nu2 = int(eta) alone
+            return nu
+        # the known part cancelled as in (16), so that F of (21) carries only the unknown dM
+        M = self._known = self.known_part(self._q, self._v)
+        return nu - matvec(L1, matvec(self._B0_inv, M)) - L2qd  # type: ignore[no-any-return]
+
+
+def _known_vector(M: Any, n: int) -> FloatArray | None:
+    """A constant known part as an (n, 1) column, or None for the nominal model's (or none)."""
+    if M is None or isinstance(M, str):
+        return None
+    return vector("M", M, n).reshape(n, 1)
 
 
 class SubOptimal:

@@ -138,6 +138,7 @@ class DecentralizedVSC(Controller):
     measures_current: ClassVar[bool] = True
     default_control_dt: ClassVar[float] = 5e-4  # the paper's 0.5 ms
     Params: ClassVar[type[ControllerParams]] = VSCParams
+    gain_sets: ClassVar[dict[str, dict[str, Any]]] = {"paper": PAPER_GAINS}
     params: VSCParams
 
     def setup(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:

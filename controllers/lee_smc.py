@@ -38,6 +38,10 @@ from numpy.typing import NDArray
 from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain
 from smcpin.columns import matvec, norm
 from smcpin.controllers.base import Controller, ControllerParams
+from smcpin.controllers.design import (
+    POLE_X_DT,
+    design_inertia,
+)
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
@@ -45,19 +49,15 @@ from smcpin.references import ReferenceSamples
 FloatArray = NDArray[np.float64]
 
 INERTIA_CHOICES = ("designed", "start", "diagonal", "mean")
-#: reference configurations the J_N design looks at (evenly spaced over the run)
-DESIGN_SAMPLES = 51
-#: the largest eigenvalue of M^-1 J_N the J_N design allows: above 1 the estimate's error
-#: alternates sign each sample, by at most half its size at 1.5 (see design_inertia)
-EIGENVALUE_CAP = 1.5
-#: a designed J_N whose worst contraction exceeds this warns (DesignWarning): the
-#: disturbance estimate then takes tens of samples to settle after a change
-SLOW_CONTRACTION = 0.95
+#: the paper's gains (section 5) and its J_N, the nominal M at the start: ``gains="paper"``
+PAPER_GAINS: dict[str, Any] = {"Kp": 400.0, "Kv": 40.0, "kx1": 50.0, "kx2": 10.0, "delta": 0.05, "inertia": "start"}
 
 
 @dataclass(frozen=True)
 class LeeSMCParams(ControllerParams):
-    """Gains of Lee's sliding mode controllers; the defaults are the paper's (section 5).
+    """Gains of Lee's sliding mode controllers: None (the default) is designed for the arm,
+    the reference, the control period and the declared bounds (:func:`design_gains`);
+    ``gains="paper"`` gives the paper's (section 5, :data:`PAPER_GAINS`).
 
     ``J_N`` is the constant nominal inertia: with ``inertia="designed"`` (default) the rule
     of :func:`design_inertia` (the nominal M at the start or averaged along the reference,
@@ -67,20 +67,26 @@ class LeeSMCParams(ControllerParams):
     explicit ``J_N`` matrix (n x n, positive definite).
     """
 
-    Kp: Any = 400.0  # [1/s^2] sliding surface (6): integral-of-error gain
-    Kv: Any = 40.0  # [1/s]   sliding surface (6): error gain (double pole at -20 rad/s)
-    kx1: float = 50.0  # [1/s] linear feedback of s, eq. (22)
-    kx2: float = 10.0  # [rad/s^2] gain of the continuous switching term, eq. (22) / (34)
-    delta: float = 0.05  # [rad/s] boundary of the switching function, eq. (22) / (35)
+    Kp: Any = None  # [1/s^2] sliding surface (6): integral-of-error gain; the paper's 400
+    Kv: Any = None  # [1/s]   sliding surface (6): error gain; the paper's 40 (double pole at -20 rad/s)
+    kx1: Any = None  # [1/s] linear feedback of s, eq. (22); the paper's 50
+    kx2: Any = None  # [rad/s^2] gain of the continuous switching term, eq. (22) / (34); the paper's 10
+    delta: Any = None  # [rad/s] boundary of the switching function, eq. (22) / (35); the paper's 0.05
     inertia: str = "designed"  # how J_N is chosen: "designed", "start", "diagonal" or "mean"
     J_N: Any = None  # [kg m^2] explicit constant nominal inertia (overrides `inertia`)
+    friction: str = "nominal"  # "nominal": the URDF's friction at the current speed in (19); "none": the paper's
 
     def __post_init__(self) -> None:
-        check_gain("Kp", self.Kp)
-        check_gain("Kv", self.Kv)
-        object.__setattr__(self, "kx1", nonnegative_gain("kx1", self.kx1))
-        object.__setattr__(self, "kx2", nonnegative_gain("kx2", self.kx2))
-        object.__setattr__(self, "delta", positive_gain("delta", self.delta))
+        for name in ("Kp", "Kv"):
+            if getattr(self, name) is not None:
+                check_gain(name, getattr(self, name))
+        for name in ("kx1", "kx2"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, nonnegative_gain(name, getattr(self, name)))
+        if self.delta is not None:
+            object.__setattr__(self, "delta", positive_gain("delta", self.delta))
+        if self.friction not in ("nominal", "none"):
+            raise GainError(f"friction must be 'nominal' or 'none', got {self.friction!r}")
         if self.inertia not in INERTIA_CHOICES:
             raise GainError(f"inertia must be one of {', '.join(INERTIA_CHOICES)}, got {self.inertia!r}")
         if self.J_N is not None:
@@ -106,11 +112,18 @@ class LeeSMC(Controller):
     Params = LeeSMCParams
     params: LeeSMCParams
     theorem: ClassVar[int] = 0
+    gain_sets: ClassVar[dict[str, dict[str, Any]]] = {"paper": PAPER_GAINS}
 
     def setup(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         n = nominal.nv
         p = self.params
-        Kp, Kv = gain_matrix("Kp", p.Kp, n), gain_matrix("Kv", p.Kv, n)
+        #: the constant nominal inertia: (n, n), or (B, n, n) with one nominal model per rollout
+        self.J_N = self.nominal_inertia(nominal, reference)
+        gains = {k: getattr(p, k) for k in ("Kp", "Kv", "kx1", "kx2", "delta")}
+        if any(v is None for v in gains.values()):
+            gains, records = design_gains(nominal, reference, self.dt, self.J_N, self.theorem, p)
+            self.add_design(records)
+        Kp, Kv = gain_matrix("Kp", gains["Kp"], n), gain_matrix("Kv", gains["Kv"], n)
         self._diagonal = not (
             np.count_nonzero(Kp - np.diag(np.diag(Kp))) or np.count_nonzero(Kv - np.diag(np.diag(Kv)))
         )
@@ -118,9 +131,8 @@ class LeeSMC(Controller):
         self._Kp, self._Kv = (
             (np.diag(Kp).reshape(n, 1).copy(), np.diag(Kv).reshape(n, 1).copy()) if self._diagonal else (Kp, Kv)
         )
-        #: the constant nominal inertia: (n, n), or (B, n, n) with one nominal model per rollout
-        self.J_N = self.nominal_inertia(nominal, reference)
-        self._kx1, self._kx2, self._delta = p.kx1, p.kx2, p.delta
+        # scalars, or (1, B) rows where each rollout's nominal model has its own design
+        self._kx1, self._kx2, self._delta = (_row(gains[k]) for k in ("kx1", "kx2", "delta"))
         self._joint_space = nominal.nq == nominal.nv
         self._error = nominal.coordinate_error
         h = self.dt
@@ -133,6 +145,10 @@ class LeeSMC(Controller):
         self._phi_prev = np.zeros((n, B))
         self._v_prev = np.array(v0, dtype=float)  # so that qdd_hat(0) = 0
         self._tau_prev = np.zeros((n, B))  # tau(-h): nothing was applied before the start
+        self._friction = nominal.friction_torque if p.friction == "nominal" and nominal.has_friction else None
+        self._F_prev: FloatArray = (
+            nominal.friction_torque(self._v_prev) if self._friction is not None else np.zeros((n, B))
+        )
         self._s = self.add_signal("s", n, "rad/s")
         self._tau_D = self.add_signal("tau_D", n, "N m")
         # the residual n of (24) is recovered after the run from the logged s (see
@@ -149,14 +165,15 @@ class LeeSMC(Controller):
                 raise ShapeError("J_N", f"({n}, {n})", J.shape)
             return J.copy()
         if p.inertia == "designed":
-            J_N, self.design = design_inertia(nominal, reference)
+            J_N, record = design_inertia(nominal, reference)
+            self.design = record
             return J_N
         if p.inertia == "mean":
             return nominal.mean_inertia_along(reference)
         return nominal.constant_inertia(diagonal=p.inertia == "diagonal")
 
-    def switching(self, s: FloatArray) -> FloatArray:
-        """``phi(s)`` of eq. (22) or (34), per column."""
+    def switching(self, s: FloatArray, delta: Any = None) -> FloatArray:
+        """``phi(s)`` of eq. (22) or (34), per column (``delta``: the law's unless given)."""
         raise NotImplementedError
 
     def compute(
@@ -180,6 +197,10 @@ class LeeSMC(Controller):
         # disturbance estimate tau_D = tau(t - h) - J_N qdd_hat (logged)
         J_qdd = matvec(self.J_N, (v - self._v_prev) * self._inv_h)
         tau_D = self._tau_prev - J_qdd
+        if self._friction is not None:
+            F = self._friction(v)
+            tau_D = tau_D + (F - self._F_prev)
+            self._F_prev = F
         # eqs. (18)-(22): tau = tau_D + J_N (qdd_r + Kv ed + Kp e + kx1 s + kx2 phi)
         tau = tau_D + matvec(self.J_N, rdd + feedback + self._kx1 * s + self._kx2 * phi)
         self._tau_D[:] = tau_D
@@ -199,13 +220,26 @@ class LeeSMC(Controller):
         if s is None:
             return {}
         n = np.zeros_like(s)
+        kx1, kx2, delta = (float(np.ravel(x)[rollout % np.size(x)]) for x in (self._kx1, self._kx2, self._delta))
         if len(s) > 1:
-            phi = self.switching(np.ascontiguousarray(s[:-1].T)).T  # the samples as columns
-            n[1:] = (s[1:] - s[:-1]) * self._inv_h + self._kx1 * s[:-1] + self._kx2 * phi
+            phi = self.switching(np.ascontiguousarray(s[:-1].T), delta).T  # the samples as columns
+            n[1:] = (s[1:] - s[:-1]) * self._inv_h + kx1 * s[:-1] + kx2 * phi
         if self._before_start is not None and len(s):
             s_prev, phi_prev = (x[:, rollout] for x in self._before_start)
-            n[0] = (s[0] - s_prev) * self._inv_h + self._kx1 * s_prev + self._kx2 * phi_prev
+            n[0] = (s[0] - s_prev) * self._inv_h + kx1 * s_prev + kx2 * phi_prev
         return {"n": (n, "rad/s^2")}
+
+    @classmethod
+    def check_design(cls, design: dict[str, Any], metrics: dict[str, list[float]]) -> bool | None:
+        """Condition (28) or (39) with the measured ``N`` / ``N_inf`` of the run and the gains
+        the design chose (None where the gains were given, not designed)."""
+        gains = design.get("gains")
+        name = "N" if cls.theorem == 1 else "N_inf"
+        if not gains or name not in metrics:
+            return None
+        measured = max(metrics[name])
+        verdict = check_switching_gain(gains["kx1"], gains["kx2"], gains["delta"], **{name: measured})
+        return bool(verdict["thm1" if cls.theorem == 1 else "thm2"]["satisfied"])
 
     @classmethod
     def derived_metrics(cls, signals: dict[str, FloatArray]) -> dict[str, list[float]]:
@@ -223,8 +257,8 @@ class LeeSMCTheorem1(LeeSMC):
     description = "Lee (1991) SMC + time-delay disturbance observer, Theorem 1 (norm switching)"
     theorem = 1
 
-    def switching(self, s: FloatArray) -> FloatArray:
-        return s / (norm(s) + self._delta)  # type: ignore[no-any-return]  # ||s|| per column
+    def switching(self, s: FloatArray, delta: Any = None) -> FloatArray:
+        return s / (norm(s) + (self._delta if delta is None else delta))  # type: ignore[no-any-return]  # ||s|| per column
 
 
 class LeeSMCTheorem2(LeeSMC):
@@ -234,102 +268,189 @@ class LeeSMCTheorem2(LeeSMC):
     description = "Lee (1991) SMC + time-delay disturbance observer, Theorem 2 (element-wise switching)"
     theorem = 2
 
-    def switching(self, s: FloatArray) -> FloatArray:
-        return s / (np.abs(s) + self._delta)  # type: ignore[no-any-return]
+    def switching(self, s: FloatArray, delta: Any = None) -> FloatArray:
+        return s / (np.abs(s) + (self._delta if delta is None else delta))  # type: ignore[no-any-return]
 
 
-# -- design helpers -------------------------------------------------------------------------
-def design_inertia(nominal: NominalModel, reference: ReferenceSamples) -> tuple[FloatArray, dict[str, Any]]:
-    """Lee (1991) eq. (19)'s constant ``J_N``, designed for the arm, its reference and the
-    declared bounds (``nominal.bounds``).
+# -- design ------------------------------------------------------------------------------
+#: the switching term's slope at s = 0, ``kx1 + kx2 / delta``, times the period: the
+#: paper's (50 + 10 / 0.05) 1/s at 1 ms; the sampled loop ``ds/dt = -(kx1 + kx2/delta) s``
+#: then moves s by a quarter of itself per sample
+SWITCH_GAIN_X_DT = 0.25
+#: ``(kx2 / delta) / kx1``: the paper's 200 / 50
+SLOPE_RATIO = 4.0
+#: how far the designed kx2 exceeds what conditions (28) / (39) need for the estimated N
+N_MARGIN = 2.0
+#: Lemma 1's decay rate lambda as a fraction of the sliding surface's slowest pole (the
+#: paper's 10 for its double pole at -20)
+LEMMA_LAMBDA = 0.5
 
-    The time-delay estimate ``tau_D(t) = tau(t - h) - J_N qdd_hat(t)`` is exact but for the
-    change over one sample; at a frozen configuration its error is multiplied each sample by
-    ``I - M(q)^-1 J_N`` (the estimate of ``qdd`` enters through ``J_N``, the plant answers
-    through ``M``), so it converges where that map's spectral radius, the contraction, is
-    below 1: where every eigenvalue ``lambda`` of ``M^-1 J_N`` (those of the pencil
-    ``(J_N, M)``, real and positive) lies in ``(0, 2)``; below 1 the error decays without
-    changing sign (``J_N`` smaller than the inertia, the usual rule of time-delay control),
-    above it it alternates sign each sample. For a candidate ``J`` (the nominal M at the
-    start configuration, or averaged along the reference) the eigenvalues of ``(J, M)``
-    over the reference's configurations and the declared set of true arms lie in
-    ``[lo, hi]``: a payload up to the bound at its frame makes M larger (``lo`` from that
-    model), the mass and length error bounds scale M by :meth:`Bounds.inertia_range`. Then
-    ``J_N = c J`` with ``c = min(2 / (lo + hi), EIGENVALUE_CAP / hi)``: the eigenvalues
-    centred on 1 where their spread allows, else capped at 1.5, with the worst contraction
-    ``rho = max(1 - c lo, c hi - 1)`` (< 1 for any positive definite ``J``); the candidate
-    with the smaller ``rho`` is kept, and a ``rho`` above ``SLOW_CONTRACTION`` warns. The
-    cap is measured: with eigenvalues up to 2 (``c = 2 / (lo + hi)`` alone) the command
-    chattered on the UR10 and four arms of ``smcpin matrix`` failed; capped at 1 (the
-    monotone rule) Kinova's estimate converged too slowly (contraction 0.95, 1.2e-2 rad of
-    error); at 1.5 both pass. The bounds are exact for mass errors and payloads (each
-    link's inertia scales, so the true M lies between the scaled nominal ones); the length
-    errors' shift of the centres of mass makes their part an approximation.
 
-    Returns ``J_N`` (``(n, n)``, or ``(B, n, n)`` with a nominal model per rollout) and the
-    design's record: the candidate, the scale, the contraction and ``[lo, hi] * c``.
+def estimate_residual(
+    nominal: NominalModel, model: Any, data: Any, J_N: FloatArray, states: Any, dt: float
+) -> tuple[float, float]:
+    """An a-priori estimate of the residual ``n`` of (24)-(25), whose maxima ``N`` (26) and
+    ``N_inf`` (37) conditions (28) and (39) need, along the reference's ``states``
+    (:func:`~smcpin.controllers.design.reference_states`) and over the declared set of true
+    arms about one nominal ``model`` with its constant ``J_N``.
+
+    ``n`` is the acceleration the law asks for minus the one the plant gives,
+    ``n = u - qdd`` (``u = qdd_r + Kv ed + Kp e + kx1 s + kx2 phi``). The estimate (19) carries
+    the last sample's torque, so with the true ``M`` and ``D`` changing by ``dD`` and the
+    asked acceleration by ``du`` over one sample, ``n_k = (I - M^-1 J_N)(n_{k-1} + du) -
+    M^-1 dD``: while the motion changes smoothly its value is the fixed point
+    ``n = (J_N^-1 M - I) du - J_N^-1 dD``, with ``du = h dddq_r`` (the reference's jerk, at
+    small error) and ``dD = h dD/dt`` along the reference; where the reference's
+    acceleration steps (at the start from rest, or where a reference joins pieces) a single
+    step ``du`` gives ``n = (I - M^-1 J_N) du`` (the largest step near each state). Evaluated at the reference's
+    states on each corner of the declared set (:func:`~smcpin.controllers.design.true_arms`).
+    It neglects the feedback's own change, a cold start (run with a settling phase) and
+    friction beyond the nominal model's (the declared bounds say nothing of it), which the
+    design's margin ``N_MARGIN`` covers only in part; the measured ``N`` of a run
+    (``result.metrics()``, checked by ``smcpin matrix``) is the check.
+
+    Returns ``(N, N_inf)``.
     """
-    import warnings
-
     import pinocchio as pin
-    from scipy.linalg import eigh
 
-    from smcpin.bounds import Bounds
     from smcpin.columns import symmetric
-    from smcpin.errors import DesignWarning
+    from smcpin.controllers.design import true_arms
 
-    bounds = nominal.bounds or Bounds()
-    shrink, grow = bounds.inertia_range()  # the least and the most a true inertia may be, over the nominal
-    position = reference.position
-    if position.ndim == 2 and position.shape[1] == nominal.nv and len(position):
-        index = np.unique(np.linspace(0, len(position) - 1, min(DESIGN_SAMPLES, len(position))).round().astype(int))
-        configurations = [nominal.configuration(position[k]) for k in index]
-    else:  # an output not in joint coordinates: the start configuration alone
-        configurations = [nominal.q_start]
-
-    def design(model: Any, data: Any) -> tuple[FloatArray, dict[str, Any]]:
-        Ms = [symmetric(pin.crba(model, data, q)) for q in configurations]
-        heavy = Ms
-        if bounds.payload > 0:
-            loaded = nominal.with_payload(model, bounds.payload, bounds.frame)
-            loaded_data = loaded.createData()
-            heavy = [symmetric(pin.crba(loaded, loaded_data, q)) for q in configurations]
-        start = symmetric(pin.crba(model, data, nominal.q_start))
-        best: tuple[float, str, float, float, float, FloatArray] | None = None
-        for base, J in (("start", start), ("mean", np.mean(Ms, axis=0))):
-            # lambda(J, M_true) = lambda(J, M_nominal) / (M_true / M_nominal)
-            hi = max(float(eigh(J, M, eigvals_only=True)[-1]) for M in Ms) / shrink
-            lo = min(float(eigh(J, M, eigvals_only=True)[0]) for M in heavy) / grow
-            c = min(2.0 / (lo + hi), EIGENVALUE_CAP / hi)
-            rho = max(1.0 - c * lo, c * hi - 1.0)
-            if best is None or rho < best[0]:
-                best = (rho, base, c, lo, hi, J)
-        assert best is not None
-        rho, base, c, lo, hi, J = best
-        record = {
-            "J_N": f"{c:.4g} x the nominal M {'at the start' if base == 'start' else 'averaged along the reference'}",
-            "base": base,
-            "scale": c,
-            "contraction": rho,
-            "eigenvalues": [lo * c, hi * c],
-            "configurations": len(configurations),
-            "condition": f"eigenvalues of M^-1 J_N in (0, {EIGENVALUE_CAP:g}] along the reference, within the bounds",
-        }
-        return c * J, record
-
-    per_rollout = nominal.per_model(design)
-    worst = max(rec["contraction"] for _, rec in per_rollout)
-    if worst > SLOW_CONTRACTION:
-        warnings.warn(
-            f"Lee's J_N design: the time-delay estimate's worst contraction is {worst:.3f} over the reference and "
-            f"the declared bounds (it must stay below 1, and converges slowly above {SLOW_CONTRACTION}): the "
-            "inertia varies too much along this motion for one constant J_N",
-            DesignWarning,
-            stacklevel=2,
+    J_inv = np.linalg.inv(J_N)
+    eye = np.eye(nominal.nv)
+    N2 = Ninf = 0.0
+    du = states.jerk * dt
+    for true_model, k in true_arms(nominal, model):
+        d = true_model.createData()
+        D = np.array(
+            [k * pin.rnea(true_model, d, q, v, np.zeros(nominal.nv)) for q, v in zip(states.q, states.v, strict=True)]
         )
-    if nominal.shared:
-        return per_rollout[0][0], per_rollout[0][1]
-    return np.array([J for J, _ in per_rollout]), {"rollouts": [rec for _, rec in per_rollout]}
+        dD = np.gradient(D, states.time, axis=0) * dt if len(D) > 1 else np.zeros_like(D)
+        for j, q in enumerate(states.q):
+            M = k * symmetric(pin.crba(true_model, d, q))
+            smooth = (J_inv @ M - eye) @ du[j] - J_inv @ dD[j]
+            step = states.step[j] - np.linalg.solve(M, J_N @ states.step[j])
+            for n in (smooth, step):
+                N2, Ninf = max(N2, float(np.linalg.norm(n))), max(Ninf, float(np.abs(n).max()))
+    return N2, Ninf
+
+
+def ultimate_bound(kx1: float, kx2: float, delta: float, N: float) -> float:
+    """The ball ``||s|| <= gamma`` that (24) drives s into and keeps it in when ``||n|| <= N``:
+    the root of ``kx1 gamma + kx2 gamma / (gamma + delta) = N`` (infinite where no gain
+    outweighs N: ``kx1 = 0`` and ``kx2 <= N``). For Theorem 2 apply it per element with ``N_inf``."""
+    if N <= 0:
+        return 0.0
+    if kx1 <= 0:
+        return N * delta / (kx2 - N) if kx2 > N else math.inf
+    b = kx1 * delta + kx2 - N
+    return (-b + math.sqrt(b * b + 4.0 * kx1 * N * delta)) / (2.0 * kx1)
+
+
+def design_gains(
+    nominal: NominalModel,
+    reference: ReferenceSamples,
+    dt: float,
+    J_N: FloatArray,
+    theorem: int,
+    given: LeeSMCParams,
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Lee (1991)'s gains for this arm, reference, period and the declared bounds, where the
+    parameters leave them open (None); what is given is kept.
+
+    - ``Kp = p^2``, ``Kv = 2 p``: the sliding surface's double pole (7) at
+      ``p = POLE_X_DT / h`` (the paper's -20 at its 1 ms);
+    - ``kx1`` and ``kx2 / delta = SLOPE_RATIO kx1`` so that the switching term's slope at
+      ``s = 0`` is ``SWITCH_GAIN_X_DT / h`` (the paper's shape and size at 1 ms);
+    - ``kx2`` from condition (28) ``kx2 > N - kx1 delta`` (Theorem 1) or (39)
+      ``kx2 >= N_inf - delta kx1`` (Theorem 2), ``N_MARGIN`` times over, for the estimate of
+      :func:`estimate_residual`;
+    - the bound: (24) keeps ``||s|| <= gamma`` (:func:`ultimate_bound`; for Theorem 2 each
+      ``|s_i|``, so ``||s|| <= sqrt(n) gamma``), and Lemma 1 (:func:`lemma1`, lambda =
+      ``LEMMA_LAMBDA`` times the surface's slowest pole) turns it into
+      ``||e|| <= eps1 = gamma K / lambda`` (10c): recorded as ``error_bound`` [rad] beside
+      the estimated N, for ``smcpin matrix`` to compare with the measured error.
+
+    Each nominal model gets its own design (a batch's rollouts with their own nominal
+    models get their own kx2 and delta, as each would alone). Returns the gains (kx2 and
+    delta as ``(1, B)`` rows where the rollouts' designs differ) and one record per rollout.
+    """
+    from smcpin.controllers.design import per_model_inertia, reference_states
+
+    n, h = nominal.nv, float(dt)
+    p = POLE_X_DT / h
+    Kp = p * p if given.Kp is None else given.Kp
+    Kv = 2.0 * p if given.Kv is None else given.Kv
+    kx1 = (SWITCH_GAIN_X_DT / h) / (1.0 + SLOPE_RATIO) if given.kx1 is None else float(given.kx1)
+    Kp_m, Kv_m = gain_matrix("Kp", Kp, n), gain_matrix("Kv", Kv, n)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Kp_m, -Kv_m]])
+    slowest = float(-np.max(np.linalg.eigvals(A).real))
+    lemma = lemma1(Kp_m, Kv_m, LEMMA_LAMBDA * slowest, n)
+    condition = "kx2 > N - kx1 delta (28)" if theorem == 1 else "kx2 >= N_inf - delta kx1 (39)"
+    states = reference_states(nominal, reference)
+    J_list = iter(per_model_inertia(np.asarray(J_N, dtype=float), nominal))
+
+    def one(model: Any, data: Any) -> tuple[float, float, dict[str, Any]]:
+        N, N_inf = estimate_residual(nominal, model, data, next(J_list), states, h)
+        need = N if theorem == 1 else N_inf
+        if given.kx2 is not None:
+            kx2 = float(given.kx2)
+        elif given.delta is not None:
+            kx2 = max(N_MARGIN * need - kx1 * given.delta, 0.0)
+        elif kx1 > 0:  # kx2 (1 + 1 / SLOPE_RATIO) = N_MARGIN need, delta = kx2 / (SLOPE_RATIO kx1)
+            kx2 = N_MARGIN * need * SLOPE_RATIO / (1.0 + SLOPE_RATIO)
+        else:
+            kx2 = N_MARGIN * need
+        if given.delta is not None:
+            delta = float(given.delta)
+        elif kx1 > 0 and kx2 > 0:
+            delta = kx2 / (SLOPE_RATIO * kx1)
+        elif kx2 > 0:  # no kx1: kx2 / delta takes the whole slope
+            delta = kx2 * h / SWITCH_GAIN_X_DT
+        else:  # no switching term: delta plays no part
+            delta = float(PAPER_GAINS["delta"])
+        delta = max(delta, 1e-12)
+        gamma = ultimate_bound(kx1, kx2, delta, need) * (math.sqrt(n) if theorem == 2 else 1.0)
+        record = {
+            "N_estimate": N,
+            "N_inf_estimate": N_inf,
+            "samples": len(states.q),
+            "joint_reference": states.joint,
+            "pole": p,
+            "condition": condition,
+            "condition_bound": need - kx1 * delta,
+            "gamma": gamma,
+            "lemma1_K": lemma.K,
+            "lemma1_lambda": lemma.lam,
+            "error_bound": lemma.eps1(gamma),
+            "gains": {
+                "Kp": np.asarray(Kp).tolist(),
+                "Kv": np.asarray(Kv).tolist(),
+                "kx1": kx1,
+                "kx2": kx2,
+                "delta": delta,
+            },
+        }
+        return kx2, delta, record
+
+    per_rollout = nominal.per_model(one)
+    kx2s = np.array([v[0] for v in per_rollout])
+    deltas = np.array([v[1] for v in per_rollout])
+    same = bool(np.all(kx2s == kx2s[0]) and np.all(deltas == deltas[0]))
+    gains = {
+        "Kp": Kp,
+        "Kv": Kv,
+        "kx1": kx1,
+        "kx2": float(kx2s[0]) if same else kx2s.reshape(1, -1),
+        "delta": float(deltas[0]) if same else deltas.reshape(1, -1),
+    }
+    return gains, [v[2] for v in per_rollout]
+
+
+def _row(x: Any) -> Any:
+    """A gain that is one float for every rollout, or a (1, B) row of them."""
+    arr = np.asarray(x, dtype=float)
+    return float(arr) if arr.ndim == 0 or arr.size == 1 else arr.reshape(1, -1)
 
 
 @dataclass(frozen=True)

@@ -49,11 +49,12 @@ def main() -> None:
 
     # -- 3. The laws -----------------------------------------------------------------------
     # All use a constant B0 = M(theta2 = pi/2) = [[200, 23.5], [23.5, 122.5]] and the paper's
-    # gains: Kv = diag(7, 10) [1/s], Kp = diag(35, 70) [1/s^2], Ki = diag(20, 45) [1/s^3],
+    # gains (gains="paper"; without it each law designs its own for the arm and the period):
+    # Kv = diag(7, 10) [1/s], Kp = diag(35, 70) [1/s^2], Ki = diag(20, 45) [1/s^3],
     # Gamma_s = diag(5, 10), rho = 10, M = (100, 100) N m, alpha = 0.03, beta = 0.05. The known
     # part M is the paper's constant for this arm (on any other arm the laws' default, the
     # nominal model's -h_hat(q, qd), is the one to use).
-    common = dict(output=output, B0_configuration=[0.0, math.pi / 2])
+    common = dict(gains="paper", output=output, B0_configuration=[0.0, math.pi / 2])
     paper_M = {"fosmc": {"M": [100.0, 100.0]}, "fosmc-smooth": {"M": [100.0, 100.0]}}
     laws = {
         name: make_controller(name, **common, **paper_M.get(name, {}))

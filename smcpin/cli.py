@@ -29,6 +29,13 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+#: the help of --gains, shared by the commands that take it
+GAINS_HELP = (
+    "a named gain set: designed (the default: each law's design rule, from the arm, the reference, the period "
+    "and the declared bounds) or paper (the gains of the law's paper); --gain values override it"
+)
+
+
 def _numbers(text: str) -> float | list[float]:
     try:
         values = [float(x) for x in text.split(",")]
@@ -105,6 +112,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="joints|frame:NAME[:AXES]",
         help="what the controller tracks, for laws with an output map (fosmc, sosmc, ...): the joints, or a "
         "frame's position (e.g. frame:panda_hand, frame:tip:xz); the reference is then in output space",
+    )
+    sim.add_argument(
+        "--gains",
+        default=None,
+        metavar="SET",
+        help=GAINS_HELP,
     )
     sim.add_argument(
         "--gain",
@@ -291,6 +304,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="registered controller, entry point or module:Class, repeatable (compared on the same draws)",
     )
     sw.add_argument(
+        "--gains",
+        default=None,
+        metavar="SET",
+        help=GAINS_HELP,
+    )
+    sw.add_argument(
         "--gain",
         action="append",
         default=[],
@@ -350,6 +369,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller", action="append", default=None, metavar="C", help="a law (repeat; default: every registered law)"
     )
     mx.add_argument("--scenario", default="standard", metavar="NAME", help="standard (default), nominal or heavy")
+    mx.add_argument(
+        "--gains",
+        default=None,
+        metavar="SET",
+        help=GAINS_HELP,
+    )
     mx.add_argument(
         "--gain",
         action="append",
@@ -457,7 +482,7 @@ def _simulate(args: argparse.Namespace) -> int:
         if "output" not in {f.name for f in dataclasses.fields(cls.Params)}:
             raise InputError(f"controller {args.controller!r} tracks the joints only: it takes no --output")
         params["output"] = args.output
-    controller = make_controller(args.controller, **params)
+    controller = make_controller(args.controller, gains=args.gains, **params)
     if args.random_error is not None:
         error = ModelError.random(args.random_error, len(link_joints(robot.model)), seed=args.seed)
     else:
@@ -638,9 +663,12 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _sweep_gains(items: Sequence[str], controllers: Sequence[str], what: str = "sweep") -> dict[str, dict[str, Any]]:
-    """``--gain K=V`` for every controller, ``--gain CONTROLLER.K=V`` for one."""
-    gains: dict[str, dict[str, Any]] = {}
+def _sweep_gains(
+    items: Sequence[str], controllers: Sequence[str], what: str = "sweep", gain_set: str | None = None
+) -> dict[str, dict[str, Any]]:
+    """``--gain K=V`` for every controller, ``--gain CONTROLLER.K=V`` for one, over the named
+    gain set ``--gains SET`` of every controller."""
+    gains: dict[str, dict[str, Any]] = {c: {"gains": gain_set} for c in controllers} if gain_set else {}
     for item in items:
         key, sep, _ = item.partition("=")
         owner, dot, name = key.rpartition(".")
@@ -674,7 +702,7 @@ def _sweep(args: argparse.Namespace) -> int:
         duration=args.duration,
         control_dt=args.control_dt,
         batch=not args.no_batch,
-        gains=_sweep_gains(args.gain, args.controller),
+        gains=_sweep_gains(args.gain, args.controller, gain_set=args.gains),
         reference=args.reference,
     )
     sweep.cached_robot(spec.robot)  # a bad robot name fails here, before any worker starts
@@ -737,7 +765,7 @@ def _matrix(args: argparse.Namespace) -> int:
     from smcpin.controllers import REGISTRY
 
     controllers = args.controller or list(REGISTRY)
-    gains = _sweep_gains(args.gain, controllers, "matrix")
+    gains = _sweep_gains(args.gain, controllers, "matrix", gain_set=args.gains)
     report = matrix.run(
         args.robot or matrix.DEFAULT_ROBOTS, controllers, scenario, gains=gains, workers=args.workers, progress=progress
     )

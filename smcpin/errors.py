@@ -118,3 +118,8 @@ class SimulationDiverged(SimulationError):
 
 def _finite(x: float) -> bool:
     return x == x and abs(x) != float("inf")
+
+
+class DesignError(InputError):
+    """A law's design rule cannot meet its paper's condition for the declared bounds (at
+    this control period): the message names the condition and the bound that broke it."""

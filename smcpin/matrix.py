@@ -199,11 +199,17 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
         status = next(r.status for r in results if r.status != "completed")
     limit = np.array(robot.model.effortLimit, dtype=float)
     limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
-    error, tail, use, tv = [], [], [], []
+    error, tail, use, tv, bounds, held = [], [], [], [], [], []
     for r in results:
         if len(r.time) < 2:
             continue
         m = r.metrics()
+        design = r.settings.get("design") or {}
+        if design.get("error_bound") is not None:
+            bounds.append(float(design["error_bound"]))
+        verdict = law.check_design(design, m)
+        if verdict is not None:
+            held.append(verdict)
         error.append(max(m["error_max"]))
         tail.append(max(m["error_tail_max"]))
         tv.append(max(m["control_tv"]))
@@ -217,6 +223,11 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
         "torque_use": max(use) if use else math.inf,
         "control_tv": max(tv) if tv else math.inf,
         "integrator": results[0].settings.get("integrator", ""),
+        # the error the law's design guarantees (its paper's bound), where it gives one, and
+        # whether the measured run stayed within it and met the design's condition
+        "error_bound": max(bounds) if bounds else None,
+        "within_bound": (max(error) <= max(bounds)) if bounds and error else None,
+        "condition_held": all(held) if held else None,
     }
     diverged = [r.divergence for r in results if r.divergence is not None]
     if diverged:
@@ -310,23 +321,33 @@ def table(report: dict[str, Any]) -> str:
             else []
         ),
         "",
-        f"{'robot':<{rwidth}}{'controller':<{width + 2}}{'':<6}{'error_max':>11}{'tail_max':>11}{'torque/limit':>14}"
-        f"{'control_tv':>12}  note",
+        f"{'robot':<{rwidth}}{'controller':<{width + 2}}{'':<6}{'error_max':>11}{'tail_max':>11}{'bound':>11}"
+        f"{'torque/limit':>14}{'control_tv':>12}  note",
     ]
     for c in cells:
         verdict = "pass" if c["pass"] else "FAIL"
         note = c.get("message", "")
         if c.get("integrator") == "rosenbrock":
             note = (note + "; " if note else "") + "implicit plant"
+        if c.get("within_bound") is False:
+            note = (note + "; " if note else "") + "above its design bound"
+        if c.get("condition_held") is False:
+            note = (note + "; " if note else "") + "design condition not met by the measured run"
         lines.append(
             f"{c['robot']:<{rwidth}}{c['controller']:<{width + 2}}{verdict:<6}{_num(c.get('error_max')):>11}"
-            f"{_num(c.get('error_tail_max')):>11}{_num(c.get('torque_use'), '.2f'):>14}"
+            f"{_num(c.get('error_tail_max')):>11}{_num(c.get('error_bound')):>11}{_num(c.get('torque_use'), '.2f'):>14}"
             f"{_num(c.get('control_tv'), '.3g'):>12}  {note}"
         )
     robust = [c for c in cells if c["robust"]]
     passed = sum(c["pass"] for c in robust)
     per_law = {name: [c for c in cells if c["controller"] == name] for name in report["controllers"]}
     lines += ["", "per law: " + ", ".join(f"{n} {sum(c['pass'] for c in cs)}/{len(cs)}" for n, cs in per_law.items())]
+    bounded = [c for c in cells if c.get("within_bound") is not None]
+    if bounded:
+        lines.append(
+            f"within the design's error bound: {sum(bool(c['within_bound']) for c in bounded)} of the {len(bounded)} "
+            "cells whose design gives one (bound: the error its paper's condition guarantees for the declared bounds)"
+        )
     lines += [
         "",
         f"robust law x arm cells passing: {passed} of {len(robust)}; all cells: {sum(c['pass'] for c in cells)} "

@@ -75,7 +75,8 @@ class NominalModel:
         self.nv = int(self.model.nv)
         self.damping = per_rollout([m.damping for m in self.models])
         self.coulomb = per_rollout([m.friction for m in self.models])
-        self._has_friction = bool(np.any(self.damping) or np.any(self.coulomb))
+        #: the nominal model declares joint friction (URDF damping or Coulomb friction)
+        self.has_friction = bool(np.any(self.damping) or np.any(self.coulomb))
         #: ``inverse_dynamics(q, v, a) = M(q) a + h(q, v)`` (nominal friction included) per
         #: column, one RNEA pass each: the hot path of computed torque, not validated.
         self.inverse_dynamics: Callable[[FloatArray, FloatArray, FloatArray], FloatArray] = (
@@ -93,7 +94,7 @@ class NominalModel:
     # -- dynamics, per column ---------------------------------------------------------------
     def _make_inverse_dynamics(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray]:
         rnea, damping, coulomb = self._columns.rnea, self.damping, self.coulomb
-        if not self._has_friction:
+        if not self.has_friction:
             return rnea
         if not coulomb.any():
             return lambda q, v, a: rnea(q, v, a) + damping * v
@@ -167,6 +168,11 @@ class NominalModel:
             for b in g:
                 out[b] = value
         return out
+
+    @property
+    def groups(self) -> list[list[int]]:
+        """The rollouts of each distinct nominal model, in the order :meth:`per_model` visits them."""
+        return [list(g) for g in self._columns.groups]
 
     def _per_model(self, fn: Callable[[pin.Model, pin.Data], FloatArray]) -> FloatArray:
         """``fn(model, data)`` once per distinct model: one value when shared, else a stack

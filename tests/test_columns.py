@@ -24,7 +24,11 @@ CASES = {
     "smc-thm2": ("ferrara2007", {"inertia": "diagonal", "kx2": 20.0}, {"settle": 0.05}),  # mimic rotors
     "inverse-dynamics": ("panda", {"output": "frame:panda_hand", "Kp": 100.0, "Kv": 20.0}, {}),  # task space
     "fosmc": ("chain-3", {"B0_configuration": [0.2, -0.3, 0.4], "M": "nominal", "rho": 4.0}, {}),
-    "fosmc-smooth": ("lee1991", {"M": [20.0, 5.0], "alpha": 0.1, "Gamma_s": 3.0, "T1": 2.0}, {"delay": 0.002}),
+    "fosmc-smooth": (
+        "lee1991",
+        {"M": [20.0, 5.0], "alpha": 0.1, "Gamma_s": 3.0, "T1": 2.0, "rho": 4.0},
+        {"delay": 0.002},
+    ),
     "sosmc": ("chain-4-spatial", {"V_M": 300.0, "alpha_star": 0.6, "Kp": 50.0}, {}),
     "vsc-pi": (
         "jezernik1994",

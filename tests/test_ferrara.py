@@ -45,7 +45,7 @@ def _ferrara_run(name, duration=10.0, control_dt=1e-3, **params):
     unc = smcpin.Uncertainty(payloads=(smcpin.Payload(50.0, "tip"),))
     if name in ("fosmc", "fosmc-smooth"):
         params.setdefault("M", [100.0, 100.0])  # the paper's known part, for its arm
-    ctrl = make_controller(name, output=out, B0_configuration=[0.0, np.pi / 2], **params)
+    ctrl = make_controller(name, gains="paper", output=out, B0_configuration=[0.0, np.pi / 2], **params)
     return smcpin.simulate(
         robot,
         ctrl,
@@ -288,7 +288,7 @@ def test_task_space_tracking_on_the_panda_under_payload_and_mass_error(panda):
     and the mass error leave to inverse dynamics. T1 = 25, T2 = 10 put the motion on S = 0
     at a double pole -5 (the paper's T = [I I I] has a 2 s time constant)."""
     unc = smcpin.Uncertainty(payloads=(smcpin.Payload(2.0, "panda_hand"),), model_error=smcpin.ModelError(0.1, 0.0))
-    gains = dict(output="frame:panda_hand", Kp=400.0, Kv=40.0, Ki=800.0)
+    gains = dict(gains="paper", output="frame:panda_hand", Kp=400.0, Kv=40.0, Ki=800.0)
     surface = dict(T1=25.0, T2=10.0)
     tails = {}
     for name in ("inverse-dynamics", "fosmc-smooth", "sosmc"):
@@ -311,7 +311,9 @@ def test_a_length_error_biases_the_hand_by_the_nominal_kinematics(panda):
 
     error = smcpin.ModelError(0.1, 0.1)
     unc = smcpin.Uncertainty(payloads=(smcpin.Payload(2.0, "panda_hand"),), model_error=error)
-    law = make_controller("fosmc-smooth", output="frame:panda_hand", Kp=400.0, Kv=40.0, Ki=800.0, T1=25.0, T2=10.0)
+    law = make_controller(
+        "fosmc-smooth", gains="paper", output="frame:panda_hand", Kp=400.0, Kv=40.0, Ki=800.0, T1=25.0, T2=10.0
+    )
     res = smcpin.simulate(panda, law, duration=3.0, uncertainty=unc)
     tail = res.time > 2.7
     seen = parse_output("frame:panda_hand").evaluate(nominal_model(panda.model, error), res.q)

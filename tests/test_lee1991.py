@@ -55,7 +55,7 @@ def test_one_sample_of_the_law_is_eqs_18_to_22(lee, name, rng):
     """Two samples of the controller against the equations written out by hand, with the
     surface large against delta so that the two switching functions differ."""
     nominal = smcpin.NominalModel(lee.model, q_start=lee.q_start)
-    ctrl = make_controller(name, inertia="start")
+    ctrl = make_controller(name, gains="paper")  # kx1 = 50, kx2 = 10, delta = 0.05, J_N at the start
     h = 1e-3
     q0, v0 = np.array([0.1, -0.2]), np.array([0.3, 0.1])
     ref = exp.reference().evaluate(np.arange(5) * h)
@@ -304,7 +304,7 @@ def test_designed_j_n_meets_the_time_delay_condition_on_drawn_true_arms(name):
     configurations, every eigenvalue of M_true^-1 J_N lies in the recorded [lo, hi], inside
     (0, 1.5]: the disturbance estimate of eq. (19) contracts, as fast as the recorded
     contraction says."""
-    from smcpin.controllers.lee_smc import EIGENVALUE_CAP
+    from smcpin.controllers.design import EIGENVALUE_CAP
     from smcpin.robots import link_joints
 
     robot = smcpin.load_robot(name)
@@ -364,7 +364,7 @@ def test_designed_j_n_tracks_where_the_start_inertia_does_not():
     )
     assert (np.abs(designed.command) <= limit).all()
     assert max(start.metrics()["error_max"]) > 0.1  # the paper's choice, on this arm
-    assert start.settings["design"] == {}
+    assert "base" not in start.settings["design"]  # no J_N designed (its gains are)
 
 
 def test_a_design_that_barely_meets_its_condition_warns():
@@ -372,7 +372,7 @@ def test_a_design_that_barely_meets_its_condition_warns():
     the run goes on with what the rule chose."""
     robot = smcpin.load_robot("lee1991")
     wide = smcpin.Bounds(payload=20.0, mass_error=0.8, length_error=0.3)
-    with pytest.warns(smcpin.errors.DesignWarning, match="worst contraction is 0.99"):
+    with pytest.warns(smcpin.errors.DesignWarning, match=r"worst contraction of I - M\^-1 J_N is 0.99"):
         result = smcpin.simulate(robot, "smc-thm1", duration=0.05, bounds=wide)
     assert result.settings["design"]["contraction"] > 0.95
     with pytest.raises(smcpin.InputError, match="mass_error bound must be below 1"):

@@ -98,7 +98,7 @@ def run(
         # the paper's known part M of eq. (13), for its arm (the laws default to the nominal -h_hat)
         cls = find(name)
         paper = {"M": list(PAPER_M)} if issubclass(cls.Params, FOSMCParams) else {}
-        law = make_controller(name, output=output(), B0_configuration=list(B0_CONFIGURATION), **paper)
+        law = make_controller(name, gains="paper", output=output(), B0_configuration=list(B0_CONFIGURATION), **paper)
         out.runs[name] = simulate(
             arm,
             law,

@@ -85,7 +85,6 @@ def run(
 ) -> Reproduction:
     from smcpin.actuators import dc_motors
     from smcpin.controllers import make_controller
-    from smcpin.controllers.jezernik import PAPER_GAINS
 
     arm = load_robot(robot)
     out = Reproduction(robot=robot)
@@ -97,7 +96,7 @@ def run(
             progress(name)
         result = simulate(
             arm,
-            make_controller(name, **PAPER_GAINS),  # the paper's poles
+            make_controller(name, gains="paper"),  # the paper's poles
             duration=DURATION,
             control_dt=control_dt,
             actuator="dc-motor",

@@ -176,7 +176,7 @@ def run(
                 progress(run_id)
             result = simulate(
                 arm,
-                make_controller(name) if name == "ctm" else make_controller(name, inertia="start"),  # the paper's J_N
+                make_controller(name, gains="paper"),  # the paper's gains and J_N
                 reference(),
                 duration=DURATION,
                 control_dt=control_dt,

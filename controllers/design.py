@@ -1,0 +1,232 @@
+"""What the papers' design rules share: the reference's states, the declared set of true
+arms, a constant inertia for a time-delay or compensated-inverse-dynamics law, and the
+disturbance a constant inertia leaves along the reference.
+
+Design rules see the nominal model, the reference and the declared bounds
+(:class:`smcpin.Bounds`, ``nominal.bounds``), never the true plant: a payload bound at a
+frame becomes a copy of the nominal model carrying that mass (a heavier arm), mass and
+length error bounds scale the rigid-body terms by :meth:`~smcpin.Bounds.inertia_range`.
+Each law's own rule (its paper's condition) lives next to the law.
+"""
+
+from __future__ import annotations
+
+import itertools
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smcpin.errors import DesignWarning
+from smcpin.nominal import NominalModel
+from smcpin.references import ReferenceSamples
+
+FloatArray = NDArray[np.float64]
+
+#: reference samples a design looks at (evenly spaced over the run)
+DESIGN_SAMPLES = 51
+#: the designed closed-loop pole [rad/s] times the control period: 20 rad/s at 1 ms (Lee's
+#: double pole at -20 at its 1 ms period), a fiftieth of the sampling rate
+POLE_X_DT = 0.02
+#: the largest eigenvalue of M^-1 J the inertia design allows: above 1 a time-delay
+#: estimate's error alternates sign each sample, by at most half its size at 1.5
+EIGENVALUE_CAP = 1.5
+#: a designed inertia whose worst contraction exceeds this warns (DesignWarning): the
+#: disturbance estimate then takes tens of samples to settle after a change
+SLOW_CONTRACTION = 0.95
+
+
+def designed_pole(dt: float) -> float:
+    """The closed-loop pole a design places [rad/s]: ``POLE_X_DT / dt``."""
+    return POLE_X_DT / float(dt)
+
+
+@dataclass(frozen=True)
+class States:
+    """The reference's states a design looks at, in joint coordinates.
+
+    ``joint`` is False where the reference is not in joint coordinates (a task-space
+    output): then the start configuration at rest is the only state.
+    """
+
+    q: list[FloatArray]
+    v: FloatArray  # (k, nv)
+    a: FloatArray  # (k, nv)
+    jerk: FloatArray  # (k, nv)
+    time: FloatArray  # (k,)
+    joint: bool
+    #: (k, nv): near each state, the largest change of the reference's acceleration from one
+    #: reference sample to the next (the first from rest: a run starts from a held arm)
+    step: FloatArray
+
+
+def reference_states(nominal: NominalModel, reference: ReferenceSamples, samples: int = DESIGN_SAMPLES) -> States:
+    """``samples`` states evenly spaced along a joint-space reference (continuous joints
+    converted), or the start configuration at rest for any other output."""
+    position = reference.position
+    if position.ndim == 2 and position.shape[1] == nominal.nv and len(position):
+        index = np.unique(np.linspace(0, len(position) - 1, min(samples, len(position))).round().astype(int))
+        acc = np.asarray(reference.acceleration, dtype=float)
+        steps = np.diff(acc, axis=0, prepend=np.zeros((1, acc.shape[1])))
+        size = np.linalg.norm(steps, axis=1)
+        edges = np.concatenate([[0], (index[:-1] + index[1:]) // 2 + 1, [len(acc)]])
+        step = np.array([steps[lo + int(size[lo:hi].argmax())] for lo, hi in itertools.pairwise(edges)])
+        return States(
+            q=[nominal.configuration(position[k]) for k in index],
+            v=np.asarray(reference.velocity[index], dtype=float),
+            a=acc[index],
+            jerk=np.asarray(reference.jerk[index], dtype=float),
+            time=np.asarray(reference.time[index], dtype=float),
+            joint=True,
+            step=step,
+        )
+    zero = np.zeros((1, nominal.nv))
+    return States(q=[nominal.q_start], v=zero, a=zero, jerk=zero, time=np.zeros(1), joint=False, step=zero)
+
+
+def true_arms(nominal: NominalModel, model: Any) -> list[tuple[Any, float]]:
+    """The corners of the declared set of true arms for one nominal model: ``(model, k)``
+    pairs whose rigid-body terms times ``k`` bound the truth (the nominal model and, with a
+    payload bound, the nominal model carrying it; each scaled by the least and the most of
+    :meth:`Bounds.inertia_range`)."""
+    from smcpin.bounds import Bounds
+
+    bounds = nominal.bounds or Bounds()
+    shrink, grow = bounds.inertia_range()
+    models = [model]
+    if bounds.payload > 0:
+        models.append(nominal.with_payload(model, bounds.payload, bounds.frame))
+    scales = sorted({shrink, grow})
+    return [(m, k) for m in models for k in scales]
+
+
+def _inertias(
+    nominal: NominalModel, model: Any, data: Any, configurations: list[FloatArray]
+) -> tuple[list[Any], list[Any]]:
+    """The nominal M at each configuration, and that of the nominal model carrying the
+    payload bound (the same where no payload is declared)."""
+    import pinocchio as pin
+
+    from smcpin.bounds import Bounds
+    from smcpin.columns import symmetric
+
+    bounds = nominal.bounds or Bounds()
+    Ms = [symmetric(pin.crba(model, data, q)) for q in configurations]
+    if bounds.payload <= 0:
+        return Ms, Ms
+    loaded = nominal.with_payload(model, bounds.payload, bounds.frame)
+    loaded_data = loaded.createData()
+    return Ms, [symmetric(pin.crba(loaded, loaded_data, q)) for q in configurations]
+
+
+def _pencil(J: FloatArray, Ms: list[Any], heavy: list[Any], shrink: float, grow: float) -> tuple[float, float]:
+    """The least and the largest eigenvalue of ``M_true^-1 J`` over the configurations and
+    the declared set: ``lambda(J, M_true) = lambda(J, M_nominal) / (M_true / M_nominal)``,
+    the lightest arm (no payload, inertia ``shrink`` times) giving the largest."""
+    from scipy.linalg import eigh
+
+    hi = max(float(eigh(J, M, eigvals_only=True)[-1]) for M in Ms) / shrink
+    lo = min(float(eigh(J, M, eigvals_only=True)[0]) for M in heavy) / grow
+    return lo, hi
+
+
+def gain_range(
+    nominal: NominalModel, model: Any, data: Any, J: FloatArray, configurations: list[FloatArray]
+) -> tuple[float, float]:
+    """The range ``[lo, hi]`` of the eigenvalues of ``M^-1 J`` over ``configurations`` and the
+    declared set of true arms about one nominal ``model``, for a constant inertia ``J``: how
+    much of an acceleration a law commands through ``J`` the plant gives, at least and at most."""
+    from smcpin.bounds import Bounds
+
+    shrink, grow = (nominal.bounds or Bounds()).inertia_range()
+    Ms, heavy = _inertias(nominal, model, data, configurations)
+    return _pencil(J, Ms, heavy, shrink, grow)
+
+
+def design_inertia(
+    nominal: NominalModel, reference: ReferenceSamples, what: str = "J_N"
+) -> tuple[FloatArray, dict[str, Any]]:
+    """A constant inertia ``J`` for a law that divides the plant's answer by it (Lee's
+    time-delay estimate (19), Ferrara & Magnani's ``B0``), designed for the arm, its
+    reference and the declared bounds (``nominal.bounds``).
+
+    A law that commands an acceleration through a constant ``J`` gets ``M(q)^-1 J`` times
+    it from the plant; a time-delay estimate's error is multiplied each sample by
+    ``I - M(q)^-1 J``, so it converges where that map's spectral radius, the contraction,
+    is below 1: where every eigenvalue ``lambda`` of ``M^-1 J`` (those of the pencil
+    ``(J, M)``, real and positive) lies in ``(0, 2)``; below 1 the error decays without
+    changing sign, above it it alternates sign each sample. For a candidate ``J`` (the
+    nominal M at the start configuration, or averaged along the reference) the
+    eigenvalues of ``(J, M)`` over the reference's configurations and the declared set of
+    true arms lie in ``[lo, hi]``: a payload up to the bound at its frame makes M larger
+    (``lo`` from that model), the mass and length error bounds scale M by
+    :meth:`Bounds.inertia_range`. Then ``J = c J_candidate`` with
+    ``c = min(2 / (lo + hi), EIGENVALUE_CAP / hi)``: the eigenvalues centred on 1 where
+    their spread allows, else capped at 1.5, with the worst contraction
+    ``rho = max(1 - c lo, c hi - 1)`` (< 1 for any positive definite candidate); the
+    candidate with the smaller ``rho`` is kept, and a ``rho`` above ``SLOW_CONTRACTION``
+    warns. The cap is measured: with eigenvalues up to 2 the command chattered on the UR10
+    and four arms of ``smcpin matrix`` failed; capped at 1 (the monotone rule) Kinova's
+    estimate converged too slowly (contraction 0.95, 1.2e-2 rad of error); at 1.5 both
+    pass. The bounds are exact for mass errors and payloads (each link's inertia scales, so
+    the true M lies between the scaled nominal ones); the length errors' shift of the
+    centres of mass makes their part an approximation.
+
+    Returns ``J`` (``(n, n)``, or ``(B, n, n)`` with a nominal model per rollout) and the
+    design's record: the candidate, the scale, the contraction and ``[lo, hi] * c``.
+    """
+    import pinocchio as pin
+
+    from smcpin.bounds import Bounds
+    from smcpin.columns import symmetric
+
+    bounds = nominal.bounds or Bounds()
+    shrink, grow = bounds.inertia_range()  # the least and the most a true inertia may be, over the nominal
+    configurations = reference_states(nominal, reference).q
+
+    def design(model: Any, data: Any) -> tuple[FloatArray, dict[str, Any]]:
+        Ms, heavy = _inertias(nominal, model, data, configurations)
+        start = symmetric(pin.crba(model, data, nominal.q_start))
+        best: tuple[float, str, float, float, float, FloatArray] | None = None
+        for base, J in (("start", start), ("mean", np.mean(Ms, axis=0))):
+            lo, hi = _pencil(J, Ms, heavy, shrink, grow)
+            c = min(2.0 / (lo + hi), EIGENVALUE_CAP / hi)
+            rho = max(1.0 - c * lo, c * hi - 1.0)
+            if best is None or rho < best[0]:
+                best = (rho, base, c, lo, hi, J)
+        assert best is not None
+        rho, base, c, lo, hi, J = best
+        record = {
+            what: f"{c:.4g} x the nominal M {'at the start' if base == 'start' else 'averaged along the reference'}",
+            "base": base,
+            "scale": c,
+            "contraction": rho,
+            "eigenvalues": [lo * c, hi * c],
+            "configurations": len(configurations),
+            "condition": f"eigenvalues of M^-1 {what} in (0, {EIGENVALUE_CAP:g}] along the reference and the bounds",
+        }
+        return c * J, record
+
+    per_rollout = nominal.per_model(design)
+    worst = max(rec["contraction"] for _, rec in per_rollout)
+    if worst > SLOW_CONTRACTION:
+        warnings.warn(
+            f"the {what} design: the worst contraction of I - M^-1 {what} is {worst:.3f} over the reference and "
+            f"the declared bounds (it must stay below 1, and converges slowly above {SLOW_CONTRACTION}): the "
+            f"inertia varies too much along this motion for one constant {what}",
+            DesignWarning,
+            stacklevel=3,
+        )
+    if nominal.shared:
+        return per_rollout[0][0], per_rollout[0][1]
+    return np.array([J for J, _ in per_rollout]), {"rollouts": [rec for _, rec in per_rollout]}
+
+
+def per_model_inertia(J: FloatArray, nominal: NominalModel) -> list[FloatArray]:
+    """A constant inertia ``(n, n)`` or ``(B, n, n)`` as one matrix per distinct nominal
+    model, in the order :meth:`NominalModel.per_model` visits them."""
+    if J.ndim == 2:
+        return [J] * len(nominal.groups)
+    return [J[g[0]] for g in nominal.groups]
