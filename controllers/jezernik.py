@@ -80,6 +80,57 @@ def design_poles(dt: float) -> dict[str, float]:
     return {"observer_pole": l, "Kv": 2.0 * p, "Kp": p * p}
 
 
+def motor_check(nominal: NominalModel, reference: ReferenceSamples, motors: Any, law: str = "") -> dict[str, Any]:
+    """Whether the motors can drive the reference on every arm the declared bounds allow:
+    the law switches the full voltage ``U`` (14), so a joint follows only while the torque
+    it needs stays below what its motor gives at that speed, ``N K_m (U - K_e N |qd|) / R``
+    (the stall torque less the back EMF's share). The torque needed is the inverse dynamics
+    of the reference's states on each corner of the declared set (the payload bound, the
+    mass and length error bounds; the rotors' inertia included). Returns the record (the
+    smallest margin, available over needed, per joint) and warns (DesignWarning) where a
+    margin is below 1, naming the joint."""
+    import warnings
+
+    import pinocchio as pin
+
+    from smcpin.controllers.design import reference_states, true_arms
+    from smcpin.errors import DesignWarning
+
+    states = reference_states(nominal, reference)
+    stall = np.array([m.stall_torque for m in motors])
+    free = np.array([m.no_load_speed for m in motors])
+    margins = np.full(nominal.nv, np.inf)
+    worst: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * nominal.nv
+
+    def one(model: Any, data: Any) -> None:
+        for true_model, k in true_arms(nominal, model):
+            d = true_model.createData()
+            for q, v, a in zip(states.q, states.v, states.a, strict=True):
+                need = np.abs(k * pin.rnea(true_model, d, q, v, a)) + np.abs(nominal.friction_torque(v[:, None])[:, 0])
+                give = stall * np.clip(1.0 - np.abs(v) / free, 0.0, None)
+                ratio = np.where(need > 0, give / np.maximum(need, 1e-300), np.inf)
+                for j in np.flatnonzero(ratio < margins):
+                    margins[j] = ratio[j]
+                    worst[j] = (float(need[j]), float(abs(v[j])), float(give[j]))
+
+    nominal.per_model(one)
+    j = int(np.argmin(margins))
+    record = {
+        "motor_margin": [float(x) if np.isfinite(x) else None for x in margins],
+        "motor_condition": "N K_m (U - K_e N |qd|) / R above the torque the reference needs, within the bounds",
+    }
+    if margins[j] < 1.0:
+        need, speed, give = worst[j]
+        warnings.warn(
+            f"{law or 'the voltage law'}: the motor of {nominal.joint_names[j]} cannot drive this reference within "
+            f"the declared bounds: it needs {need:.3g} N m at {speed:.3g} rad/s, where the motor gives {give:.3g} N m "
+            f"(stall {stall[j]:.3g} N m): a slower reference, a stronger motor or smaller bounds",
+            DesignWarning,
+            stacklevel=4,
+        )
+    return record
+
+
 @dataclass(frozen=True)
 class VSCParams(ControllerParams):
     """Gains of the decentralized law (scalars or one value per joint).
@@ -165,6 +216,8 @@ class DecentralizedVSC(Controller):
             n,
         )
         self._U = column("voltage", p.voltage if p.voltage is not None else [m.voltage_limit for m in motors], n)  # type: ignore[union-attr]
+        if motors is not None and p.voltage is None and p.torque_constant is None:
+            self.add_design([motor_check(nominal, reference, motors, self.name)] * nominal.size)
         if p.J is None:  # the diagonal of each rollout's nominal M at its start, (n, B)
             J = np.ascontiguousarray(np.einsum("bii->ib", nominal.mass_matrix(q0)))
         elif isinstance(p.J, str):

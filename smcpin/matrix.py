@@ -2,10 +2,16 @@
 
 A cell is one law on one arm: a few rollouts of the scenario (:data:`SCENARIOS`), scaled
 to the arm, stepped together by :func:`smcpin.simulate_many` with the law's default gains
-on the robot's default reference. A cell passes when every rollout completes, tracks
-within ``ERROR_LIMIT`` (the largest joint error over the run, in the output's unit: rad
-for joint outputs) and commands torques within the URDF effort limits; its chattering is
-reported as the total variation of the command (``control_tv``), beside the peak.
+(designed by its rule from the bounds the scenario declares, :func:`declared`, or a named
+set such as ``paper``) on the robot's default reference. A cell passes when every rollout
+completes, tracks within ``ERROR_LIMIT`` (the largest joint error over the run, in the
+output's unit: rad for joint outputs) and commands torques within the URDF effort limits;
+its chattering is reported as the total variation of the command (``control_tv``), beside
+the peak. Where the design guarantees an error (its paper's bound, recorded in the run's
+settings) the cell reports it (``error_bound``) and whether the run stayed within it
+(``within_bound``); a law whose design checks a measured figure (Lee's N against (28)/(39))
+reports ``condition_held``; a design that could not meet its condition says so
+(``design_warning``).
 
 The scenario, for rollout ``b`` of a cell (seeded by the scenario's seed and ``b`` alone,
 so every law meets the same draws on an arm):
@@ -140,7 +146,10 @@ def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, An
         law = make_controller(controller, **(gains or {}))
         cell["robust"] = bool(law.robust)
         uncertainties, plants = rollouts(robot, sc)
-        results = _simulate(robot, law, uncertainties, plants, sc, declared(robot, sc))
+        warned: list[str] = []
+        results = _simulate(robot, law, uncertainties, plants, sc, declared(robot, sc), warned)
+        if warned:  # the law's design could not meet its condition here: what it said, once
+            cell["design_warning"] = warned[0]
     except SmcpinError as err:
         cell.update(status="failed", message=str(err).splitlines()[0])
     except Exception as err:  # a law's own bug fails its cell
@@ -166,16 +175,24 @@ def declared(robot: Any, sc: Scenario) -> Any:
 
 
 def _simulate(
-    robot: Any, law: Any, uncertainties: list[Any], plants: list[Any], sc: Scenario, bounds: Any = None
+    robot: Any,
+    law: Any,
+    uncertainties: list[Any],
+    plants: list[Any],
+    sc: Scenario,
+    bounds: Any = None,
+    design_warnings: list[str] | None = None,
 ) -> list[Any]:
+    """The cell's rollouts; the law's design warnings (its condition met only barely or not)
+    are collected in ``design_warnings``, not shown."""
     import warnings
 
     from smcpin.errors import DesignWarning, SimulationError, StiffnessWarning
     from smcpin.simulate import simulate_many
 
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("ignore", StiffnessWarning)  # a cell that cannot cope shows it in its numbers
-        warnings.simplefilter("ignore", DesignWarning)
+        warnings.simplefilter("always", DesignWarning)
         try:
             return simulate_many(
                 robot,
@@ -190,6 +207,9 @@ def _simulate(
             if not err.results:
                 raise
             return list(err.results)
+        finally:
+            if design_warnings is not None:
+                design_warnings.extend(str(w.message) for w in caught if issubclass(w.category, DesignWarning))
 
 
 def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
@@ -329,6 +349,8 @@ def table(report: dict[str, Any]) -> str:
         note = c.get("message", "")
         if c.get("integrator") == "rosenbrock":
             note = (note + "; " if note else "") + "implicit plant"
+        if c.get("design_warning"):
+            note = (note + "; " if note else "") + "design warned"
         if c.get("within_bound") is False:
             note = (note + "; " if note else "") + "above its design bound"
         if c.get("condition_held") is False:
