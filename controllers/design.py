@@ -230,3 +230,40 @@ def per_model_inertia(J: FloatArray, nominal: NominalModel) -> list[FloatArray]:
     if J.ndim == 2:
         return [J] * len(nominal.groups)
     return [J[g[0]] for g in nominal.groups]
+
+
+def effort_check(nominal: NominalModel, reference: ReferenceSamples, law: str = "") -> dict[str, Any]:
+    """Whether the URDF's effort limits can drive the reference on every arm the declared
+    bounds allow: the inverse dynamics of the reference's states on each corner of the
+    declared set (the payload bound, the mass and length error bounds), with the nominal
+    friction, against each joint's limit. No gain can track where the torque it needs is
+    not there. Returns the record (the smallest margin, limit over need, per joint) and warns
+    (DesignWarning) where a margin is below 1, naming the joint."""
+    import pinocchio as pin
+
+    states = reference_states(nominal, reference)
+    limit = np.array(nominal.model.effortLimit, dtype=float)
+    limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
+    margins = np.full(nominal.nv, np.inf)
+    needs = np.zeros(nominal.nv)
+
+    def one(model: Any, data: Any) -> None:
+        for true_model, k in true_arms(nominal, model):
+            d = true_model.createData()
+            for q, v, a in zip(states.q, states.v, states.a, strict=True):
+                need = np.abs(k * pin.rnea(true_model, d, q, v, a) + nominal.friction_torque(v[:, None])[:, 0])
+                ratio = np.where(need > 0, limit / np.maximum(need, 1e-300), np.inf)
+                worse = ratio < margins
+                margins[worse], needs[worse] = ratio[worse], need[worse]
+
+    nominal.per_model(one)
+    j = int(np.argmin(margins))
+    if margins[j] < 1.0:
+        warnings.warn(
+            f"{law or 'the law'}: {nominal.joint_names[j]} cannot drive this reference within the declared bounds: "
+            f"the motion needs {needs[j]:.3g} N m there, its effort limit is {limit[j]:.3g} N m (no gain tracks "
+            "without the torque): a slower reference or smaller bounds",
+            DesignWarning,
+            stacklevel=4,
+        )
+    return {"effort_margin": [float(x) if np.isfinite(x) else None for x in margins]}

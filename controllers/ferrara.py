@@ -38,6 +38,7 @@ from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.controllers.design import (
     POLE_X_DT,
     design_inertia,
+    effort_check,
     gain_range,
     per_model_inertia,
     reference_states,
@@ -278,9 +279,15 @@ def design_gains(
     }
     if designed or open_:
         records = records or [{"pole": lam}] * nominal.size
-        records = [{**rec, "gains": gain_record} for rec in records]
+        effort = effort_check(nominal, reference, law.name) if states_joint(nominal, reference) else {}
+        records = [{**rec, **effort, "gains": gain_record} for rec in records]
         law.add_design(records)
     return out
+
+
+def states_joint(nominal: NominalModel, reference: ReferenceSamples) -> bool:
+    """The reference is in joint coordinates (the effort check needs the joints' motion)."""
+    return bool(reference.position.ndim == 2 and reference.position.shape[1] == nominal.nv)
 
 
 def _per_rollout(values: list[Any], rows: int) -> Any:

@@ -217,7 +217,12 @@ class DecentralizedVSC(Controller):
         )
         self._U = column("voltage", p.voltage if p.voltage is not None else [m.voltage_limit for m in motors], n)  # type: ignore[union-attr]
         if motors is not None and p.voltage is None and p.torque_constant is None:
-            self.add_design([motor_check(nominal, reference, motors, self.name)] * nominal.size)
+            from smcpin.controllers.design import effort_check
+
+            checks = {**motor_check(nominal, reference, motors, self.name)}
+            if reference.position.ndim == 2 and reference.position.shape[1] == n:  # joint coordinates
+                checks.update(effort_check(nominal, reference, self.name))
+            self.add_design([checks] * nominal.size)
         if p.J is None:  # the diagonal of each rollout's nominal M at its start, (n, B)
             J = np.ascontiguousarray(np.einsum("bii->ib", nominal.mass_matrix(q0)))
         elif isinstance(p.J, str):

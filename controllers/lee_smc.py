@@ -41,6 +41,7 @@ from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.controllers.design import (
     POLE_X_DT,
     design_inertia,
+    effort_check,
 )
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
@@ -122,7 +123,8 @@ class LeeSMC(Controller):
         gains = {k: getattr(p, k) for k in ("Kp", "Kv", "kx1", "kx2", "delta")}
         if any(v is None for v in gains.values()):
             gains, records = design_gains(nominal, reference, self.dt, self.J_N, self.theorem, p)
-            self.add_design(records)
+            effort = effort_check(nominal, reference, self.name)
+            self.add_design([{**rec, **effort} for rec in records])
         Kp, Kv = gain_matrix("Kp", gains["Kp"], n), gain_matrix("Kv", gains["Kv"], n)
         self._diagonal = not (
             np.count_nonzero(Kp - np.diag(np.diag(Kp))) or np.count_nonzero(Kv - np.diag(np.diag(Kv)))
