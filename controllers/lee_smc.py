@@ -147,7 +147,10 @@ class LeeSMC(Controller):
         self._phi_prev = np.zeros((n, B))
         self._v_prev = np.array(v0, dtype=float)  # so that qdd_hat(0) = 0
         self._tau_prev = np.zeros((n, B))  # tau(-h): nothing was applied before the start
+        # the nominal friction enters the estimate (19) at the current speed: its change since
+        # the last sample is added (damping * dv where it is viscous only)
         self._friction = nominal.friction_torque if p.friction == "nominal" and nominal.has_friction else None
+        self._viscous = nominal.damping if self._friction is not None and not np.any(nominal.coulomb) else None
         self._F_prev: FloatArray = (
             nominal.friction_torque(self._v_prev) if self._friction is not None else np.zeros((n, B))
         )
@@ -197,9 +200,11 @@ class LeeSMC(Controller):
         phi = self.switching(s)
         # eq. (19): the acceleration estimate by Euler, from the measured speed, and the
         # disturbance estimate tau_D = tau(t - h) - J_N qdd_hat (logged)
-        J_qdd = matvec(self.J_N, (v - self._v_prev) * self._inv_h)
-        tau_D = self._tau_prev - J_qdd
-        if self._friction is not None:
+        dv = v - self._v_prev
+        tau_D = self._tau_prev - matvec(self.J_N, dv * self._inv_h)
+        if self._viscous is not None:  # the nominal friction's change since the last sample, viscous
+            tau_D = tau_D + self._viscous * dv
+        elif self._friction is not None:  # ... with Coulomb friction
             F = self._friction(v)
             tau_D = tau_D + (F - self._F_prev)
             self._F_prev = F
