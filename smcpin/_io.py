@@ -1,9 +1,17 @@
-"""Atomic file writes: a temporary file in the target's folder, then one rename."""
+"""File writes that never destroy what a path points at.
+
+A regular file (or a new one) is written atomically: a temporary file in the target's
+folder, then one rename, so a reader never sees half a file. A symlink is written through
+to the file it points at (the link stays a link); a device or a FIFO (``/dev/null``,
+``/dev/stdout`` on a pipe, a named pipe) is written directly, since renaming a file over it
+would replace the device; a folder or a socket is refused.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -19,14 +27,31 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
     On any error the temporary file is removed and ``path`` is left as it was, so a reader
     never sees a half-written file.
     """
-    target = Path(path)
+    given = Path(path)
+    try:
+        info = os.stat(given)  # through symlinks: what the path points at
+    except FileNotFoundError:
+        info = None
+    except OSError as err:
+        raise InputError(f"cannot write {given}: {err.strerror or err}") from None
+    if info is not None and not stat.S_ISREG(info.st_mode):
+        if stat.S_ISDIR(info.st_mode):
+            raise InputError(f"cannot write {given}: it is a folder, expected a file name")
+        if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode) or stat.S_ISFIFO(info.st_mode):
+            with open(given, mode) as fh:  # a device or a pipe: written in place, never replaced
+                yield fh
+            return
+        raise InputError(f"cannot write {given}: it is neither a file, a device nor a pipe")
+    # a symlink (to a file, or dangling) is written through to its target: the link stays
+    target = Path(os.path.realpath(given)) if given.is_symlink() else given
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
-        raise InputError(f"cannot write {target}: folder {folder} does not exist")
+        raise InputError(f"cannot write {given}: folder {folder} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     umask = os.umask(0)
     os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # what open() would have given, not mkstemp's 0600
+    # an existing file keeps its permissions; a new one gets what open() would have given
+    os.chmod(tmp, stat.S_IMODE(info.st_mode) if info is not None else 0o666 & ~umask)
     try:
         with os.fdopen(fd, mode) as fh:
             yield fh
@@ -37,6 +62,13 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def same_file(a: str | os.PathLike[str] | None, b: str | os.PathLike[str] | None) -> bool:
+    """Two output paths that name the same file (through symlinks and relative paths)."""
+    if a is None or b is None:
+        return False
+    return os.path.realpath(a) == os.path.realpath(b)
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> int:

@@ -77,17 +77,45 @@ def _bounds(items: Sequence[str]) -> Any:
 
 
 def _writable(path: str | None, what: str) -> None:
-    """Refuse an output path that cannot be written, before the run rather than after it."""
+    """Refuse an output path that cannot be written, before the run rather than after it.
+    A device or a pipe (``/dev/null``, ``/dev/stdout``) is written in place and needs only
+    to be writable itself; a symlink is checked where it points."""
+    import stat
+
     if path is None:
         return
     target = Path(path)
     if target.is_dir():
         raise InputError(f"{what} {path} is a folder, expected a file name")
+    try:
+        mode = os.stat(target).st_mode
+    except OSError:
+        mode = None
+    if mode is not None and (stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISFIFO(mode)):
+        if not os.access(target, os.W_OK):
+            raise InputError(f"{what} {path} is not writable")
+        return
+    if mode is not None and not stat.S_ISREG(mode):
+        raise InputError(f"{what} {path} is neither a file, a device nor a pipe")
+    if target.is_symlink():
+        target = Path(os.path.realpath(target))
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise InputError(f"{what} {path}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
         raise InputError(f"{what} {path}: folder {folder} is not writable")
+
+
+def _distinct_outputs(*outputs: tuple[str, str | os.PathLike[str] | None]) -> None:
+    """Refuse two outputs of one command that name the same file (one would silently
+    replace the other): ``(flag, path)`` pairs, None for an output not asked for."""
+    from smcpin._io import same_file
+
+    given = [(flag, path) for flag, path in outputs if path is not None]
+    for i, (flag_a, a) in enumerate(given):
+        for flag_b, b in given[i + 1 :]:
+            if same_file(a, b):
+                raise InputError(f"{flag_a} {a} and {flag_b} {b} name the same file: give each output its own path")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -499,6 +527,7 @@ def _simulate(args: argparse.Namespace) -> int:
     _writable(args.json, "--json")
     _writable(args.save, "--save")
     _writable(args.html, "--html")
+    _distinct_outputs(("--json", args.json), ("--save", args.save), ("--html", args.html))
     reference = None
     if args.reference is not None:
         reference = reference_from_text(args.reference, robot, controller.output, args.duration)
@@ -598,15 +627,33 @@ def _reproduce(args: argparse.Namespace) -> int:
     from smcpin.result import write_json
 
     module = experiment(args.experiment)
+    # every input and output is checked before the runs, which take a while
     out = Path(args.out or f"{args.experiment}-results")
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} is a file, expected a folder")
-    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
         raise InputError(f"--out {out}: folder {out.parent} does not exist")
+    writable_folder = out if out.exists() else parent
+    if not os.access(writable_folder, os.W_OK):
+        raise InputError(f"--out {out}: folder {writable_folder} is not writable")
     _writable(args.json, "--json")
     html = None if args.html is None else Path(args.html or out / f"{args.experiment}.html")
     if html is not None and html.is_dir():
         raise InputError(f"--html {html} is a folder, expected an .html file name")
+    if html is not None and os.path.realpath(html.parent) != os.path.realpath(out):
+        _writable(str(html), "--html")
+    _distinct_outputs(("--json", args.json), ("--html", None if html is None else str(html)))
+    if args.robot:
+        from smcpin.robots import load_robot
+
+        joints = load_robot(args.robot).nv
+        need = getattr(module, "JOINTS", None)
+        if need is not None and joints != need:
+            raise InputError(
+                f"reproduce {args.experiment} runs the paper's {need}-joint experiment: --robot {args.robot} has "
+                f"{joints} joints (use a {need}-joint arm)"
+            )
     if args.play is not None and hasattr(module, "run_ids"):
         known = module.run_ids()
         if args.play not in known and not any(i.endswith("/" + args.play) for i in known):
@@ -757,6 +804,7 @@ def _matrix(args: argparse.Namespace) -> int:
 
     _writable(args.json, "--json")
     _writable(args.png, "--png")
+    _distinct_outputs(("--json", args.json), ("--png", args.png))
     scenario = matrix.scenario(args.scenario)
 
     def progress(done: int, total: int) -> None:

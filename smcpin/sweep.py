@@ -465,6 +465,7 @@ def _lock(folder: Path) -> Any:
     """An exclusive lock on the sweep's folder for as long as the returned file is open."""
     import fcntl
 
+    _own_files(folder)
     fh = open(folder / ".lock", "a")
     try:
         fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -472,6 +473,16 @@ def _lock(folder: Path) -> Any:
         fh.close()
         raise InputError(f"another sweep is writing to {folder}: wait for it, or use another --out folder") from None
     return fh
+
+
+def _own_files(folder: Path) -> None:
+    """Refuse a sweep folder whose journal, description or lock is a symlink: appending to
+    it would write wherever it points."""
+    for name in (JOURNAL, SPEC_FILE, ".lock"):
+        if (folder / name).is_symlink():
+            raise InputError(
+                f"{folder / name} is a symlink: a sweep writes only files of its own; remove it or use another --out"
+            )
 
 
 def _read_journal(folder: Path, spec: SweepSpec) -> list[dict[str, Any]]:

@@ -28,6 +28,8 @@ from smcpin.simulate import simulate
 from smcpin.uncertainty import Payload, Uncertainty
 
 DESCRIPTION = "Ferrara & Magnani (2007): inverse dynamics vs. first, smoothed and second order sliding modes"
+#: the paper's arm has two joints: the experiment's reference, gains and checks are for two
+JOINTS = 2
 
 CONTROLLERS = ("inverse-dynamics", "fosmc", "fosmc-smooth", "sosmc")
 DURATION = 10.0  # [s]

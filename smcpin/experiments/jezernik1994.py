@@ -26,6 +26,8 @@ from smcpin.robots import load_robot
 from smcpin.simulate import simulate
 
 DESCRIPTION = "Jezernik, Curk & Harnik (1994): decentralized VSC with DC-motor voltage input, PI vs linear observer"
+#: the paper's arm has two joints: the experiment's reference, gains and checks are for two
+JOINTS = 2
 
 CONTROLLERS = ("vsc-pi", "vsc-linear")
 DURATION = 2.0  # [s] as Figs. 2-8

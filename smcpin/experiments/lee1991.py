@@ -32,6 +32,8 @@ from smcpin.simulate import simulate
 from smcpin.uncertainty import ModelError, Payload, Uncertainty
 
 DESCRIPTION = "Lee (1991): CTM vs. SMC with disturbance observer (Theorems 1, 2), 3 cases, Table 1 and Figs. 2-4"
+#: the paper's arm has two joints: the experiment's reference, gains and checks are for two
+JOINTS = 2
 
 CONTROLLERS = ("ctm", "smc-thm1", "smc-thm2")
 CASES = ("case1", "case2", "case3")

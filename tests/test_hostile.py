@@ -1,0 +1,133 @@
+"""Hostile output paths and late errors: what a write points at survives it, and a command
+that cannot finish says so before it runs, in one line with status 2."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+import subprocess
+import sys
+import threading
+
+import pytest
+
+from smcpin._io import write_text_atomic
+from smcpin.cli import main
+
+QUICK = ["simulate", "--robot", "lee1991", "--controller", "ctm", "--duration", "0.02"]
+
+
+def _one_line_error(capsys, *words):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    for word in words:
+        assert word in err[0], err[0]
+    return err[0]
+
+
+def test_a_symlink_is_written_through_and_stays_a_link(tmp_path, capsys):
+    target = tmp_path / "real.json"
+    target.write_text("old")
+    os.chmod(target, 0o640)
+    link = tmp_path / "link.json"
+    link.symlink_to(target)
+    assert main([*QUICK, "--json", str(link)]) == 0
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert json.loads(target.read_text())["runs"][0]["controller"] == "ctm"
+    assert stat.S_IMODE(target.stat().st_mode) == 0o640  # the file keeps its permissions
+    dangling = tmp_path / "dangling.json"
+    dangling.symlink_to(tmp_path / "new.json")
+    assert main([*QUICK, "--json", str(dangling)]) == 0
+    assert dangling.is_symlink() and json.loads((tmp_path / "new.json").read_text())["runs"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dangling.json", "link.json", "new.json", "real.json"]
+
+
+def test_a_fifo_is_written_in_place_not_replaced(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got: list[bytes] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    write_text_atomic(fifo, '{"x": 1}')
+    reader.join(timeout=10)
+    assert got == [b'{"x": 1}'] and stat.S_ISFIFO(os.stat(fifo).st_mode)
+
+
+def test_json_to_stdout_on_a_pipe(tmp_path):
+    """``--json /dev/stdout`` writes the JSON into the pipe the caller reads."""
+    done = subprocess.run(
+        [sys.executable, "-m", "smcpin.cli", *QUICK, "--json", "/dev/stdout"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
+    assert done.returncode == 0, done.stderr
+    start = done.stdout.index("\n{") + 1  # after the metrics table
+    decoded, _ = json.JSONDecoder().raw_decode(done.stdout[start:])
+    assert decoded["runs"][0]["status"] == "completed"
+
+
+def test_two_outputs_on_one_path_are_refused_before_the_run(tmp_path, capsys):
+    path = tmp_path / "out"
+    assert main([*QUICK, "--json", str(path), "--save", str(path)]) == 2
+    _one_line_error(capsys, "--json", "--save", "name the same file")
+    link = tmp_path / "alias"
+    link.symlink_to(path)
+    assert main([*QUICK, "--json", str(link), "--html", str(path)]) == 2
+    _one_line_error(capsys, "name the same file")
+    assert not path.exists()
+    assert main(["matrix", "--robot", "lee1991", "--controller", "ctm", "--json", str(path), "--png", str(path)]) == 2
+    _one_line_error(capsys, "--png")
+    assert main(["reproduce", "lee1991", "--out", str(tmp_path / "r"), "--json", str(path), "--html", str(path)]) == 2
+    _one_line_error(capsys, "name the same file")
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_folder_or_socket_is_not_an_output(tmp_path, capsys):
+    import socket
+
+    assert main([*QUICK, "--json", str(tmp_path)]) == 2
+    _one_line_error(capsys, "is a folder")
+    path = tmp_path / "s"
+    with socket.socket(socket.AF_UNIX) as sock:
+        sock.bind(str(path))
+        assert main([*QUICK, "--json", str(path)]) == 2
+        _one_line_error(capsys, "neither a file, a device nor a pipe")
+        assert stat.S_ISSOCK(os.stat(path).st_mode)
+
+
+def test_a_sweep_journal_that_is_a_symlink_is_refused(tmp_path, capsys):
+    folder = tmp_path / "sweep"
+    folder.mkdir()
+    elsewhere = tmp_path / "elsewhere.txt"
+    elsewhere.write_text("keep\n")
+    (folder / "samples.jsonl").symlink_to(elsewhere)
+    argv = ["sweep", "--robot", "lee1991", "--controller", "ctm", "--payload", "0:1:2", "--duration", "0.05"]
+    assert main([*argv, "--out", str(folder)]) == 2
+    _one_line_error(capsys, "samples.jsonl is a symlink")
+    assert elsewhere.read_text() == "keep\n"
+
+
+def test_reproduce_checks_its_robot_and_outputs_before_running(tmp_path, capsys):
+    assert main(["reproduce", "lee1991", "--robot", "panda", "--out", str(tmp_path / "r")]) == 2
+    _one_line_error(capsys, "2-joint experiment", "panda has 7 joints")
+    assert main(["reproduce", "ferrara2007", "--out", str(tmp_path / "missing" / "r")]) == 2
+    _one_line_error(capsys, "does not exist")
+    html = str(tmp_path / "no" / "x.html")
+    assert main(["reproduce", "jezernik1994", "--out", str(tmp_path / "r"), "--html", html]) == 2
+    _one_line_error(capsys, "--html", "does not exist")
+    assert not (tmp_path / "r").exists()  # nothing was run or written
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders: there is nothing to refuse")
+def test_reproduce_refuses_a_read_only_out_folder_before_running(tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        assert main(["reproduce", "lee1991", "--out", str(locked / "r")]) == 2
+        _one_line_error(capsys, "not writable")
+    finally:
+        locked.chmod(0o700)
