@@ -165,8 +165,16 @@ def load_motor_table(path: str | os.PathLike[str]) -> list[DCMotor]:
     if not p.is_file():
         raise InputError(f"motor table not found: {p}")
     try:
-        data = json.loads(p.read_text())
-    except (OSError, ValueError) as err:
+        text = p.read_text(encoding="utf-8")
+    except OSError as err:
+        raise InputError(f"cannot read motor table {p}: {err.strerror or err}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"motor table {p} is not UTF-8 text (a JSON file was expected)") from None
+    try:
+        data = json.loads(text)
+    except RecursionError:
+        raise InputError(f"motor table {p} is not a motor table: its JSON is nested too deeply") from None
+    except ValueError as err:
         raise InputError(f"motor table {p} is not valid JSON: {err}") from None
     rows = data.get("motors") if isinstance(data, dict) else data
     if not isinstance(rows, list) or not rows:

@@ -528,6 +528,10 @@ def _simulate(args: argparse.Namespace) -> int:
     _writable(args.save, "--save")
     _writable(args.html, "--html")
     _distinct_outputs(("--json", args.json), ("--save", args.save), ("--html", args.html))
+    if args.play:
+        from smcpin.viewer import check_host
+
+        check_host(args.host)  # before the run, not after it
     reference = None
     if args.reference is not None:
         reference = reference_from_text(args.reference, robot, controller.output, args.duration)
@@ -616,7 +620,10 @@ def _serve(
 
 def _play(args: argparse.Namespace) -> int:
     from smcpin.result import load_result
+    from smcpin.viewer import check_host
 
+    if not args.zmq_url:  # a server of ours will listen there
+        check_host(args.host)
     result = load_result(args.result)
     _serve(result, host=args.host, speed=args.speed, start=args.start, once=args.once, zmq_url=args.zmq_url)
     return 0
@@ -644,6 +651,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     if html is not None and os.path.realpath(html.parent) != os.path.realpath(out):
         _writable(str(html), "--html")
     _distinct_outputs(("--json", args.json), ("--html", None if html is None else str(html)))
+    if args.play is not None:
+        from smcpin.viewer import check_host
+
+        check_host(args.host)
     if args.robot:
         from smcpin.robots import load_robot
 

@@ -402,8 +402,8 @@ def _check_log_size(robot: Robot, N: int, B: int, duration: float, control_dt: f
     row_bytes = 8 * B * (2 * robot.nv + robot.nq + 8 * max(robot.nv, 1))
     if N * row_bytes > MAX_LOG_BYTES:
         raise InputError(
-            f"{B} rollout(s) of {N} samples (duration {duration:g} s at control_dt {control_dt:g} s) would need "
-            f"about {N * row_bytes / 2**30:.1f} GiB of logs; the limit is {MAX_LOG_BYTES / 2**30:.0f} GiB: "
+            f"{B} rollout(s) of {N:.3g} samples (duration {duration:g} s at control_dt {control_dt:g} s) would need "
+            f"about {N * row_bytes / 2**30:.3g} GiB of logs; the limit is {MAX_LOG_BYTES / 2**30:.0f} GiB: "
             "shorten the run, lengthen the control period or use fewer rollouts"
         )
 

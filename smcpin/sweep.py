@@ -624,19 +624,23 @@ def _run_processes(
 
 def local_cluster(workers: int) -> Any:
     """A Dask cluster of ``workers`` single-threaded processes on this machine, listening on
-    127.0.0.1 only (scheduler and workers; no dashboard)."""
+    127.0.0.1 only (scheduler and workers). No dashboard: Dask's scheduler always starts an
+    HTTP server, so it gets no routes at all and a free port of 127.0.0.1 (not 8787)."""
     import logging
 
+    import dask
     from distributed import LocalCluster
 
-    return LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        host="127.0.0.1",
-        dashboard_address=None,
-        processes=True,
-        silence_logs=logging.ERROR,
-    )
+    with dask.config.set({"distributed.scheduler.http.routes": []}):
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            scheduler_kwargs={"dashboard": False},
+            processes=True,
+            silence_logs=logging.ERROR,
+        )
 
 
 def _run_dask(

@@ -93,12 +93,7 @@ class MeshcatServer:
     """
 
     def __init__(self, host: str = "127.0.0.1", *, timeout: float = DEFAULT_TIMEOUT) -> None:
-        if not isinstance(host, str) or not re.fullmatch(r"[0-9A-Za-z.:\-]+", host):
-            raise InputError(f"host must be an address such as 127.0.0.1, got {host!r}")
-        try:
-            socket.getaddrinfo(host, None)
-        except OSError as err:
-            raise InputError(f"host {host!r} does not resolve to an address of this machine ({err})") from None
+        check_host(host)
         self.host = host
         self.timeout = finite_float("timeout", timeout, positive=True)
         self.zmq_url = ""
@@ -206,6 +201,31 @@ class MeshcatServer:
 
 
 _shared: MeshcatServer | None = None
+
+
+def check_host(host: str) -> None:
+    """Refuse, in one line, a server address that is not an address this machine can listen
+    on (before anything is started or run)."""
+    if not isinstance(host, str) or not re.fullmatch(r"[0-9A-Za-z.:\-]+", host):
+        raise InputError(f"host must be an address such as 127.0.0.1, got {host!r}")
+    try:
+        infos = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)
+    except OSError as err:
+        raise InputError(f"host {host!r} does not resolve to an address of this machine ({err})") from None
+    _check_listenable(host, infos)
+
+
+def _check_listenable(host: str, infos: list[Any]) -> None:
+    """Refuse an address this machine cannot listen on (not one of its interfaces), in one
+    line, before the server tries every port there."""
+    for family, kind, proto, _, address in infos:
+        with contextlib.suppress(OSError), socket.socket(family, kind, proto) as probe:
+            probe.bind((address[0], 0) if family == socket.AF_INET else (address[0], 0, *address[2:]))
+            return
+    raise InputError(
+        f"host {host!r} is not an address of this machine (nothing can listen there): use 127.0.0.1, "
+        "0.0.0.0 for every interface, or one of this machine's addresses"
+    )
 
 
 def shared_server(host: str = "127.0.0.1") -> MeshcatServer:

@@ -131,3 +131,21 @@ def test_reproduce_refuses_a_read_only_out_folder_before_running(tmp_path, capsy
         _one_line_error(capsys, "not writable")
     finally:
         locked.chmod(0o700)
+
+
+def test_messages_stay_one_short_line(tmp_path, capsys):
+    assert main([*QUICK[:-2], "--control-dt", "1e-300"]) == 2
+    assert len(_one_line_error(capsys, "GiB of logs")) < 300
+    # a server address this machine cannot listen on: refused before the run, not after it
+    assert main([*QUICK, "--play", "--host", "10.254.254.254"]) == 2
+    captured = capsys.readouterr()
+    assert "not an address of this machine" in captured.err and "error_max" not in captured.out
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100000 + "]" * 100000)
+    argv = ["simulate", "--robot", "lee1991", "--controller", "vsc-pi", "--duration", "0.01"]
+    assert main([*argv, "--actuator", "dc-motor", "--motors", str(deep)]) == 2
+    _one_line_error(capsys, "nested too deeply")
+    binary = tmp_path / "motors.json"
+    binary.write_bytes(b"\xff\xfe[1]")
+    assert main([*argv, "--actuator", "dc-motor", "--motors", str(binary)]) == 2
+    _one_line_error(capsys, "not UTF-8")

@@ -86,6 +86,13 @@ def test_local_dask_cluster_listens_on_loopback_only():
         with distributed.Client(cluster) as client:
             assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
             assert all(w.startswith("tcp://127.0.0.1:") for w in client.scheduler_info()["workers"])
+            # the scheduler runs in this process: everything it listens on is loopback, and
+            # no dashboard answers on 8787
+            import psutil
+
+            listening = [c.laddr for c in psutil.Process().net_connections("inet") if c.status == psutil.CONN_LISTEN]
+            assert listening and all(a.ip == "127.0.0.1" for a in listening)
+            assert all(a.port != 8787 for a in listening)
     finally:
         cluster.close()
 
