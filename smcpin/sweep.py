@@ -463,7 +463,12 @@ class Sweep:
 
 def _lock(folder: Path) -> Any:
     """An exclusive lock on the sweep's folder for as long as the returned file is open."""
-    import fcntl
+    try:
+        import fcntl
+    except ImportError:  # not a POSIX system
+        raise InputError(
+            "a sweep folder (--out) needs POSIX file locks (fcntl), which this platform lacks: run without --out"
+        ) from None
 
     _own_files(folder)
     fh = open(folder / ".lock", "a")
