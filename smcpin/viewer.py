@@ -41,6 +41,7 @@ from smcpin._io import write_text_atomic
 from smcpin._validate import finite_float
 from smcpin.errors import InputError, SmcpinError
 from smcpin.robots import Robot, configuration, robot_from_spec
+from smcpin.textures import safe_geometry
 
 if TYPE_CHECKING:
     import meshcat
@@ -420,13 +421,13 @@ def build_scene(
         root = f"smcpin/{label}"
         # side by side along x: the papers' planar arms move in the x-z plane, seen from -y
         visualizer[root].set_transform(tf.translation_matrix([offsets[i], 0.0, 0.0]))
-        viz = MeshcatVisualizer(robot.model, None, robot.visual_model)
+        viz = MeshcatVisualizer(robot.model, None, safe_geometry(robot.visual_model, robot))
         viz.initViewer(viewer=visualizer)
         viz.loadViewerModel(rootNodeName=f"{root}/robot")
         q_ref = _reference_configurations(robot, result) if ghost or paths else None
         ghost_viz = None
         if ghost and q_ref is not None:
-            ghost_viz = MeshcatVisualizer(robot.model, None, _ghost_visuals(robot))
+            ghost_viz = MeshcatVisualizer(robot.model, None, safe_geometry(_ghost_visuals(robot), robot))
             ghost_viz.initViewer(viewer=visualizer)
             ghost_viz.loadViewerModel(rootNodeName=f"{root}/reference")
         if paths:

@@ -149,3 +149,84 @@ def test_messages_stay_one_short_line(tmp_path, capsys):
     binary.write_bytes(b"\xff\xfe[1]")
     assert main([*argv, "--actuator", "dc-motor", "--motors", str(binary)]) == 2
     _one_line_error(capsys, "not UTF-8")
+
+
+def _png() -> bytes:
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    header = struct.pack(">IIBBBBB", 1, 1, 8, 2, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(b"\x00\xff\x00\x00"))
+        + chunk(b"IEND", b"")
+    )
+
+
+DAE = """<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="meter" meter="1"/><up_axis>Z_UP</up_axis></asset>
+  <library_images>
+    <image id="good"><init_from>good.png</init_from></image>
+    <image id="passwd"><init_from>{secret}</init_from></image>
+    <image id="up"><init_from>../../outside.png</init_from></image>
+    <image id="fake"><init_from>fake.png</init_from></image>
+  </library_images>
+  <library_geometries><geometry id="tri"><mesh>
+    <source id="pos"><float_array id="pa" count="9">0 0 0 0.1 0 0 0 0.1 0</float_array><technique_common>
+      <accessor source="#pa" count="3" stride="3"><param name="X" type="float"/><param name="Y" type="float"/>
+      <param name="Z" type="float"/></accessor></technique_common></source>
+    <vertices id="v"><input semantic="POSITION" source="#pos"/></vertices>
+    <triangles count="1"><input semantic="VERTEX" source="#v" offset="0"/><p>0 1 2</p></triangles>
+  </mesh></geometry></library_geometries>
+  <library_visual_scenes><visual_scene id="s"><node id="n"><instance_geometry url="#tri"/></node></visual_scene>
+  </library_visual_scenes><scene><instance_visual_scene url="#s"/></scene>
+</COLLADA>"""
+
+
+def test_a_recording_inlines_only_the_robots_own_images(tmp_path, capsys):
+    """A mesh naming a local file outside the robot's folders (or a file that is not an
+    image) does not get it into the recording; its own texture does; one line says what
+    was left out."""
+    import base64
+
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOP-SECRET-CONTENT")
+    meshes = tmp_path / "robot" / "meshes"
+    meshes.mkdir(parents=True)
+    (tmp_path / "robot" / "urdf").mkdir()
+    good = _png()
+    (meshes / "good.png").write_bytes(good)
+    (tmp_path / "outside.png").write_bytes(_png()[:-4] + b"OUTS")  # an image, outside the robot
+    (meshes / "fake.png").write_text("FAKE-IMAGE-SECRET")
+    (meshes / "tri.dae").write_text(DAE.format(secret=secret))
+    urdf = tmp_path / "robot" / "urdf" / "arm.urdf"
+    urdf.write_text(
+        '<robot name="tex"><link name="base"/><link name="l1"><inertial><mass value="1"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
+        f'<visual><geometry><mesh filename="{meshes / "tri.dae"}"/></geometry></visual></link>'
+        '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>'
+        '<limit effort="10" velocity="5" lower="-3" upper="3"/></joint></robot>'
+    )
+    from smcpin.textures import TextureWarning
+
+    html = tmp_path / "run.html"
+    argv = ["simulate", "--robot", str(urdf), "--controller", "ctm", "--duration", "0.05", "--html", str(html)]
+    with pytest.warns(TextureWarning, match=r"left out 3 texture\(s\)") as caught:
+        assert main(argv) == 0
+    assert len([w for w in caught if w.category is TextureWarning]) == 1  # once, for the robot and its ghost
+    import re
+
+    text = html.read_text()
+    # the scene travels as base64 msgpack blobs; the textures as data URIs inside them
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", text)
+    assert blobs
+    text = text + "".join(base64.b64decode(b).decode("latin-1") for b in blobs)
+    assert base64.b64encode(good).decode() in text
+    for leaked in (b"TOP-SECRET-CONTENT", b"FAKE-IMAGE-SECRET", (tmp_path / "outside.png").read_bytes()):
+        assert base64.b64encode(leaked).decode() not in text and leaked.decode("latin-1") not in text
+    assert (meshes / "tri.dae").read_text() == DAE.format(secret=secret)  # the robot's own files untouched
