@@ -48,6 +48,9 @@ class ChainSpec:
         if isinstance(self.n, bool) or not isinstance(self.n, int | np.integer) or self.n < 1:
             raise InputError(f"a chain needs an integer number of links n >= 1, got {self.n!r}")
         n = int(self.n)
+        from smcpin.limits import check
+
+        check("dof", n, f"chain of {n} links")
         masses = vector("masses", self.masses, n)
         lengths = vector("lengths", self.lengths, n)
         if np.any(masses <= 0) or np.any(lengths <= 0):

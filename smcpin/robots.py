@@ -355,6 +355,9 @@ def load_urdf(
     except (RuntimeError, ValueError, OSError) as err:
         detail = " ".join(" ".join(said).split())
         raise URDFError(f"Pinocchio cannot load {p}: {err}" + (f" ({detail})" if detail else "")) from err
+    from smcpin.limits import check
+
+    check("dof", model.nv, f"{p.name} has {model.nv} joints")
     visual, collision, geometry_error = _load_geometry(model, p, dirs)
     if model.nv == 0:
         raise URDFError(f"{p} has no movable joint")

@@ -311,6 +311,10 @@ def _build(
     n_steps = _multiple("duration", duration, control_dt)
     n_delay = _multiple("delay", finite_float("delay", delay, nonnegative=True), control_dt) if delay else 0
     n_settle = _multiple("settle", finite_float("settle", settle, nonnegative=True), control_dt) if settle else 0
+    from smcpin.limits import check
+
+    what = f"control samples of {duration:g} s (+ {n_settle * control_dt:g} s settling) every {control_dt:g} s"
+    check("steps", n_steps + n_settle, what)
     if n_delay >= n_steps:
         raise InputError(f"delay = {delay:g} s must be shorter than the run ({duration:g} s)")
     _check_log_size(robot, n_steps + 1, B, duration, control_dt)

@@ -67,8 +67,13 @@ def parse_range(text: str) -> tuple[float, ...]:
             a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
             if n < 1 or b < a or (n == 1 and a != b):
                 raise ValueError
+            from smcpin.limits import check
+
+            check("sweep_runs", n, f"range {text!r} asks for {n} values")
             return tuple(float(x) for x in np.linspace(a, b, n))
         return tuple(float(x) for x in text.split(","))
+    except InputError:
+        raise
     except ValueError:
         raise InputError(
             f"range {text!r}: expected A:B:N (N >= 2 values from A up to B), a value or V1,V2,..."
@@ -124,6 +129,15 @@ class SweepSpec:
         object.__setattr__(self, "friction", finite_float("friction", self.friction, nonnegative=True))
         if not isinstance(self.samples, int) or isinstance(self.samples, bool) or self.samples < 1:
             raise InputError(f"samples must be a positive integer, got {self.samples!r}")
+        from smcpin.limits import check
+
+        runs = len(self.payloads) * self.samples * len(self.controllers)
+        check(
+            "sweep_runs",
+            runs,
+            f"a sweep of {len(self.payloads)} payload(s) x {self.samples} draw(s) x "
+            f"{len(self.controllers)} controller(s)",
+        )
         object.__setattr__(self, "seed", check_seed(self.seed))
         object.__setattr__(self, "duration", finite_float("duration", self.duration, positive=True))
         if self.control_dt is not None:

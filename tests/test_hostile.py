@@ -135,7 +135,7 @@ def test_reproduce_refuses_a_read_only_out_folder_before_running(tmp_path, capsy
 
 def test_messages_stay_one_short_line(tmp_path, capsys):
     assert main([*QUICK[:-2], "--control-dt", "1e-300"]) == 2
-    assert len(_one_line_error(capsys, "GiB of logs")) < 300
+    assert len(_one_line_error(capsys, "above the limit")) < 300
     # a server address this machine cannot listen on: refused before the run, not after it
     assert main([*QUICK, "--play", "--host", "10.254.254.254"]) == 2
     captured = capsys.readouterr()
@@ -230,3 +230,23 @@ def test_a_recording_inlines_only_the_robots_own_images(tmp_path, capsys):
     for leaked in (b"TOP-SECRET-CONTENT", b"FAKE-IMAGE-SECRET", (tmp_path / "outside.png").read_bytes()):
         assert base64.b64encode(leaked).decode() not in text and leaked.decode("latin-1") not in text
     assert (meshes / "tri.dae").read_text() == DAE.format(secret=secret)  # the robot's own files untouched
+
+
+def test_sizes_beyond_their_limits_are_refused_up_front_naming_the_variable(monkeypatch, capsys):
+    """Every size a user controls has a limit, raised by an environment variable: refused in
+    one line before anything is built or run."""
+    assert main(["simulate", "--robot", "chain-1000"]) == 2
+    _one_line_error(capsys, "chain of 1000 links", "SMCPIN_MAX_DOF")
+    assert main([*QUICK, "--settle", "100000"]) == 2
+    _one_line_error(capsys, "SMCPIN_MAX_STEPS")
+    sweep = ["sweep", "--robot", "lee1991", "--controller", "ctm"]
+    assert main([*sweep, "--samples", "300000000"]) == 2
+    _one_line_error(capsys, "SMCPIN_MAX_SWEEP_RUNS")
+    assert main([*sweep, "--payload", "0:1:300000000"]) == 2
+    _one_line_error(capsys, "asks for 300000000 values", "SMCPIN_MAX_SWEEP_RUNS")
+    monkeypatch.setenv("SMCPIN_MAX_DOF", "3")
+    assert main([*QUICK[:2], "chain-4", *QUICK[3:]]) == 2
+    _one_line_error(capsys, "limit of 3")
+    monkeypatch.setenv("SMCPIN_MAX_DOF", "lots")
+    assert main(QUICK) == 2
+    _one_line_error(capsys, "SMCPIN_MAX_DOF='lots': expected a positive integer")
