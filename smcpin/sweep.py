@@ -624,9 +624,24 @@ def _run_processes(
 ) -> None:
     import concurrent.futures as cf
     import multiprocessing as mp
+    import signal
+    import threading
+
+    from smcpin._process import die_with_parent
 
     context = mp.get_context("spawn")  # a clean interpreter per worker (Pinocchio, OpenMP)
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    # workers end with the sweep: a killed sweep takes them with it (Linux), and a SIGTERM
+    # is turned into the interruption below, which stops them before the sweep exits
+    pool = cf.ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
+    )
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+
+        def interrupted(signum: int, frame: Any) -> None:
+            raise KeyboardInterrupt(f"signal {signum}")
+
+        previous = signal.signal(signal.SIGTERM, interrupted)
     try:
         futures = [pool.submit(run_chunk, spec.to_dict(), task, paths, threads) for task in tasks]
         for future in cf.as_completed(futures):
@@ -638,6 +653,9 @@ def _run_processes(
         for process in processes:
             process.terminate()
         raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     pool.shutdown()
 
 

@@ -16,12 +16,10 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import ctypes
 import math
 import os
 import re
 import selectors
-import signal
 import socket
 import subprocess
 import sys
@@ -38,6 +36,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from smcpin._io import write_text_atomic
+from smcpin._process import die_with_parent
 from smcpin._validate import finite_float
 from smcpin.errors import InputError, SmcpinError
 from smcpin.robots import Robot, configuration, robot_from_spec
@@ -73,15 +72,6 @@ def _import_meshcat() -> Any:
 
 
 # -- the server ---------------------------------------------------------------------------
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
-    """Ask Linux to SIGTERM the server when the process that started it dies."""
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
-
-
 class MeshcatServer:
     """A meshcat server process owned by smcpin.
 
@@ -125,7 +115,7 @@ class MeshcatServer:
             start_new_session=True,
             # the kernel's parent-death signal follows the starting *thread*: only tie the
             # server's life to ours when started from the main thread
-            preexec_fn=_die_with_parent if threading.current_thread() is threading.main_thread() else None,
+            preexec_fn=die_with_parent if threading.current_thread() is threading.main_thread() else None,
         )
         atexit.register(self.stop)
         lines = self._read_lines(2)

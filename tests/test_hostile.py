@@ -250,3 +250,33 @@ def test_sizes_beyond_their_limits_are_refused_up_front_naming_the_variable(monk
     monkeypatch.setenv("SMCPIN_MAX_DOF", "lots")
     assert main(QUICK) == 2
     _one_line_error(capsys, "SMCPIN_MAX_DOF='lots': expected a positive integer")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+def test_a_sweeps_workers_end_with_it(tmp_path, sig):
+    """Whatever signal ends a sweep on worker processes, its workers end with it (within a
+    few seconds), the samples it finished stay on disk."""
+    import signal
+    import time
+
+    import psutil
+
+    argv = [sys.executable, "-m", "smcpin.cli", "sweep", "--robot", "panda", "--controller", "ctm"]
+    argv += ["--payload", "0:1:40", "--duration", "2", "--workers", "2", "--no-batch", "--out", str(tmp_path / "s")]
+    sweep = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
+    parent = psutil.Process(sweep.pid)
+    deadline = time.monotonic() + 60
+    workers: list[psutil.Process] = []
+    while time.monotonic() < deadline and sweep.poll() is None:
+        workers = [p for p in parent.children(recursive=True) if "spawn_main" in " ".join(p.cmdline())]
+        journal = tmp_path / "s" / "samples.jsonl"
+        if len(workers) >= 2 and journal.exists() and journal.stat().st_size > 0:  # the workers are at work
+            break
+        time.sleep(0.2)
+    assert len(workers) >= 2, "the sweep's workers did not start"
+    everyone = parent.children(recursive=True)
+    sweep.send_signal(getattr(signal, sig))
+    sweep.wait(timeout=30)
+    _, alive = psutil.wait_procs(everyone, timeout=15)
+    assert not alive, [p.cmdline() for p in alive]
