@@ -232,31 +232,53 @@ def per_model_inertia(J: FloatArray, nominal: NominalModel) -> list[FloatArray]:
     return [J[g[0]] for g in nominal.groups]
 
 
-def effort_check(nominal: NominalModel, reference: ReferenceSamples, law: str = "") -> dict[str, Any]:
-    """Whether the URDF's effort limits can drive the reference on every arm the declared
-    bounds allow: the inverse dynamics of the reference's states on each corner of the
-    declared set (the payload bound, the mass and length error bounds), with the nominal
-    friction, against each joint's limit. No gain can track where the torque it needs is
-    not there. Returns the record (the smallest margin, limit over need, per joint) and warns
-    (DesignWarning) where a margin is below 1, naming the joint."""
+#: one state of a reference on one corner of the declared set: (qd, tau_rigid, tau_friction)
+Need = tuple[FloatArray, FloatArray, FloatArray]
+
+
+def needed_torques(nominal: NominalModel, reference: ReferenceSamples) -> list[Need]:
+    """The torques a joint-space reference needs on every arm the declared bounds allow: for
+    each state of the reference and each corner of the declared set (the payload bound, the
+    mass and length error bounds), ``(qd, tau_rigid, tau_friction)``: the inverse dynamics and
+    the nominal friction at that speed. Empty for a reference not in joint coordinates."""
     import pinocchio as pin
 
     states = reference_states(nominal, reference)
-    limit = np.array(nominal.model.effortLimit, dtype=float)
-    limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
-    margins = np.full(nominal.nv, np.inf)
-    needs = np.zeros(nominal.nv)
+    if not states.joint:
+        return []
+    out: list[Need] = []
+    friction = [nominal.friction_torque(v[:, None])[:, 0] for v in states.v]
 
     def one(model: Any, data: Any) -> None:
         for true_model, k in true_arms(nominal, model):
             d = true_model.createData()
-            for q, v, a in zip(states.q, states.v, states.a, strict=True):
-                need = np.abs(k * pin.rnea(true_model, d, q, v, a) + nominal.friction_torque(v[:, None])[:, 0])
-                ratio = np.where(need > 0, limit / np.maximum(need, 1e-300), np.inf)
-                worse = ratio < margins
-                margins[worse], needs[worse] = ratio[worse], need[worse]
+            for q, v, a, f in zip(states.q, states.v, states.a, friction, strict=True):
+                out.append((v, k * pin.rnea(true_model, d, q, v, a), f))
 
     nominal.per_model(one)
+    return out
+
+
+def effort_check(
+    nominal: NominalModel, reference: ReferenceSamples, law: str = "", needed: list[Need] | None = None
+) -> dict[str, Any]:
+    """Whether the URDF's effort limits can drive the reference on every arm the declared
+    bounds allow (:func:`needed_torques`, friction included) against each joint's limit. No
+    gain can track where the torque it needs is not there. Returns the record (the smallest
+    margin, limit over need, per joint; nothing for a reference not in joint coordinates) and
+    warns (DesignWarning) where a margin is below 1, naming the joint."""
+    needed = needed_torques(nominal, reference) if needed is None else needed
+    if not needed:
+        return {}
+    limit = np.array(nominal.model.effortLimit, dtype=float)
+    limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
+    margins = np.full(nominal.nv, np.inf)
+    needs = np.zeros(nominal.nv)
+    for _, tau, friction in needed:
+        need = np.abs(tau + friction)
+        ratio = np.where(need > 0, limit / np.maximum(need, 1e-300), np.inf)
+        worse = ratio < margins
+        margins[worse], needs[worse] = ratio[worse], need[worse]
     j = int(np.argmin(margins))
     if margins[j] < 1.0:
         warnings.warn(

@@ -279,15 +279,10 @@ def design_gains(
     }
     if designed or open_:
         records = records or [{"pole": lam}] * nominal.size
-        effort = effort_check(nominal, reference, law.name) if states_joint(nominal, reference) else {}
+        effort = effort_check(nominal, reference, law.name)
         records = [{**rec, **effort, "gains": gain_record} for rec in records]
         law.add_design(records)
     return out
-
-
-def states_joint(nominal: NominalModel, reference: ReferenceSamples) -> bool:
-    """The reference is in joint coordinates (the effort check needs the joints' motion)."""
-    return bool(reference.position.ndim == 2 and reference.position.shape[1] == nominal.nv)
 
 
 def _per_rollout(values: list[Any], rows: int) -> Any:

@@ -80,40 +80,33 @@ def design_poles(dt: float) -> dict[str, float]:
     return {"observer_pole": l, "Kv": 2.0 * p, "Kp": p * p}
 
 
-def motor_check(nominal: NominalModel, reference: ReferenceSamples, motors: Any, law: str = "") -> dict[str, Any]:
+def motor_check(
+    nominal: NominalModel, reference: ReferenceSamples, motors: Any, law: str = "", needed: list[Any] | None = None
+) -> dict[str, Any]:
     """Whether the motors can drive the reference on every arm the declared bounds allow:
     the law switches the full voltage ``U`` (14), so a joint follows only while the torque
     it needs stays below what its motor gives at that speed, ``N K_m (U - K_e N |qd|) / R``
     (the stall torque less the back EMF's share). The torque needed is the inverse dynamics
-    of the reference's states on each corner of the declared set (the payload bound, the
-    mass and length error bounds; the rotors' inertia included). Returns the record (the
-    smallest margin, available over needed, per joint) and warns (DesignWarning) where a
-    margin is below 1, naming the joint."""
+    of the reference's states on each corner of the declared set, the rotors' inertia
+    included (:func:`~smcpin.controllers.design.needed_torques`), plus the friction's size.
+    Returns the record (the smallest margin, available over needed, per joint) and warns
+    (DesignWarning) where a margin is below 1, naming the joint."""
     import warnings
 
-    import pinocchio as pin
-
-    from smcpin.controllers.design import reference_states, true_arms
+    from smcpin.controllers.design import needed_torques
     from smcpin.errors import DesignWarning
 
-    states = reference_states(nominal, reference)
     stall = np.array([m.stall_torque for m in motors])
     free = np.array([m.no_load_speed for m in motors])
     margins = np.full(nominal.nv, np.inf)
     worst: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * nominal.nv
-
-    def one(model: Any, data: Any) -> None:
-        for true_model, k in true_arms(nominal, model):
-            d = true_model.createData()
-            for q, v, a in zip(states.q, states.v, states.a, strict=True):
-                need = np.abs(k * pin.rnea(true_model, d, q, v, a)) + np.abs(nominal.friction_torque(v[:, None])[:, 0])
-                give = stall * np.clip(1.0 - np.abs(v) / free, 0.0, None)
-                ratio = np.where(need > 0, give / np.maximum(need, 1e-300), np.inf)
-                for j in np.flatnonzero(ratio < margins):
-                    margins[j] = ratio[j]
-                    worst[j] = (float(need[j]), float(abs(v[j])), float(give[j]))
-
-    nominal.per_model(one)
+    for v, tau, friction in needed_torques(nominal, reference) if needed is None else needed:
+        need = np.abs(tau) + np.abs(friction)
+        give = stall * np.clip(1.0 - np.abs(v) / free, 0.0, None)
+        ratio = np.where(need > 0, give / np.maximum(need, 1e-300), np.inf)
+        for i in np.flatnonzero(ratio < margins):
+            margins[i] = ratio[i]
+            worst[i] = (float(need[i]), float(abs(v[i])), float(give[i]))
     j = int(np.argmin(margins))
     record = {
         "motor_margin": [float(x) if np.isfinite(x) else None for x in margins],
@@ -217,11 +210,11 @@ class DecentralizedVSC(Controller):
         )
         self._U = column("voltage", p.voltage if p.voltage is not None else [m.voltage_limit for m in motors], n)  # type: ignore[union-attr]
         if motors is not None and p.voltage is None and p.torque_constant is None:
-            from smcpin.controllers.design import effort_check
+            from smcpin.controllers.design import effort_check, needed_torques
 
-            checks = {**motor_check(nominal, reference, motors, self.name)}
-            if reference.position.ndim == 2 and reference.position.shape[1] == n:  # joint coordinates
-                checks.update(effort_check(nominal, reference, self.name))
+            needed = needed_torques(nominal, reference)  # once, for both checks
+            checks = {**motor_check(nominal, reference, motors, self.name, needed)}
+            checks.update(effort_check(nominal, reference, self.name, needed))
             self.add_design([checks] * nominal.size)
         if p.J is None:  # the diagonal of each rollout's nominal M at its start, (n, B)
             J = np.ascontiguousarray(np.einsum("bii->ib", nominal.mass_matrix(q0)))
