@@ -81,9 +81,7 @@ V_M_MARGIN = 2.0
 def _paper_gain(name: str, value: Any, r: int) -> FloatArray:
     """The diagonal of a gain for r outputs as an (r, 1) column: the given value (scalar or
     per channel), or with ``"paper"`` the paper's (its first entry for every channel when r != 2)."""
-    if isinstance(value, str):
-        if value != "paper":
-            raise GainError(f"gain {name} must be a number, one per output, 'paper' or None (designed), got {value!r}")
+    if _is_paper(name, value):
         paper = PAPER_GAINS[name]
         value = paper if r == 2 else paper[0]
     if np.ndim(value) > 1:
@@ -91,11 +89,17 @@ def _paper_gain(name: str, value: Any, r: int) -> FloatArray:
     return np.diag(gain_matrix(name, value, r)).reshape(r, 1).copy()
 
 
+def _is_paper(name: str, value: Any) -> bool:
+    """A gain given as ``"paper"`` (the paper's); any other string is an error."""
+    if not isinstance(value, str):
+        return False
+    if value != "paper":
+        raise GainError(f"gain {name} must be a number, one per output, 'paper' or None (designed), got {value!r}")
+    return True
+
+
 def _check_gain_or_paper(name: str, value: Any) -> None:
-    if isinstance(value, str):
-        if value != "paper":
-            raise GainError(f"gain {name} must be a number, one per output, 'paper' or None (designed), got {value!r}")
-    else:
+    if not _is_paper(name, value):
         check_gain(name, value)
 
 
@@ -236,7 +240,8 @@ def design_gains(
     if (fo or so) and (open_ or designed):
         T1, T2, T3 = (t[:, 0] for t in out["T"])
         Kp, Kv, Ki = (out[k][:, 0] for k in ("Kp", "Kv", "Ki"))
-        c_T = max(surface_error_gain(float(a), float(b), float(c)) for a, b, c in zip(T1, T2, T3, strict=True))
+        channels = {(float(a), float(b), float(c)) for a, b, c in zip(T1, T2, T3, strict=True)}
+        c_T = max(surface_error_gain(*channel) for channel in channels)  # once per distinct surface
         S_tol = p.tolerance / c_T
         gamma = lam * S_tol
         # the surface is aligned with the PID when T A x = -k S: (-T3 Ki, T1 - T3 Kp, T2 - T3 Kv) = -k (T1, T2, T3)
@@ -494,6 +499,8 @@ class CompensatedInverseDynamics(Controller):
         self._int_e = np.zeros((r, self.size))
         self._e_prev: FloatArray | None = None
         self._known: FloatArray | None = None  # the known part M a law cancelled this sample
+        #: a constant known part M of eq. (13) as an (n, 1) column, None for the nominal model's
+        self._M: FloatArray | None = _known_vector(getattr(p, "M", None), n)
         self._rate_coefficients: tuple[Any, ...] | None = None
         self._S = self.add_signal("S", r, self.output.unit + " (S = T x)")
         self._nu2 = self.add_signal("nu2", r, f"{self.output.unit}/s^2")
@@ -508,6 +515,13 @@ class CompensatedInverseDynamics(Controller):
 
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         """Validate the law's own parameters and build its state."""
+
+    def known_part(self, q: FloatArray, v: FloatArray) -> FloatArray:
+        """``M`` of eq. (13): the part of ``(B0 - B) qdd - C qd - Fv qd - g`` the sliding mode
+        laws cancel: the given constant, else the nominal model's ``-h_hat(q, qd)``."""
+        if self._M is not None:
+            return self._M
+        return -self.nominal.nonlinear_effects(q, v)  # type: ignore[union-attr]
 
     def _pseudo_inverse(self, L1: FloatArray) -> tuple[FloatArray, FloatArray | None]:
         """``G^+ = G^T (G G^T)^-1`` with ``G = L1 B0^-1`` (9), and the null-space projector;
@@ -691,22 +705,15 @@ class FirstOrderSMC(CompensatedInverseDynamics):
         p, g = self.params, self.gains
         self._T = g["T"]
         self._Gamma = g["Gamma_s"]
-        self._M = _known_vector(p.M, self.n)
         if isinstance(p.M, str) and p.M == "none":
             self._M = np.zeros((self.n, 1))
         T3 = self._T[2]
         self._rho_T3, self._Gamma_T3 = g["rho"] / T3, self._Gamma / T3
         # a constant M on a constant map: its cancellation -L1 B0^-1 M of (16) once
-        constant = self._M is not None and self._fast and type(self).known_part is FirstOrderSMC.known_part
+        constant = self._M is not None and self._fast and type(self).known_part is CompensatedInverseDynamics.known_part
         self._cancel = (
             -matvec(self._L1_const, matvec(self._B0_inv, self._M)) if constant and self._M is not None else None
         )
-
-    def known_part(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        """``M`` of eq. (13): the part of ``(B0 - B) qdd - C qd - Fv qd - g`` the law cancels."""
-        if self._M is not None:
-            return self._M
-        return -self.nominal.nonlinear_effects(q, v)  # type: ignore[union-attr]
 
     def switch(self, t: float, y: Any) -> Any:
         """``sign(S^T T A x)`` of eq. (16), one value per rollout ``(B,)`` (a float for one)."""
@@ -796,14 +803,7 @@ class SubOptimalSOSMC(CompensatedInverseDynamics):
         p, g, r = self.params, self.gains, self.r
         self._T = g["T"]
         self._integrator = SubOptimal((r, self.size), g["V_M"], g["alpha_star"])
-        self._cancels = not (isinstance(p.M, str) and p.M == "none")
-        self._M = _known_vector(p.M, self.n)
-
-    def known_part(self, q: FloatArray, v: FloatArray) -> FloatArray:
-        """``M`` of eq. (13) that the law cancels (the paper's second order law cancels none)."""
-        if self._M is not None:
-            return self._M
-        return -self.nominal.nonlinear_effects(q, v)  # type: ignore[union-attr]
+        self._cancels = not (isinstance(p.M, str) and p.M == "none")  # the paper's law cancels none
 
     def nu2(
         self, t: float, x: tuple[FloatArray, FloatArray, FloatArray], L1: FloatArray, L2qd: FloatArray
