@@ -151,9 +151,8 @@ class LeeSMC(Controller):
         # the last sample is added (damping * dv where it is viscous only)
         self._friction = nominal.friction_torque if p.friction == "nominal" and nominal.has_friction else None
         self._viscous = nominal.damping if self._friction is not None and not np.any(nominal.coulomb) else None
-        self._F_prev: FloatArray = (
-            nominal.friction_torque(self._v_prev) if self._friction is not None else np.zeros((n, B))
-        )
+        if self._friction is not None and self._viscous is None:  # the friction at the last speed
+            self._F_prev = nominal.friction_torque(self._v_prev)
         self._s = self.add_signal("s", n, "rad/s")
         self._tau_D = self.add_signal("tau_D", n, "N m")
         # the residual n of (24) is recovered after the run from the logged s (see
@@ -389,10 +388,9 @@ def design_gains(
     Kp = p * p if given.Kp is None else given.Kp
     Kv = 2.0 * p if given.Kv is None else given.Kv
     kx1 = (SWITCH_GAIN_X_DT / h) / (1.0 + SLOPE_RATIO) if given.kx1 is None else float(given.kx1)
-    Kp_m, Kv_m = gain_matrix("Kp", Kp, n), gain_matrix("Kv", Kv, n)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Kp_m, -Kv_m]])
-    slowest = float(-np.max(np.linalg.eigvals(A).real))
-    lemma = lemma1(Kp_m, Kv_m, LEMMA_LAMBDA * slowest, n)
+    # scalar gains (K I) give the 2 x 2 system's K and norms on every joint: Lemma 1 on it
+    m = 1 if np.ndim(Kp) == 0 and np.ndim(Kv) == 0 else n
+    lemma = lemma1(Kp, Kv, LEMMA_LAMBDA * slowest_pole(Kp, Kv, m), m)
     condition = "kx2 > N - kx1 delta (28)" if theorem == 1 else "kx2 >= N_inf - delta kx1 (39)"
     states = reference_states(nominal, reference)
     J_list = iter(per_model_inertia(np.asarray(J_N, dtype=float), nominal))
@@ -460,6 +458,18 @@ def _row(x: Any) -> Any:
     return float(arr) if arr.ndim == 0 or arr.size == 1 else arr.reshape(1, -1)
 
 
+def _surface_matrix(Kp: FloatArray, Kv: FloatArray) -> FloatArray:
+    """``A = [[0, I], [-Kp, -Kv]]`` of the sliding dynamics (7), for ``x = (int e, e)``."""
+    n = len(Kp)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-Kp, -Kv]])
+
+
+def slowest_pole(Kp: Any, Kv: Any, n: int) -> float:
+    """The slowest decay rate [1/s] of the sliding dynamics (7) with gains Kp, Kv."""
+    A = _surface_matrix(gain_matrix("Kp", Kp, n), gain_matrix("Kv", Kv, n))
+    return float(-np.max(np.linalg.eigvals(A).real))
+
+
 @dataclass(frozen=True)
 class Lemma1:
     """Lemma 1 of Lee (1991) for a sliding surface with gains Kp, Kv and decay rate lambda.
@@ -504,7 +514,7 @@ def lemma1(Kp: Any = 400.0, Kv: Any = 40.0, lam: float = 10.0, n: int = 1) -> Le
 
     Kp_m, Kv_m = gain_matrix("Kp", Kp, n), gain_matrix("Kv", Kv, n)
     lam = positive_gain("lambda", lam)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Kp_m, -Kv_m]])
+    A = _surface_matrix(Kp_m, Kv_m)
     slowest = float(-np.max(np.linalg.eigvals(A).real))
     if not lam < slowest:
         raise InputError(
