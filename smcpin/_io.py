@@ -20,6 +20,32 @@ from typing import IO
 from smcpin.errors import InputError
 
 
+def output_target(path: str | os.PathLike[str], label: str) -> tuple[bool, Path, os.stat_result | None]:
+    """How an output ``path`` is written: ``(in_place, target, info)``. ``in_place`` for a
+    device or a pipe (written as it is); else ``target`` is the regular file to replace
+    atomically (a symlink's target) and ``info`` its status (None for a new file). A folder,
+    a socket or a missing folder is refused, the message starting with ``label``."""
+    given = Path(path)
+    try:
+        info: os.stat_result | None = os.stat(given)  # through symlinks: what the path points at
+    except (FileNotFoundError, NotADirectoryError):
+        info = None
+    except OSError as err:
+        raise InputError(f"{label}: {err.strerror or err}") from None
+    if info is not None and not stat.S_ISREG(info.st_mode):
+        if stat.S_ISDIR(info.st_mode):
+            raise InputError(f"{label} is a folder, expected a file name")
+        if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode) or stat.S_ISFIFO(info.st_mode):
+            return True, given, info
+        raise InputError(f"{label} is neither a file, a device nor a pipe")
+    # a symlink (to a file, or dangling) is written through to its target: the link stays
+    target = Path(os.path.realpath(given)) if given.is_symlink() else given
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"{label}: folder {folder} does not exist")
+    return False, target, info
+
+
 @contextlib.contextmanager
 def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]:
     """Open a temporary file beside ``path``; on success rename it over ``path``.
@@ -28,25 +54,12 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
     never sees a half-written file.
     """
     given = Path(path)
-    try:
-        info = os.stat(given)  # through symlinks: what the path points at
-    except FileNotFoundError:
-        info = None
-    except OSError as err:
-        raise InputError(f"cannot write {given}: {err.strerror or err}") from None
-    if info is not None and not stat.S_ISREG(info.st_mode):
-        if stat.S_ISDIR(info.st_mode):
-            raise InputError(f"cannot write {given}: it is a folder, expected a file name")
-        if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode) or stat.S_ISFIFO(info.st_mode):
-            with open(given, mode) as fh:  # a device or a pipe: written in place, never replaced
-                yield fh
-            return
-        raise InputError(f"cannot write {given}: it is neither a file, a device nor a pipe")
-    # a symlink (to a file, or dangling) is written through to its target: the link stays
-    target = Path(os.path.realpath(given)) if given.is_symlink() else given
+    in_place, target, info = output_target(given, str(given))
+    if in_place:  # a device or a pipe: written in place, never replaced
+        with open(given, mode) as fh:
+            yield fh
+        return
     folder = target.parent if str(target.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"cannot write {given}: folder {folder} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     umask = os.umask(0)
     os.umask(umask)

@@ -80,28 +80,16 @@ def _writable(path: str | None, what: str) -> None:
     """Refuse an output path that cannot be written, before the run rather than after it.
     A device or a pipe (``/dev/null``, ``/dev/stdout``) is written in place and needs only
     to be writable itself; a symlink is checked where it points."""
-    import stat
+    from smcpin._io import output_target
 
     if path is None:
         return
-    target = Path(path)
-    if target.is_dir():
-        raise InputError(f"{what} {path} is a folder, expected a file name")
-    try:
-        mode = os.stat(target).st_mode
-    except OSError:
-        mode = None
-    if mode is not None and (stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISFIFO(mode)):
+    in_place, target, _ = output_target(path, f"{what} {path}")
+    if in_place:
         if not os.access(target, os.W_OK):
             raise InputError(f"{what} {path} is not writable")
         return
-    if mode is not None and not stat.S_ISREG(mode):
-        raise InputError(f"{what} {path} is neither a file, a device nor a pipe")
-    if target.is_symlink():
-        target = Path(os.path.realpath(target))
     folder = target.parent if str(target.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"{what} {path}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
         raise InputError(f"{what} {path}: folder {folder} is not writable")
 

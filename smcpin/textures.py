@@ -67,14 +67,15 @@ def sanitized_mesh(mesh_path: str, robot: Any) -> tuple[str, list[str]]:
     mesh = Path(mesh_path)
     if mesh.suffix.lower() != ".dae" or not mesh.is_file():
         return mesh_path, []
-    key = (str(mesh.resolve()), mesh.stat().st_mtime_ns, tuple(str(r) for r in allowed_roots(robot, mesh)))
+    roots = allowed_roots(robot, mesh)
+    key = (str(mesh.resolve()), mesh.stat().st_mtime_ns, tuple(str(r) for r in roots))
     if key in _done:  # the same mesh again (the ghost, another run): its copy, reported once
         return _done[key]
-    _done[key] = result = _sanitize(mesh, robot, mesh_path)
+    _done[key] = result = _sanitize(mesh, roots, mesh_path)
     return result
 
 
-def _sanitize(mesh: Path, robot: Any, mesh_path: str) -> tuple[str, list[str]]:
+def _sanitize(mesh: Path, roots: list[Path], mesh_path: str) -> tuple[str, list[str]]:
     from lxml import etree
 
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False)
@@ -82,9 +83,7 @@ def _sanitize(mesh: Path, robot: Any, mesh_path: str) -> tuple[str, list[str]]:
         tree = etree.parse(str(mesh), parser)
     except (etree.XMLSyntaxError, OSError):
         return mesh_path, []  # the loader reports a broken mesh its own way
-    roots = allowed_roots(robot, mesh)
     skipped: list[str] = []
-    changed = False
     for element in tree.iter(f"{_COLLADA}init_from", "init_from"):
         parent = element.getparent()
         if parent is None or etree.QName(parent).localname != "image" or not element.text:
@@ -95,19 +94,16 @@ def _sanitize(mesh: Path, robot: Any, mesh_path: str) -> tuple[str, list[str]]:
             candidate = Path(named[len("file://") :])
         real = (candidate if candidate.is_absolute() else mesh.parent / candidate).resolve()
         if _within(real, roots) and real.is_file() and is_image(real):
-            if not candidate.is_absolute() and str(real) != named:
+            if not candidate.is_absolute():
                 element.text = str(real)  # the copy lives elsewhere: name the texture absolutely
-                changed = True
             continue
         skipped.append(named)
         parent.getparent().remove(parent)
-        changed = True
     if not skipped:
         return mesh_path, []
     folder = _private_folder()
     copy = folder / f"{len(os.listdir(folder))}-{mesh.name}"
     tree.write(str(copy), xml_declaration=True, encoding="utf-8")
-    assert changed
     warnings.warn(
         f"mesh {mesh}: left out {len(skipped)} texture(s) outside the robot's folders or not images "
         f"({', '.join(skipped[:3])}{', ...' if len(skipped) > 3 else ''})",
