@@ -94,6 +94,20 @@ def _writable(path: str | None, what: str) -> None:
         raise InputError(f"{what} {path}: folder {folder} is not writable")
 
 
+def _writable_folder(out: Path, what: str = "--out") -> Path:
+    """Refuse an output folder that cannot be made or written, before the run: a file of
+    that name, a missing parent, no write access to it (or to its parent, for a new one)."""
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{what} {out} is a file, expected a folder")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{what} {out}: folder {out.parent} does not exist")
+    folder = out if out.exists() else parent
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"{what} {out}: folder {folder} is not writable")
+    return out
+
+
 def _distinct_outputs(*outputs: tuple[str, str | os.PathLike[str] | None]) -> None:
     """Refuse two outputs of one command that name the same file (one would silently
     replace the other): ``(flag, path)`` pairs, None for an output not asked for."""
@@ -631,15 +645,7 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     module = experiment(args.experiment)
     # every input and output is checked before the runs, which take a while
-    out = Path(args.out or f"{args.experiment}-results")
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out} is a file, expected a folder")
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(f"--out {out}: folder {out.parent} does not exist")
-    writable_folder = out if out.exists() else parent
-    if not os.access(writable_folder, os.W_OK):
-        raise InputError(f"--out {out}: folder {writable_folder} is not writable")
+    out = _writable_folder(Path(args.out or f"{args.experiment}-results"))
     _writable(args.json, "--json")
     html = None if args.html is None else Path(args.html or out / f"{args.experiment}.html")
     if html is not None and html.is_dir():
@@ -762,9 +768,7 @@ def _sweep(args: argparse.Namespace) -> int:
     sweep.cached_robot(spec.robot)  # a bad robot name fails here, before any worker starts
     _writable(args.json, "--json")
     digest = hashlib.sha256(json.dumps(spec.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
-    out = Path(args.out or f"sweep-{Path(spec.robot).stem}-{digest}")
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out} is a file, expected a folder")
+    out = _writable_folder(Path(args.out or f"sweep-{Path(spec.robot).stem}-{digest}"))
     try:
         result = sweep.run(
             spec,
