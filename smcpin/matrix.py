@@ -346,15 +346,14 @@ def table(report: dict[str, Any]) -> str:
     ]
     for c in cells:
         verdict = "pass" if c["pass"] else "FAIL"
-        note = c.get("message", "")
-        if c.get("integrator") == "rosenbrock":
-            note = (note + "; " if note else "") + "implicit plant"
-        if c.get("design_warning"):
-            note = (note + "; " if note else "") + "design warned"
-        if c.get("within_bound") is False:
-            note = (note + "; " if note else "") + "above its design bound"
-        if c.get("condition_held") is False:
-            note = (note + "; " if note else "") + "design condition not met by the measured run"
+        notes = [
+            c.get("message", ""),
+            "implicit plant" if c.get("integrator") == "rosenbrock" else "",
+            "design warned" if c.get("design_warning") else "",
+            "above its design bound" if c.get("within_bound") is False else "",
+            "design condition not met by the measured run" if c.get("condition_held") is False else "",
+        ]
+        note = "; ".join(n for n in notes if n)
         lines.append(
             f"{c['robot']:<{rwidth}}{c['controller']:<{width + 2}}{verdict:<6}{_num(c.get('error_max')):>11}"
             f"{_num(c.get('error_tail_max')):>11}{_num(c.get('error_bound')):>11}{_num(c.get('torque_use'), '.2f'):>14}"
