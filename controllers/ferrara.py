@@ -36,8 +36,8 @@ from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive
 from smcpin.columns import dot, matvec
 from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.controllers.design import (
-    POLE_X_DT,
     design_inertia,
+    designed_pole,
     effort_check,
     gain_range,
     per_model_inertia,
@@ -208,7 +208,7 @@ def design_gains(
             ``Gamma_s`` leaves no finite ``rho`` satisfying (17).
     """
     p, r, dt = law.params, law.r, law.dt
-    lam = POLE_X_DT / dt
+    lam = designed_pole(dt)
     designed: list[str] = []
 
     def gain(name: str, value: float) -> FloatArray:

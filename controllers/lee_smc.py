@@ -38,11 +38,7 @@ from numpy.typing import NDArray
 from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain
 from smcpin.columns import matvec, norm
 from smcpin.controllers.base import Controller, ControllerParams
-from smcpin.controllers.design import (
-    POLE_X_DT,
-    design_inertia,
-    effort_check,
-)
+from smcpin.controllers.design import design_inertia, designed_pole, effort_check
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
@@ -365,7 +361,7 @@ def design_gains(
     parameters leave them open (None); what is given is kept.
 
     - ``Kp = p^2``, ``Kv = 2 p``: the sliding surface's double pole (7) at
-      ``p = POLE_X_DT / h`` (the paper's -20 at its 1 ms);
+      ``p = POLE_X_DT / h`` (:func:`~smcpin.controllers.design.designed_pole`, the paper's -20 at its 1 ms);
     - ``kx1`` and ``kx2 / delta = SLOPE_RATIO kx1`` so that the switching term's slope at
       ``s = 0`` is ``SWITCH_GAIN_X_DT / h`` (the paper's shape and size at 1 ms);
     - ``kx2`` from condition (28) ``kx2 > N - kx1 delta`` (Theorem 1) or (39)
@@ -384,7 +380,7 @@ def design_gains(
     from smcpin.controllers.design import per_model_inertia, reference_states
 
     n, h = nominal.nv, float(dt)
-    p = POLE_X_DT / h
+    p = designed_pole(h)
     Kp = p * p if given.Kp is None else given.Kp
     Kv = 2.0 * p if given.Kv is None else given.Kv
     kx1 = (SWITCH_GAIN_X_DT / h) / (1.0 + SLOPE_RATIO) if given.kx1 is None else float(given.kx1)
