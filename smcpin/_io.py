@@ -1,21 +1,27 @@
-"""File writes that never destroy what a path points at.
+"""File writes that never destroy what a path points at, and JSON reads that fail in one line.
 
 A regular file (or a new one) is written atomically: a temporary file in the target's
 folder, then one rename, so a reader never sees half a file. A symlink is written through
 to the file it points at (the link stays a link); a device or a FIFO (``/dev/null``,
 ``/dev/stdout`` on a pipe, a named pipe) is written directly, since renaming a file over it
 would replace the device; a folder or a socket is refused.
+
+A JSON file (a motor table, a sweep's description and journal, a result's metadata) is
+read by :func:`read_json` / :func:`parse_json`: an unreadable, oversized, non-UTF-8,
+malformed or too deeply nested file is one :class:`~smcpin.errors.InputError`, never a
+traceback. What the parsed value must hold is checked by each file kind's reader.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from smcpin.errors import InputError
 
@@ -102,3 +108,38 @@ def make_folder(path: str | os.PathLike[str]) -> Path:
         raise InputError(f"cannot create {folder}: folder {parent} does not exist")
     folder.mkdir(exist_ok=True)
     return folder
+
+
+#: the largest JSON file read (a motor table or a sweep description is a few kB)
+MAX_JSON_BYTES = 64 * 2**20
+
+
+def read_json(path: str | os.PathLike[str], what: str) -> Any:
+    """The JSON value in file ``path``, a ``what`` (e.g. "motor table"): one line of
+    error for a missing, unreadable, oversized, non-UTF-8 or malformed file."""
+    p = Path(path)
+    try:
+        size = os.stat(p).st_size
+        if size > MAX_JSON_BYTES:
+            top = MAX_JSON_BYTES >> 20
+            raise InputError(f"{what} {p} is {size / 2**20:.0f} MiB, above the {top} MiB a JSON file may be")
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"{what} not found: {p}") from None
+    except OSError as err:
+        raise InputError(f"cannot read {what} {p}: {err.strerror or err}") from None
+    return parse_json(data, f"{what} {p}")
+
+
+def parse_json(data: bytes | str, where: str) -> Any:
+    """``data`` parsed as JSON; ``where`` names it in the one-line error."""
+    try:
+        text = data.decode("utf-8") if isinstance(data, bytes) else data
+    except UnicodeDecodeError:
+        raise InputError(f"{where} is not UTF-8 text (JSON was expected)") from None
+    try:
+        return json.loads(text)
+    except RecursionError:
+        raise InputError(f"{where} is not readable: its JSON is nested too deeply") from None
+    except ValueError as err:  # also integers of more digits than Python converts
+        raise InputError(f"{where} is not valid JSON: {str(err)[:120]}") from None

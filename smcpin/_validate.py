@@ -15,10 +15,14 @@ FloatArray = NDArray[np.float64]
 
 def finite_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
     """Return ``value`` as a float, refusing non-numbers, non-finite and (optionally) signs."""
+    if isinstance(value, bool):
+        raise InputError(f"{name} must be a number, got {value!r}")
     try:
         x = float(value)
+    except OverflowError:  # an integer beyond the floats (read from a file, say)
+        raise InputError(f"{name} must be finite, got an integer of {_digits(value)} digits") from None
     except (TypeError, ValueError) as err:
-        raise InputError(f"{name} must be a number, got {value!r}") from err
+        raise InputError(f"{name} must be a number, got {_clip(value)}") from err
     if not math.isfinite(x):
         raise InputError(f"{name} must be finite, got {x!r}")
     if positive and not x > 0:
@@ -96,6 +100,17 @@ def nonnegative_gain(name: str, value: Any) -> float:
         return finite_float(name, value, nonnegative=True)
     except InputError as err:
         raise GainError(f"gain {err}") from None
+
+
+def _digits(value: int) -> int:
+    """Decimal digits of a (huge) integer, without converting it to text."""
+    return int(abs(int(value)).bit_length() * math.log10(2)) + 1
+
+
+def _clip(value: Any, width: int = 80) -> str:
+    """``repr(value)``, cut to ``width`` characters (a hostile value may be huge)."""
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def _short(arr: FloatArray) -> str:

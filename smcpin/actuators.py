@@ -24,7 +24,6 @@ velocity limits.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
@@ -35,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from smcpin._io import read_json
 from smcpin._validate import finite_float
 from smcpin.errors import InputError, ShapeError, UnknownNameError
 
@@ -162,20 +162,9 @@ def load_motor_table(path: str | os.PathLike[str]) -> list[DCMotor]:
     """Motors from a JSON file: a list of objects (one per joint, fields of :class:`DCMotor`)
     or ``{"motors": [...]}``."""
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"motor table not found: {p}")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        raise InputError(f"cannot read motor table {p}: {err.strerror or err}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"motor table {p} is not UTF-8 text (a JSON file was expected)") from None
-    try:
-        data = json.loads(text)
-    except RecursionError:
-        raise InputError(f"motor table {p} is not a motor table: its JSON is nested too deeply") from None
-    except ValueError as err:
-        raise InputError(f"motor table {p} is not valid JSON: {err}") from None
+    if p.is_dir():
+        raise InputError(f"motor table {p} is a folder, expected a JSON file")
+    data = read_json(p, "motor table")
     rows = data.get("motors") if isinstance(data, dict) else data
     if not isinstance(rows, list) or not rows:
         raise InputError(f"motor table {p}: expected a list of motors (or {{'motors': [...]}})")
@@ -193,8 +182,12 @@ def load_motor_table(path: str | os.PathLike[str]) -> list[DCMotor]:
                 + f"; expected fields: {sorted(names)}"
             )
         for key, value in row.items():
-            if key not in ("name", "source") and (isinstance(value, bool) or not isinstance(value, int | float)):
-                raise InputError(f"motor table {p}: entry {k} field {key!r} must be a number, got {value!r}")
+            text = key in ("name", "source")
+            if not isinstance(value, str) if text else isinstance(value, bool) or not isinstance(value, int | float):
+                expected = "text" if text else "a number"
+                raise InputError(
+                    f"motor table {p}: entry {k} field {key!r} must be {expected}, got {type(value).__name__}"
+                )
         try:
             motors.append(DCMotor(**row))
         except InputError as err:
