@@ -17,6 +17,7 @@ LIMITS = {
     "dof": ("SMCPIN_MAX_DOF", 100),  # joints of a robot (velocity coordinates)
     "steps": ("SMCPIN_MAX_STEPS", 20_000_000),  # control samples of a run, settling included
     "sweep_runs": ("SMCPIN_MAX_SWEEP_RUNS", 1_000_000),  # payloads x draws x controllers of a sweep
+    "log_gib": ("SMCPIN_MAX_LOG_GIB", 4),  # GiB of a run's logs in memory, or of a result file's arrays
 }
 
 

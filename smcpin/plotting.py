@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -123,23 +124,30 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) ->
     return target
 
 
+def _file_name(name: str) -> str:
+    """A name made safe as part of a file name: letters, digits, ``._-``, at most 60."""
+    return re.sub(r"[^0-9A-Za-z_.\-]+", "_", name)[:60]
+
+
 def plot_result(result: Result, out_dir: str | os.PathLike[str] | None = None, *, show: bool = False) -> list[Path]:
     """The standard figures of a run: tracking error, command, and each logged signal.
 
     With ``out_dir`` each is written as ``<controller>_<quantity>.png`` there; with
     ``show`` they open in windows (where there is a display). Returns the files written.
     """
+    result.check_samples("plot")
     folder = None if out_dir is None else Path(out_dir)
     if folder is not None:
         make_folder(folder)
     names = ["error", "command", *result.signals]
-    prefix = (result.controller or "run").replace("/", "_")
+    prefix = _file_name(result.controller or "run")
     written = []
     plt = _pyplot()
     for name in names:
-        fig = plot_quantity(result, name, title=f"{name} - {result.controller} on {result.robot}")
+        title = "".join(c for c in f"{name} - {result.controller} on {result.robot}" if c.isprintable())[:100]
+        fig = plot_quantity(result, name, title=title)
         if folder is not None:
-            written.append(save_figure(fig, folder / f"{prefix}_{name}.png"))
+            written.append(save_figure(fig, folder / f"{prefix}_{_file_name(name)}.png"))
         elif not show:
             plt.close(fig)
     if show:

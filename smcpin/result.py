@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import zipfile
 from dataclasses import dataclass, field
@@ -13,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from smcpin._io import atomic_write, write_text_atomic
+from smcpin._io import atomic_write, parse_json, write_text_atomic
 from smcpin.errors import InputError
 from smcpin.metrics import compute_metrics
 
@@ -98,6 +99,15 @@ class Result:
             out.update(cls.derived_metrics(self.signals))
         return out
 
+    def check_samples(self, doing: str) -> None:
+        """Refuse, in one line, to ``doing`` (e.g. "plot") a run without samples (one that
+        diverged or failed before its first)."""
+        if len(self.time) == 0:
+            raise InputError(
+                f"the run of {self.controller or 'a law'} on {self.robot or 'a robot'} has no samples to {doing}: "
+                f"it {self.status} before its first sample"
+            )
+
     # -- seeing it ------------------------------------------------------------------------
     def play(self, *, speed: float = 1.0, start: float = 0.0, loop: bool = False, host: str = "127.0.0.1") -> Any:
         """Play the run in the browser (meshcat, on this session's loopback server); returns
@@ -133,7 +143,9 @@ class Result:
             "divergence": self.divergence,
             "signal_units": self.signal_units,
         }
-        arrays["meta"] = np.array(json.dumps(meta, default=_json_default))
+        text = json.dumps(meta, default=_json_default)
+        check_result_file(arrays, self.signals, json.loads(text), f"result for {target}")  # what load_result reads
+        arrays["meta"] = np.array(text)
         buffer = io.BytesIO()
         np.savez_compressed(buffer, **arrays)
         with atomic_write(target, "wb") as fh:
@@ -155,37 +167,191 @@ class Result:
 
 
 def load_result(path: str | os.PathLike[str]) -> Result:
-    """Read a file written by :meth:`Result.save`."""
+    """Read a file written by :meth:`Result.save`, checked against what ``save`` writes
+    (:func:`check_result_file`): a damaged or foreign file is one :class:`InputError`."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"result file not found: {p}")
     not_ours = f"{p} is not an smcpin result file (a .npz written by Result.save or --save)"
     try:
-        loaded = np.load(p, allow_pickle=False)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        headers = _array_headers(p)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as err:
         raise InputError(not_ours) from err
-    if not isinstance(loaded, np.lib.npyio.NpzFile):  # a bare .npy array
-        raise InputError(not_ours)
+    _check_headers(headers, str(p))
     try:
-        with loaded as data:
-            meta = json.loads(str(data["meta"]))
+        with np.load(p, allow_pickle=False) as data:
+            text = str(data["meta"])
             arrays = {name: np.array(data[name]) for name in _ARRAYS}
             signals = {key.split(":", 1)[1]: np.array(data[key]) for key in data.files if key.startswith("signal:")}
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
         raise InputError(not_ours) from err
+    meta = parse_json(text, f"{p}'s metadata")
     if not isinstance(meta, dict) or "settings" not in meta:
         raise InputError(not_ours)
-    if meta.get("format") != FORMAT_VERSION:
-        raise InputError(f"{p} has result format {meta.get('format')!r}, expected {FORMAT_VERSION}")
+    check_result_file(arrays, signals, meta, str(p))
     return Result(
         **arrays,
         signals=signals,
-        signal_units=meta.get("signal_units", {}),
+        signal_units=meta["signal_units"],
         settings=meta["settings"],
-        timing=meta.get("timing", {}),
-        status=meta.get("status", "completed"),
-        divergence=meta.get("divergence"),
+        timing=meta["timing"],
+        status=meta["status"],
+        divergence=meta["divergence"],
     )
+
+
+# -- what a result file holds ---------------------------------------------------------------
+_STATUSES = ("completed", "diverged", "failed")
+#: the arrays' widths: the configuration, velocity, output and command sizes
+_WIDTHS = {
+    "q": "nq",
+    "v": "nv",
+    "torque": "nv",
+    "reference": "m",
+    "reference_velocity": "m",
+    "reference_acceleration": "m",
+    "output": "m",
+    "command": "nu",
+}
+
+
+def _array_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype[Any]]]:
+    """Shape and dtype of every array of an ``.npz``, read from the headers alone (so that a
+    small file that claims a huge array is refused before anything is decompressed)."""
+    out = {}
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            with archive.open(info) as fh:
+                version = np.lib.format.read_magic(fh)
+                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+                shape, _, dtype = read(fh)
+            out[info.filename.removesuffix(".npy")] = (tuple(shape), dtype)
+    return out
+
+
+def _check_headers(headers: dict[str, tuple[tuple[int, ...], np.dtype[Any]]], where: str) -> None:
+    from smcpin.limits import limit
+
+    for name, (shape, dtype) in headers.items():
+        if name == "meta":
+            if dtype.kind != "U" or shape != ():
+                raise InputError(f"{where}: its metadata is a {dtype} array of shape {shape}, expected one string")
+        elif name not in _ARRAYS and not name.startswith("signal:"):
+            raise InputError(f"{where} holds an array {name[:40]!r} that a result file does not have")
+        elif dtype.kind != "f":
+            raise InputError(f"{where}: array {name[:40]!r} has dtype {dtype}, expected floats (float64)")
+    missing = [name for name in ("meta", *_ARRAYS) if name not in headers]
+    if missing:
+        raise InputError(f"{where} is not a complete result file: it lacks {', '.join(missing)}")
+    size = sum(int(np.prod(shape, dtype=float)) * dtype.itemsize for shape, dtype in headers.values())
+    top = limit("log_gib")
+    if size > top * 2**30:
+        raise InputError(
+            f"{where} holds {size / 2**30:.3g} GiB of arrays, above the limit of {top} GiB; "
+            "set SMCPIN_MAX_LOG_GIB to raise it"
+        )
+
+
+def check_result_file(
+    arrays: dict[str, Any], signals: dict[str, Any], meta: dict[str, Any], where: str = "result"
+) -> None:
+    """Check a result's parts as :meth:`Result.save` writes them and :func:`load_result`
+    reads them: every array of floats with one row per sample (N rows, the state, output
+    and command arrays finite and the time increasing), the widths consistent with each
+    other and with the settings, the metadata's keys and types (format, status, timing,
+    divergence, units, the settings' robot, controller and output). Raises
+    :class:`InputError` naming the first problem."""
+
+    def bad(problem: str) -> None:
+        raise InputError(f"{where}: {problem}")
+
+    time = np.asarray(arrays["time"])
+    if time.ndim != 1:
+        bad(f"time has shape {time.shape}, expected (N,)")
+    N = len(time)
+    sizes: dict[str, int] = {}
+    for name, size in _WIDTHS.items():
+        a = np.asarray(arrays[name])
+        if a.dtype.kind != "f" or a.ndim != 2 or a.shape[0] != N or a.shape[1] < 1:
+            bad(f"{name} is a {a.dtype} array of shape {a.shape}, expected floats of shape ({N}, {size})")
+        if sizes.setdefault(size, a.shape[1]) != a.shape[1]:
+            bad(f"{name} has {a.shape[1]} columns where the other arrays have {size} = {sizes[size]}")
+    for name in _ARRAYS:
+        if not np.isfinite(arrays[name]).all():
+            bad(f"{name} holds values that are not finite")
+    if N > 1 and not (np.diff(time) > 0).all():
+        bad("its time is not increasing")
+    for name, values in signals.items():
+        a = np.asarray(values)
+        if a.dtype.kind != "f" or a.ndim != 2 or a.shape[0] != N:
+            bad(f"signal {name[:40]!r} is a {a.dtype} array of shape {a.shape}, expected floats of shape ({N}, k)")
+    _check_meta(meta, N, sizes, bad)
+
+
+def _check_meta(meta: dict[str, Any], N: int, sizes: dict[str, int], bad: Any) -> None:
+    if meta.get("format") != FORMAT_VERSION:
+        bad(f"result format {str(meta.get('format'))[:20]!r}, expected {FORMAT_VERSION}")
+    for key, container in (("settings", dict), ("timing", dict), ("signal_units", dict), ("status", str)):
+        if not isinstance(meta.get(key), container):
+            bad(f"its {key} is {type(meta.get(key)).__name__}, expected {container.__name__}")
+    if meta["status"] not in _STATUSES:
+        bad(f"status {meta['status'][:20]!r}, expected one of {', '.join(_STATUSES)}")
+    if meta["status"] == "completed" and N == 0:
+        bad("a completed run without samples")
+    if not all(isinstance(k, str) and isinstance(v, str) for k, v in meta["signal_units"].items()):
+        bad("its signal units are not names mapped to units")
+    timing = meta["timing"]
+    steps = timing.get("steps")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps != N:
+        bad(f"timing steps {str(steps)[:20]}, expected the {N} samples it holds")
+    if not _is_number(timing.get("loop_s", 0.0), finite=True) or timing.get("loop_s", 0.0) < 0:
+        bad("timing loop_s is not a non-negative number")
+    divergence = meta.get("divergence")
+    if divergence is not None:
+        if not isinstance(divergence, dict):
+            bad(f"its divergence is {type(divergence).__name__}, expected an object or null")
+        if not _is_number(divergence.get("time"), finite=True) or not isinstance(divergence.get("joint"), str):
+            bad("its divergence lacks a finite time or a joint name")
+        if not all(_is_number(divergence.get(k)) for k in ("value", "bound")):
+            bad("its divergence lacks the diverging value or its bound")
+    settings = meta["settings"]
+    fields: dict[str, dict[str, type]] = {
+        "robot": {"name": str},
+        "controller": {"name": str, "command_unit": str},
+        "output": {"kind": str, "unit": str, "names": list, "continuous": list},
+    }
+    for section, keys in fields.items():
+        part = settings.get(section)
+        if not isinstance(part, dict):
+            bad(f"its settings lack the {section} object")
+        for key, kind in keys.items():
+            if not isinstance(part.get(key), kind):
+                bad(f"settings {section}.{key} is {type(part.get(key)).__name__}, expected {kind.__name__}")
+    robot, output = settings["robot"], settings["output"]
+    for key, size in (("nq", "nq"), ("nv", "nv")):
+        if key in robot and robot[key] != sizes[size]:
+            bad(f"settings robot.{key} = {str(robot[key])[:20]} but the arrays have {sizes[size]} columns")
+    checks: tuple[tuple[str, Any, type, int], ...] = (
+        ("robot.joints", robot.get("joints"), str, sizes["nv"]),
+        ("output.names", output["names"], str, sizes["m"]),
+        ("output.continuous", output["continuous"], bool, sizes["m"]),
+    )
+    for label, values, kind, count in checks:
+        wrong = not isinstance(values, list) or len(values) != count or not all(isinstance(x, kind) for x in values)
+        if wrong and not (label == "robot.joints" and values is None):
+            bad(f"settings {label} is not {count} {kind.__name__} values")
+    controller_class = settings["controller"].get("class")
+    if not isinstance(robot.get("spec", {}), dict) or not isinstance(controller_class, str | None):
+        bad("settings robot.spec or controller.class has the wrong type")
+
+
+def _is_number(x: Any, *, finite: bool = False) -> bool:
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        return False
+    try:
+        return not finite or math.isfinite(x)
+    except OverflowError:  # an integer beyond the floats
+        return False
 
 
 def write_json(path: str | os.PathLike[str], runs: list[dict[str, Any]]) -> int:

@@ -25,7 +25,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from smcpin import chain as _chain
-from smcpin.errors import InputError, UnknownNameError, URDFError
+from smcpin.errors import GeometryWarning, InputError, UnknownNameError, URDFError
 from smcpin.references import CosineRiseHold, CriticallyDampedExponential, Cycloidal, Quintic, Reference
 
 FloatArray = NDArray[np.float64]
@@ -404,9 +404,17 @@ def _load_geometry(model: pin.Model, path: Path, dirs: list[str]) -> tuple[pin.G
             visual = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs)
             collision = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs)
     except (RuntimeError, ValueError, OSError) as err:
+        # Pinocchio's message names the first mesh it missed; what urdfdom printed besides
+        # (a line per mesh) is cut to one short line
         detail = " ".join(" ".join(said).split())
-        message = f"cannot load the geometry of {path}: {err} {detail}".strip()
-        warnings.warn(f"{message}; give the mesh folders with package_dirs / --package-dir", stacklevel=3)
+        detail = detail if len(detail) <= 120 else detail[:117] + "..."
+        reason = " ".join(str(err).split()).rstrip(".")
+        message = f"cannot load the geometry of {path}: {reason}" + (f" ({detail})" if detail else "")
+        warnings.warn(
+            f"{message}; it simulates, but cannot be shown: give the mesh folders with package_dirs / --package-dir",
+            GeometryWarning,
+            stacklevel=3,
+        )
         return pin.GeometryModel(), pin.GeometryModel(), message
     return visual, collision, ""
 
@@ -581,15 +589,26 @@ def make_chain(spec: _chain.ChainSpec | int, *, name: str | None = None, **param
 
 
 def robot_from_spec(spec: dict[str, Any]) -> Robot:
-    """Reload a robot from its :attr:`Robot.spec` (as stored in saved results)."""
-    kind = spec.get("kind")
+    """Reload a robot from its :attr:`Robot.spec` (as stored in saved results); a spec
+    that is not one :attr:`Robot.spec` writes is one :class:`InputError`."""
+    kind = spec.get("kind") if isinstance(spec, dict) else None
+    required = {"bundled": ("name", str), "erd": ("name", str), "chain": ("chain", dict), "urdf": ("path", str)}
+    if kind not in required or not isinstance(spec.get(required[kind][0]), required[kind][1]):
+        raise InputError(f"cannot rebuild a robot from the spec {str(spec)[:80]}: not a spec smcpin writes")
+    names = [spec.get("lock_joints"), spec.get("package_dirs"), spec.get("chain") if kind == "erd" else None]
+    if not all(x is None or (isinstance(x, list | tuple) and all(isinstance(y, str) for y in x)) for x in names):
+        raise InputError(f"cannot rebuild a robot from the spec {str(spec)[:80]}: a list of names holds other things")
     if kind == "bundled":
         return load_robot(spec["name"], lock_joints=spec.get("lock_joints") or None)
     if kind == "erd":
         chain = spec.get("chain")
         return load_robot(spec["name"], lock_joints=spec.get("lock_joints"), chain=tuple(chain) if chain else None)
     if kind == "chain":
-        return make_chain(_chain.ChainSpec(**spec["chain"]))
+        try:
+            chain_spec = _chain.ChainSpec(**spec["chain"])
+        except TypeError:
+            raise InputError(f"cannot rebuild a chain from {str(spec['chain'])[:80]}: not a chain spec") from None
+        return make_chain(chain_spec)
     if kind == "urdf":
         return load_urdf(
             spec["path"],

@@ -1,0 +1,246 @@
+"""Every kind of file smcpin reads, damaged in each of the ways a disk, a kill or a hostile
+sender damages it: each ends in one line with status 2 (never a traceback, a hang or a
+silent figure), and a sweep's damaged journal rows are run again, not adopted."""
+
+from __future__ import annotations
+
+import io
+import json
+import warnings
+import zipfile
+
+import numpy as np
+import pytest
+
+import smcpin
+from smcpin.cli import main
+from smcpin.errors import InputError
+
+
+def _one_line_error(capsys, *words):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    for word in words:
+        assert word in err[0], err[0]
+    return err[0]
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """The parts of a real result file: its arrays and its metadata."""
+    path = tmp_path_factory.mktemp("result") / "run.npz"
+    assert (
+        main(["simulate", "--robot", "lee1991", "--controller", "smc-thm2", "--duration", "0.02", "--save", str(path)])
+        == 0
+    )
+    with np.load(path) as data:
+        arrays = {key: np.array(data[key]) for key in data.files}
+    meta = json.loads(str(arrays.pop("meta")))
+    return arrays, meta
+
+
+def _write(path, arrays, meta_text):
+    np.savez_compressed(path, **arrays, meta=np.array(meta_text))
+    return path
+
+
+def _cut(arrays, n):
+    return {key: value[:n] for key, value in arrays.items()}
+
+
+def _damage(arrays, meta):
+    """(name, arrays, metadata text, a word of the expected message) for each damage."""
+    n = len(arrays["time"])
+    m = json.dumps
+    q_int = {**arrays, "q": arrays["q"].astype(np.int64)}
+    q_text = {**arrays, "q": arrays["q"].astype(str)}
+    q_nan = {**arrays, "q": np.where(np.arange(n)[:, None] == 3, np.nan, arrays["q"])}
+    backwards = {**arrays, "time": arrays["time"][::-1].copy()}
+    yield "settings not an object", arrays, m({**meta, "settings": [1, 2]}), "settings"
+    yield "metadata not an object", arrays, m([meta]), "not an smcpin result file"
+    yield "empty arrays", {**arrays, "q": arrays["q"][:0]}, m(meta), "shape (0, 2)"
+    yield "mismatched rows", {**arrays, "v": arrays["v"][:-1]}, m(meta), "v is"
+    yield "mismatched widths", {**arrays, "torque": arrays["torque"][:, :1]}, m(meta), "torque has 1 columns"
+    yield "integer dtype", q_int, m(meta), "int64"
+    yield "text dtype", q_text, m(meta), "expected floats"
+    yield "NaN state", q_nan, m(meta), "not finite"
+    yield "time backwards", backwards, m(meta), "not increasing"
+    yield "a flat time", {**arrays, "time": np.zeros((n, 1))}, m(meta), "time has shape"
+    yield "all empty but completed", _cut(arrays, 0), m({**meta, "timing": {**meta["timing"], "steps": 0}}), "completed"
+    yield "steps disagree", arrays, m({**meta, "timing": {**meta["timing"], "steps": n + 5}}), "timing steps"
+    yield "deep metadata", arrays, "[" * 100000 + "]" * 100000, "nested too deeply"
+    yield "not JSON", arrays, "{settings: 1", "not valid JSON"
+    yield "huge integer", arrays, m(meta).replace('"loop_s": ', '"loop_s": 1' + "0" * 400 + ', "x": '), "loop_s"
+    yield "thousands of digits", arrays, m(meta).replace('"steps": ', '"steps": ' + "9" * 5000 + ', "x": '), "JSON"
+    yield "unknown status", arrays, m({**meta, "status": "great"}), "status"
+    yield "other format", arrays, m({**meta, "format": 99}), "format"
+    output = {**meta["settings"]["output"], "continuous": [True]}
+    yield "output flags short", arrays, m({**meta, "settings": {**meta["settings"], "output": output}}), "continuous"
+    robot = {**meta["settings"]["robot"], "nv": 7}
+    yield "robot size disagrees", arrays, m({**meta, "settings": {**meta["settings"], "robot": robot}}), "robot.nv"
+    yield "units not text", arrays, m({**meta, "signal_units": {"s": 3}}), "signal units"
+    yield "divergence not an object", arrays, m({**meta, "divergence": "soon"}), "divergence"
+    yield "a foreign array", {**arrays, "extra": np.zeros(3)}, m(meta), "does not have"
+    yield "a signal's rows", {**arrays, "signal:s": arrays["signal:s"][:2]}, m(meta), "signal 's'"
+
+
+def test_every_damaged_result_file_is_one_line_and_draws_nothing(saved, tmp_path, capsys):
+    arrays, meta = saved
+    ok = _write(tmp_path / "ok.npz", arrays, json.dumps(meta))
+    assert smcpin.load_result(ok).q.shape == arrays["q"].shape  # the undamaged parts load
+    plots = tmp_path / "plots"
+    cases = list(_damage(arrays, meta))
+    assert len(cases) >= 20
+    for k, (name, damaged, text, word) in enumerate(cases):
+        path = _write(tmp_path / f"bad{k}.npz", damaged, text)
+        with pytest.raises(InputError, match=None) as caught:
+            smcpin.load_result(path)
+        assert word in str(caught.value) and "\n" not in str(caught.value), (name, str(caught.value))
+        assert main(["plot", str(path), "--out", str(plots)]) == 2, name
+        _one_line_error(capsys, word)
+    assert not plots.exists() or not any(plots.iterdir())
+
+
+def test_a_small_file_claiming_a_huge_array_is_refused_before_decompressing(saved, tmp_path, capsys):
+    """The header of an array says its size: a file of a few kB that claims 80 GB is refused
+    from the header, without reading (or allocating) the array."""
+    arrays, meta = saved
+    path = _write(tmp_path / "bomb.npz", arrays, json.dumps(meta))
+    header = io.BytesIO()
+    np.lib.format.write_array_header_2_0(header, {"descr": "<f8", "fortran_order": False, "shape": (10**10,)})
+    with zipfile.ZipFile(path, "a") as archive:
+        archive.writestr("signal:huge.npy", header.getvalue() + b"\0" * 64)
+    assert path.stat().st_size < 100_000
+    assert main(["plot", str(path), "--out", str(tmp_path / "plots")]) == 2
+    _one_line_error(capsys, "GiB of arrays", "SMCPIN_MAX_LOG_GIB")
+
+
+def test_save_refuses_what_load_would_refuse(saved, tmp_path):
+    """Result.save checks what it writes with the reader's own rules, so nothing it
+    writes is unreadable."""
+    arrays, meta = saved
+    path = _write(tmp_path / "ok.npz", arrays, json.dumps(meta))
+    result = smcpin.load_result(path)
+    result.q = result.q[:-1]
+    with pytest.raises(InputError, match="q is"):
+        result.save(tmp_path / "bad.npz")
+    assert not (tmp_path / "bad.npz").exists()
+
+
+def test_a_run_without_samples_loads_but_is_neither_plotted_nor_shown(saved, tmp_path, capsys):
+    """A run that diverged before its first sample is a valid file (its divergence is
+    kept), but there is nothing to draw: one line says so."""
+    arrays, meta = saved
+    divergence = {"time": 0.0, "joint": "joint1", "quantity": "v", "value": 2e3, "bound": 1e3}
+    empty = {**meta, "status": "diverged", "divergence": divergence, "timing": {**meta["timing"], "steps": 0}}
+    path = _write(tmp_path / "empty.npz", _cut(arrays, 0), json.dumps(empty))
+    result = smcpin.load_result(path)
+    assert result.status == "diverged" and result.divergence["joint"] == "joint1" and len(result.time) == 0
+    assert main(["plot", str(path), "--out", str(tmp_path / "plots")]) == 2
+    _one_line_error(capsys, "no samples to plot", "diverged")
+    with pytest.raises(InputError, match="no samples to show"):
+        result.to_html(tmp_path / "run.html")
+    assert not (tmp_path / "run.html").exists()
+
+
+def test_a_hostile_name_in_a_result_makes_no_path(saved, tmp_path):
+    """The controller's name in a file becomes part of a figure's file name: only its safe
+    characters do, so a name cannot point a figure elsewhere."""
+    arrays, meta = saved
+    settings = {**meta["settings"], "controller": {**meta["settings"]["controller"], "name": "../../x\0y" * 30}}
+    path = _write(tmp_path / "name.npz", arrays, json.dumps({**meta, "settings": settings}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no missing glyphs: the title shows printable characters only
+        written = smcpin.load_result(path).plot(tmp_path / "plots")
+    assert written and all(p.parent == tmp_path / "plots" and len(p.name) < 100 for p in written)
+
+
+@pytest.mark.parametrize(
+    "spec, word",
+    [
+        ({"kind": "bundled"}, "not a spec smcpin writes"),
+        ({"kind": "chain", "chain": {"n": 2, "colour": "red"}}, "not a chain spec"),
+        ({"kind": "bundled", "name": "lee1991", "lock_joints": [1]}, "list of names"),
+        ({"kind": "moon", "name": "x"}, "not a spec smcpin writes"),
+        ([1, 2], "not a spec smcpin writes"),
+    ],
+)
+def test_a_damaged_robot_spec_is_one_line(spec, word):
+    from smcpin.robots import robot_from_spec
+
+    with pytest.raises(InputError, match=word):
+        robot_from_spec(spec)
+
+
+MOTORS = ["simulate", "--robot", "lee1991", "--controller", "vsc-pi", "--duration", "0.01", "--actuator", "dc-motor"]
+MOTOR = {"resistance": 1.0, "inductance": 0.01, "torque_constant": 0.1, "back_emf": 0.1, "voltage_limit": 48.0}
+
+
+@pytest.mark.parametrize(
+    "content, word",
+    [
+        (b"[" * 100000 + b"]" * 100000, "nested too deeply"),
+        (b"\xff\xfe[1]", "not UTF-8"),
+        (json.dumps([{**MOTOR, "resistance": 10**400}]).encode(), "finite"),
+        (json.dumps([{**MOTOR, "resistance": 1e999}]).encode(), "finite"),
+        (json.dumps([{**MOTOR, "name": 5}, MOTOR]).encode(), "must be text"),
+        (json.dumps([{**MOTOR, "voltage_limit": True}, MOTOR]).encode(), "must be a number"),
+        (json.dumps({"motors": "two"}).encode(), "expected a list of motors"),
+        (b"", "not valid JSON"),
+    ],
+)
+def test_a_damaged_motor_table_is_one_line(tmp_path, capsys, content, word):
+    table = tmp_path / "motors.json"
+    table.write_bytes(content)
+    assert main([*MOTORS, "--motors", str(table)]) == 2
+    _one_line_error(capsys, word)
+
+
+SWEEP = ["sweep", "--robot", "lee1991", "--controller", "ctm", "--payload", "0,1", "--duration", "0.05"]
+
+
+def test_a_damaged_sweep_description_is_one_line(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert main([*SWEEP, "--out", str(out)]) == 0
+    capsys.readouterr()
+    for content, word in [
+        (b"[" * 100000 + b"]" * 100000, "nested too deeply"),
+        (b"\xff\xfe{}", "not UTF-8"),
+        (b'{"robot": 1' + b"0" * 5000 + b"}", "not valid JSON"),
+        (b"[]", "different sweep"),
+    ]:
+        (out / "sweep.json").write_bytes(content)
+        assert main([*SWEEP, "--out", str(out)]) == 2
+        _one_line_error(capsys, word)
+
+
+def test_damaged_journal_rows_are_run_again_and_said_once(tmp_path, capsys):
+    """Rows that are not UTF-8, not JSON, lack keys, have the wrong types, overflow the
+    floats or name a sample of another grid are ignored (one warning counts them) and
+    their samples run again; the good rows are kept as they were."""
+    out = tmp_path / "s"
+    assert main([*SWEEP, "--out", str(out), "--json", str(tmp_path / "first.json")]) == 0
+    first = json.loads((tmp_path / "first.json").read_text())["rows"]
+    journal = out / "samples.jsonl"
+    good, other = journal.read_bytes().splitlines()
+    row = json.loads(other)
+    damaged = [
+        b"\xff\xfe\x00garbage",
+        b"[" * 50000,
+        json.dumps({"id": row["id"]}).encode(),  # keys missing
+        json.dumps({**row, "error_rms": "small"}).encode(),
+        json.dumps({**row, "payload": 10**400}).encode(),
+        json.dumps({**row, "payload": 5.0}).encode(),  # not this grid's sample
+        json.dumps({**row, "friction": [{"a": 1}]}).encode(),
+    ]
+    journal.write_bytes(b"\n".join([good, *damaged]) + b"\n")
+    from smcpin.sweep import JournalWarning
+
+    with pytest.warns(JournalWarning) as caught:
+        assert main([*SWEEP, "--out", str(out), "--json", str(tmp_path / "again.json")]) == 0
+    said = [str(w.message) for w in caught if w.category is JournalWarning]
+    assert len(said) == 1 and f"{len(damaged)} damaged row(s)" in said[0], said
+    again = json.loads((tmp_path / "again.json").read_text())["rows"]
+    assert [r["id"] for r in again] == [r["id"] for r in first]
+    assert again[0] == first[0]  # kept from the journal
+    assert again[1]["error_rms"] == first[1]["error_rms"]  # run again, to the same figures
