@@ -32,6 +32,7 @@ import math
 import os
 import re
 import sys
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -39,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from smcpin._io import make_folder, write_text_atomic
+from smcpin._io import make_folder, parse_json, read_json, write_text_atomic
 from smcpin._validate import check_seed, finite_float
 from smcpin.columns import check_threads
 from smcpin.errors import InputError, SmcpinError
@@ -504,32 +505,109 @@ def _own_files(folder: Path) -> None:
             )
 
 
+class JournalWarning(UserWarning):
+    """A sweep folder's journal held damaged rows (cut short, not UTF-8, not JSON, or not
+    a row of this sweep as :func:`run_rollouts` writes it): they were ignored, and their
+    samples run again."""
+
+
 def _read_journal(folder: Path, spec: SweepSpec) -> list[dict[str, Any]]:
+    """The rows of ``folder``'s journal that belong to ``spec``'s sweep, each checked
+    against what :func:`run_rollouts` writes (:func:`check_row`); the others are counted,
+    said in one warning, and run again."""
     spec_path = folder / SPEC_FILE
     if not spec_path.exists() and (folder / JOURNAL).exists():
         raise InputError(
             f"{folder / JOURNAL} has no {SPEC_FILE} beside it: its sweep is unknown; use another --out folder"
         )
     if spec_path.exists():
-        try:
-            stored = json.loads(spec_path.read_text())
-        except ValueError:
-            raise InputError(f"{spec_path} is not a sweep description (not JSON)") from None
+        stored = read_json(spec_path, "sweep description")
         if stored != spec.to_dict():
             raise InputError(
                 f"{folder} holds a different sweep ({spec_path}); use another --out folder or the same arguments"
             )
-    rows = []
     journal = folder / JOURNAL
-    if journal.exists():
-        for line in journal.read_text().splitlines():
-            try:
-                row = json.loads(line)
-            except ValueError:
-                continue  # a line cut short by a kill: that sample runs again
-            if isinstance(row, dict) and "id" in row:
-                rows.append(row)
+    if not journal.exists():
+        return []
+    try:
+        data = journal.read_bytes()
+    except OSError as err:
+        raise InputError(f"cannot read the sweep journal {journal}: {err.strerror or err}") from None
+    jobs = {j.id: j for j in spec.jobs()}
+    rows, damaged = [], 0
+    lines = data.split(b"\n")
+    for k, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            row = parse_json(line, "a journal row")
+            check_row(row, jobs)
+        except InputError:
+            # the last line may have been cut short by a kill: that sample runs again, silently
+            damaged += k < len(lines) - 1
+            continue
+        rows.append(row)
+    if damaged:
+        warnings.warn(
+            f"{journal}: {damaged} damaged row(s) ignored (not rows of this sweep); their samples run again",
+            JournalWarning,
+            stacklevel=3,
+        )
     return rows
+
+
+#: a journal row's fields: name -> the types it may have (float metrics may be NaN)
+_ROW = {
+    "id": (str,),
+    "controller": (str,),
+    "payload_index": (int,),
+    "sample": (int,),
+    "payload": (int, float),
+    "status": (str,),
+    "mass_error": (list,),
+    "length_error": (list,),
+    "friction": (list,),
+}
+_DONE = {"error_rms": (int, float), "error_max": (int, float), "control_tv": (int, float), "steps": (int,)}
+
+
+def check_row(row: Any, jobs: dict[str, Job]) -> None:
+    """Refuse (:class:`InputError`) a journal row that :func:`run_rollouts` would not
+    have written for one of ``jobs``: its keys, their types, its job's fields."""
+    if not isinstance(row, dict):
+        raise InputError(f"a journal row is {type(row).__name__}, expected an object")
+    fields = {**_ROW, **(_DONE if row.get("status") == "completed" else {})}
+    for key, kinds in fields.items():
+        value = row.get(key)
+        if isinstance(value, bool) or not isinstance(value, kinds):
+            raise InputError(f"journal row field {key!r} is {type(value).__name__}")
+    job = jobs.get(row["id"])
+    if job is None or (row["controller"], row["payload_index"], row["sample"], row["payload"]) != (
+        job.controller,
+        job.payload_index,
+        job.sample,
+        job.payload,
+    ):
+        raise InputError(f"journal row {row['id'][:40]!r} is not a sample of this sweep")
+    if row["status"] not in ("completed", "diverged", "failed"):
+        raise InputError(f"journal row status {row['status'][:20]!r}")
+    for key, value in row.items():
+        if isinstance(value, int | float) and not isinstance(value, bool) and _overflows(value):
+            raise InputError(f"journal row field {key[:40]!r} is beyond the floats")
+        if isinstance(value, list) and not all(_is_float(x) for x in value):
+            raise InputError(f"journal row field {key[:40]!r} is not a list of numbers")
+
+
+def _is_float(x: Any) -> bool:
+    return not isinstance(x, bool) and isinstance(x, int | float) and not _overflows(x)
+
+
+def _overflows(x: int | float) -> bool:
+    try:
+        float(x)
+    except OverflowError:
+        return True
+    return False
 
 
 def _tasks(spec: SweepSpec, chunk: int | None = None) -> list[list[Job]]:
@@ -571,9 +649,8 @@ def run(
     if folder is not None:
         out.folder = make_folder(Path(folder))
         lock = _lock(out.folder)
-        for row in _read_journal(out.folder, spec):
-            if row["id"] in ids:  # a row of another sweep's grid is not ours to adopt
-                done[row["id"]] = row
+        for row in _read_journal(out.folder, spec):  # rows of this sweep's grid only
+            done[row["id"]] = row
         write_text_atomic(out.folder / SPEC_FILE, json.dumps(spec.to_dict(), sort_keys=True))
         path = out.folder / JOURNAL
         torn = path.exists() and path.stat().st_size > 0 and not path.read_bytes().endswith(b"\n")
