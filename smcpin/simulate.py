@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import sys
 import time as _time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -50,8 +51,6 @@ FloatArray = NDArray[np.float64]
 
 #: the divergence check runs on the logs every this many samples (and at the end)
 CHECK_EVERY = 256
-#: refuse runs whose logs would not fit comfortably in memory
-MAX_LOG_BYTES = 4 * 2**30
 
 
 def simulate(
@@ -317,7 +316,8 @@ def _build(
     check("steps", n_steps + n_settle, what)
     if n_delay >= n_steps:
         raise InputError(f"delay = {delay:g} s must be shorter than the run ({duration:g} s)")
-    _check_log_size(robot, n_steps + 1, B, duration, control_dt)
+    size = {"N": n_steps + 1, "B": B, "nq": robot.nq, "nv": robot.nv, "m": controller.output.dim(robot.model)}
+    _check_memory({**size, "nu": robot.nv, "channels": 0}, duration, control_dt)  # before the reference is tabulated
     if reference is None:
         reference = _default_reference(robot, controller.output, duration, q0)
 
@@ -340,6 +340,10 @@ def _build(
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
     q, v = np.repeat(qi[:, None], B, axis=1), np.repeat(vi[:, None], B, axis=1)
     _reset(controller, nominal, control_dt, *the_plant.measure(q, v), samples)
+    # the law's signals are known now: the whole run's estimate, before its logs are made
+    channels = sum(int(buf.shape[0]) for buf in controller.signals.values())
+    channels += robot.nv * (2 * isinstance(the_actuator, DCMotors) + (load is not None))
+    _check_memory({**size, "nu": controller.command_dim, "channels": channels}, duration, control_dt)
     base = _settings(robot, controller, reference, duration, control_dt, the_plant, delay, qi, vi)
     base.update(settle=n_settle * control_dt, actuator=the_actuator.to_dict(), load=describe_load(load))
     base.update(bounds=nominal.bounds.to_dict())
@@ -402,13 +406,31 @@ def _models(robot: Robot, uncertainties: list[Uncertainty], actuator: Actuator) 
     return trues, nominals
 
 
-def _check_log_size(robot: Robot, N: int, B: int, duration: float, control_dt: float) -> None:
-    row_bytes = 8 * B * (2 * robot.nv + robot.nq + 8 * max(robot.nv, 1))
-    if N * row_bytes > MAX_LOG_BYTES:
+def memory_estimate(N: int, B: int, *, nq: int, nv: int, m: int, nu: int, channels: int) -> int:
+    """Bytes a run of ``N`` samples and ``B`` rollouts holds at its peak: the tabulated
+    reference (time, position, velocity, acceleration: ``1 + 3 m`` per sample), the logs
+    (per rollout ``q``, ``v``, command, torque and ``channels`` signal channels) and each
+    rollout's result, which copies its logs, the time and the reference, evaluates its
+    output (``2 m``: the output and a temporary) and the signals a law computes after the
+    run (:meth:`~smcpin.controllers.Controller.evaluation_signals`, counted as one more
+    copy of the signals), plus a tenth for temporaries. The fixed costs (the models,
+    Pinocchio's data, the interpreter) are not counted. A test measures a run's growth per
+    sample against it."""
+    logs = nq + 2 * nv + nu + channels
+    result = logs + 1 + 5 * m + channels
+    return int(1.1 * 8 * N * (1 + 3 * m + B * (logs + result)))
+
+
+def _check_memory(run_size: dict[str, int], duration: float, control_dt: float) -> None:
+    """Refuse a run whose memory estimate (:func:`memory_estimate`) is above the limit."""
+    from smcpin.limits import LIMITS, limit
+
+    need, top = memory_estimate(**run_size), limit("log_gib")
+    if need > top * 2**30:
         raise InputError(
-            f"{B} rollout(s) of {N:.3g} samples (duration {duration:g} s at control_dt {control_dt:g} s) would need "
-            f"about {N * row_bytes / 2**30:.3g} GiB of logs; the limit is {MAX_LOG_BYTES / 2**30:.0f} GiB: "
-            "shorten the run, lengthen the control period or use fewer rollouts"
+            f"{run_size['B']} rollout(s) of {run_size['N']:.3g} samples (duration {duration:g} s at control_dt "
+            f"{control_dt:g} s) would hold about {need / 2**30:.3g} GiB in memory, above the limit of {top} GiB: "
+            f"shorten the run, lengthen the control period, use fewer rollouts or set {LIMITS['log_gib'][0]}"
         )
 
 
@@ -487,7 +509,10 @@ def _settle(run: _Run) -> _State:
         return state
     r0 = run.samples.position[0][:, None].copy()
     zero = np.zeros_like(r0)
-    commands: list[FloatArray] = []
+    # the commands in flight: the first (standing in for those before the settling began)
+    # and the n_delay + 1 latest; the settling may be long, its commands are not all kept
+    first: FloatArray | None = None
+    recent: deque[FloatArray] = deque(maxlen=run.n_delay + 1)
     shape = (controller.command_dim, run.B)
     with np.errstate(all="ignore"):
         for k in range(run.n_settle):
@@ -499,8 +524,9 @@ def _settle(run: _Run) -> _State:
             except Exception as err:  # reported by the loop, with what diverged before it
                 state.failure, state.failed_at = err, t
                 break
-            commands.append(u)
-            applied = commands[k - run.n_delay] if k >= run.n_delay else commands[0]
+            recent.append(u)
+            first = u if first is None else first
+            applied = recent[0] if k >= run.n_delay else first
             if state.dead.any():
                 applied = np.where(state.dead, 0.0, applied)
             q, v = advance(t, q, v, applied)
@@ -514,11 +540,11 @@ def _settle(run: _Run) -> _State:
             if state.dead.any():
                 q, v = _freeze(run, q, v, state.dead)
     state.q, state.v = q, v
-    if run.n_delay and commands:
+    if run.n_delay and first is not None:
         # in flight at t = 0: the last n_delay commands, the first one standing in for those
         # before the settling began
-        missing = max(0, run.n_delay - len(commands))
-        run.early = [commands[0]] * missing + commands[len(commands) - (run.n_delay - missing) :]
+        kept = list(recent)[-run.n_delay :]
+        run.early = [first] * (run.n_delay - len(kept)) + kept
     return state
 
 
@@ -577,8 +603,9 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
     """Step every rollout from ``t = 0`` to the end; a rollout found diverged is frozen."""
     controller, plant, logs = run.controller, run.plant, _make_logs(run)
     Q, V, U, TAU = logs.Q, logs.V, logs.U, logs.TAU
-    col = lambda x: x[:, :, None]  # noqa: E731  # reference rows as (m, 1) columns, views made once
-    R, RD, RDD = (list(col(x)) for x in (run.samples.position, run.samples.velocity, run.samples.acceleration))
+    # the reference's rows as (m, 1) columns: views made one step at a time by the loop's
+    # iteration (a list of them made up front would hold three view objects per sample)
+    P, PD, PDD = (x[:, :, None] for x in (run.samples.position, run.samples.velocity, run.samples.acceleration))
     law_signals = controller.signals
     pairs = [(name, logs.signals[name], buf, buf.shape) for name, buf in law_signals.items()]
     compute, measure, advance, sense = controller.compute, plant.measure, _advance(run), _sensor(run)
@@ -605,11 +632,11 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
     start = _time.perf_counter()
     with np.errstate(all="ignore"):  # a diverging rollout overflows on its way to being caught
         try:
-            for k in range(n_steps + 1):
+            for k, r, rd, rdd in zip(range(n_steps + 1), P, PD, PDD, strict=True):
                 Q[k] = q
                 V[k] = v
                 t = k * dt
-                u = compute(t, *measure(q, v), R[k], RD[k], RDD[k]) if noisy else compute(t, q, v, R[k], RD[k], RDD[k])
+                u = compute(t, *measure(q, v), r, rd, rdd) if noisy else compute(t, q, v, r, rd, rdd)
                 if k == 0 and getattr(u, "shape", None) != shape:
                     _bad_command(controller, u, shape)
                 U[k] = u

@@ -101,7 +101,7 @@ def test_simulate_gains_reference_integrator(capsys):
         (["--duration", "abc"], "invalid float value"),
         (["--duration", "-2"], "duration must be positive"),
         (["--duration", "1e9"], "SMCPIN_MAX_STEPS"),
-        (["--robot", "chain-90", "--duration", "19000"], "GiB of logs"),
+        (["--robot", "chain-90", "--duration", "19000"], "GiB in memory"),
         (["--control-dt", "0"], "control_dt must be positive"),
         (["--sim-dt", "0.0003"], "must divide the control period"),
         (["--delay", "0.0005"], "multiple of the control period"),
