@@ -12,6 +12,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -19,7 +20,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from smcpin._io import make_folder
-from smcpin.errors import InputError, SimulationDiverged, SimulationError, SmcpinError
+from smcpin.errors import GeometryWarning, InputError, SimulationDiverged, SimulationError, SmcpinError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -428,8 +429,6 @@ def _one_line_warning(message: Warning | str, category: type[Warning], *_: Any, 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    import warnings
-
     warnings.formatwarning = _one_line_warning
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("MPLBACKEND", "Agg")  # headless: figures to files only
@@ -511,7 +510,14 @@ def _simulate(args: argparse.Namespace) -> int:
         if not base or not tip:
             raise InputError(f"--chain {args.chain!r}: expected BASE:TIP, two frame names")
         chain = (base, tip)
-    robot = load_robot(args.robot, lock_joints=locks, package_dirs=args.package_dir, chain=chain)
+    shown = args.html is not None or args.play
+    with warnings.catch_warnings():
+        if shown:  # said below, as the error it is for a recording
+            warnings.simplefilter("ignore", GeometryWarning)
+        robot = load_robot(args.robot, lock_joints=locks, package_dirs=args.package_dir, chain=chain)
+    if shown and robot.geometry_error:
+        option = "--html" if args.html is not None else "--play"
+        raise InputError(f"{option}: {robot.geometry_error}; give the mesh folders with --package-dir")
     params = _key_values(args.gain, "gain")
     if args.output is not None:
         from smcpin.controllers import find
@@ -611,13 +617,14 @@ def _serve(
     labels: list[str] | None = None,
 ) -> None:
     """Play in the browser; our server is stopped on the way out, Ctrl-C included."""
-    from smcpin.viewer import MeshcatServer, Player, check_playback
+    from smcpin.viewer import MeshcatServer, Player, check_playback, robots_of
 
     runs = result if isinstance(result, list) else [result]
+    robots = robots_of(runs)  # what cannot be shown is said before a server starts
     check_playback(speed, start, max(float(r.time[-1]) for r in runs))
     server = None if zmq_url else MeshcatServer(host).start()
     try:
-        player = Player(result, labels, server=server, zmq_url=zmq_url)
+        player = Player(result, labels, server=server, zmq_url=zmq_url, robots=robots)
         print(f"meshcat viewer: {player.url}" + ("" if once else "  (looping; Ctrl-C to stop)"), flush=True)
         if not once:
             time.sleep(1.0)  # give a browser that is already open a moment to connect

@@ -64,6 +64,11 @@ class URDFError(SmcpinError, ValueError):
     """A URDF file is missing, unreadable or malformed, or describes an unsupported robot."""
 
 
+class GeometryWarning(UserWarning):
+    """A robot's meshes could not be loaded: it simulates (the dynamics need no geometry),
+    but cannot be shown or recorded (:attr:`~smcpin.Robot.geometry_error` says why)."""
+
+
 class StiffnessWarning(UserWarning):
     """The plant's explicit integration step is too long for a joint's friction: the run may
     diverge or be inaccurate; a shorter integration step (``sim_dt``) resolves it."""

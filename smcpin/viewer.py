@@ -26,6 +26,7 @@ import sys
 import tempfile
 import threading
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +39,7 @@ from numpy.typing import NDArray
 from smcpin._io import write_text_atomic
 from smcpin._process import die_with_parent
 from smcpin._validate import finite_float
-from smcpin.errors import InputError, SmcpinError
+from smcpin.errors import GeometryWarning, InputError, SmcpinError
 from smcpin.robots import Robot, configuration, robot_from_spec
 from smcpin.textures import safe_geometry
 
@@ -315,11 +316,25 @@ def _robot_of(result: Result, cache: dict[str, Robot]) -> Robot:
         raise ViewerError("the result does not say which robot it ran on (no settings['robot']['spec'])")
     key = repr(sorted(spec.items()))
     if key not in cache:
-        robot = robot_from_spec(spec)
+        with warnings.catch_warnings():  # a robot without its meshes is the error below, not a warning too
+            warnings.simplefilter("ignore", GeometryWarning)
+            robot = robot_from_spec(spec)
         if robot.geometry_error:
             raise ViewerError(f"cannot show {robot.name}: {robot.geometry_error}")
         cache[key] = robot
     return cache[key]
+
+
+def robots_of(results: Sequence[Result]) -> list[Robot]:
+    """The robot of each run, rebuilt from its settings, refusing (in one line) what cannot
+    be shown: no runs, a run without samples, a robot without its meshes. Called before a
+    server starts, so that nothing is started for a scene that cannot be built."""
+    if not results:
+        raise InputError("nothing to show: no results given")
+    for result in results:
+        result.check_samples("show")
+    cache: dict[str, Robot] = {}
+    return [_robot_of(r, cache) for r in results]
 
 
 def _reference_configurations(robot: Robot, result: Result) -> FloatArray | None:
@@ -386,20 +401,19 @@ def build_scene(
     spacing: float | None = None,
     ghost: bool = True,
     paths: bool = True,
+    robots: Sequence[Robot] | None = None,
 ) -> list[_Track]:
-    """Load every run's robot (and ghost, and paths) into ``visualizer``, side by side."""
+    """Load every run's robot (and ghost, and paths) into ``visualizer``, side by side
+    (``robots``: the runs' robots, from :func:`robots_of`, when they are at hand)."""
     _import_meshcat()
     import meshcat.geometry as g
     import meshcat.transformations as tf
     from pinocchio.visualize import MeshcatVisualizer
 
-    if not results:
-        raise InputError("nothing to show: no results given")
     names = list(labels) if labels is not None else _labels(results)
     if len(names) != len(results) or len(set(names)) != len(names):
         raise InputError(f"labels must be one distinct name per result, got {names}")
-    cache: dict[str, Robot] = {}
-    robots = [_robot_of(r, cache) for r in results]
+    robots = robots if robots is not None else robots_of(results)
     sampled = [_body_points(rb, r.q[:: max(1, len(r.q) // 50)]) for rb, r in zip(robots, results, strict=True)]
     reach = max(0.1, max(float(np.linalg.norm(p, axis=1).max()) for p in sampled))
     if spacing is None:
@@ -498,10 +512,12 @@ class Player:
         zmq_url: str | None = None,
         ghost: bool = True,
         paths: bool = True,
+        robots: Sequence[Robot] | None = None,
     ) -> None:
         from smcpin.result import Result as _Result
 
         self.results = [results] if isinstance(results, _Result) else list(results)
+        robots = robots if robots is not None else robots_of(self.results)
         if zmq_url is not None:
             self.server = None
             self.visualizer = connect(zmq_url)
@@ -509,7 +525,7 @@ class Player:
             self.server = server or shared_server(host)
             self.visualizer = self.server.visualizer()
         self.url = str(self.visualizer.window.web_url)
-        self.tracks = build_scene(self.visualizer, self.results, labels, ghost=ghost, paths=paths)
+        self.tracks = build_scene(self.visualizer, self.results, labels, ghost=ghost, paths=paths, robots=robots)
         self.duration = max(float(r.time[-1]) for r in self.results)
         self.seek(0.0)
 
@@ -584,9 +600,10 @@ def record_html(
     target = Path(path)
     if target.is_dir():
         raise InputError(f"{target} is a folder, expected an .html file name")
+    robots = robots_of(runs)
     with MeshcatServer() as server:  # a fresh scene of our own, on loopback
         vis = server.visualizer()
-        tracks = build_scene(vis, runs, labels, ghost=ghost, paths=paths)
+        tracks = build_scene(vis, runs, labels, ghost=ghost, paths=paths, robots=robots)
         duration = max(float(r.time[-1]) for r in runs)
         anim = Animation(default_framerate=fps)
         n_frames = max(1, math.ceil(duration * fps - 1e-9))

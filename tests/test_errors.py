@@ -83,8 +83,11 @@ def test_missing_mesh_is_a_warning_for_simulation(tmp_path):
     )
     path = tmp_path / "lee_mesh.urdf"
     path.write_text(text)
-    with pytest.warns(UserWarning, match="cannot load the geometry"):
+    from smcpin.errors import GeometryWarning
+
+    with pytest.warns(GeometryWarning, match="cannot load the geometry") as caught:
         robot = smcpin.load_robot(str(path))
+    assert len(caught) == 1 and "\n" not in str(caught[0].message) and len(str(caught[0].message)) < 400
     assert robot.geometry_error
     assert smcpin.simulate(robot, "ctm", duration=0.01).status == "completed"
 

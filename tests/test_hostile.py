@@ -19,11 +19,7 @@ QUICK = ["simulate", "--robot", "lee1991", "--controller", "ctm", "--duration", 
 
 
 def _one_line_error(capsys, *words):
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "Traceback" not in err[0], err
-    for word in words:
-        assert word in err[0], err[0]
-    return err[0]
+    return _one_line_error_text(capsys.readouterr().err, *words)
 
 
 def test_a_symlink_is_written_through_and_stays_a_link(tmp_path, capsys):
@@ -149,6 +145,42 @@ def test_messages_stay_one_short_line(tmp_path, capsys):
     binary.write_bytes(b"\xff\xfe[1]")
     assert main([*argv, "--actuator", "dc-motor", "--motors", str(binary)]) == 2
     _one_line_error(capsys, "not UTF-8")
+
+
+def test_a_missing_mesh_is_said_once_and_stops_a_recording_before_the_run(tmp_path, capsys):
+    """A URDF whose meshes are missing simulates with one warning line; asking to show or
+    record it is refused before the run, in one line naming the mesh and --package-dir."""
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(
+        '<robot name="mm"><link name="base"/><link name="l1"><inertial><mass value="1"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
+        + "".join(f'<visual><geometry><mesh filename="meshes/gone{k}.stl"/></geometry></visual>' for k in range(8))
+        + '<collision><geometry><mesh filename="package://nowhere/m.dae"/></geometry></collision></link>'
+        '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>'
+        '<limit effort="10" velocity="5" lower="-3" upper="3"/></joint></robot>'
+    )
+    argv = ["simulate", "--robot", str(urdf), "--controller", "ctm", "--duration", "0.02"]
+    assert main([*argv, "--html", str(tmp_path / "run.html")]) == 2
+    captured = capsys.readouterr()
+    assert "error_max" not in captured.out  # nothing ran
+    line = _one_line_error_text(captured.err, "gone0.stl", "--package-dir")
+    assert len(line) < 400 and not (tmp_path / "run.html").exists()
+    from smcpin.errors import GeometryWarning
+
+    with pytest.warns(GeometryWarning) as caught:
+        assert main([*argv, "--save", str(tmp_path / "run.npz")]) == 0
+    assert len([w for w in caught if w.category is GeometryWarning]) == 1
+    capsys.readouterr()
+    assert main(["play", str(tmp_path / "run.npz"), "--once"]) == 2  # refused before a server starts
+    _one_line_error(capsys, "cannot show", "gone0.stl")
+
+
+def _one_line_error_text(err: str, *words: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in lines[0], lines
+    for word in words:
+        assert word in lines[0], lines[0]
+    return lines[0]
 
 
 def _png() -> bytes:
@@ -280,3 +312,37 @@ def test_a_sweeps_workers_end_with_it(tmp_path, sig):
     sweep.wait(timeout=30)
     _, alive = psutil.wait_procs(everyone, timeout=15)
     assert not alive, [p.cmdline() for p in alive]
+
+
+@pytest.mark.parametrize("arm, law, B", [("lee", "ctm", 1), ("lee", "vsc-pi", 3), ("panda", "smc-thm2", 1)])
+def test_the_memory_estimate_is_what_a_run_holds(request, monkeypatch, arm, law, B):
+    """The estimate that refuses a run too big for memory (SMCPIN_MAX_LOG_GIB) follows what
+    a run really allocates per sample, measured with tracemalloc (which sees NumPy's
+    buffers): between the measured growth and 1.5 times it, for a torque law on one rollout,
+    a motor law (its current and acceleration logged) on three, and a law that computes
+    signals after the run (Lee's residual n) on a 9-joint arm."""
+    robot = request.getfixturevalue(arm)
+    import tracemalloc
+
+    import smcpin
+    from smcpin.controllers import make_controller
+
+    simulation = sys.modules["smcpin.simulate"]  # the module (smcpin.simulate is its function)
+    estimates: list[int] = []
+    estimate = simulation.memory_estimate
+    monkeypatch.setattr(simulation, "memory_estimate", lambda N, **size: estimates.append(estimate(N, **size) / N) or 0)
+    dt = make_controller(law).default_control_dt
+
+    def peak(n: int) -> int:
+        tracemalloc.start()
+        try:
+            results = smcpin.simulate_many(robot, law, duration=n * dt, uncertainties=[None] * B)
+            assert len(results[0].time) == n + 1
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    small, large = 1000, 5000
+    measured = (peak(large) - peak(small)) / (large - small)
+    per_sample = estimates[-1]  # the run's whole estimate, made once the law's signals are known
+    assert measured <= per_sample <= 1.5 * measured, (measured, per_sample)
