@@ -119,7 +119,10 @@ def read_json(path: str | os.PathLike[str], what: str) -> Any:
     error for a missing, unreadable, oversized, non-UTF-8 or malformed file."""
     p = Path(path)
     try:
-        size = os.stat(p).st_size
+        info = os.stat(p)
+        if not stat.S_ISREG(info.st_mode):  # a device or a pipe may never end (/dev/zero)
+            raise InputError(f"{what} {p} is not a regular file")
+        size = info.st_size
         if size > MAX_JSON_BYTES:
             top = MAX_JSON_BYTES >> 20
             raise InputError(f"{what} {p} is {size / 2**20:.0f} MiB, above the {top} MiB a JSON file may be")

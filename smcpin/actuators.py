@@ -162,8 +162,6 @@ def load_motor_table(path: str | os.PathLike[str]) -> list[DCMotor]:
     """Motors from a JSON file: a list of objects (one per joint, fields of :class:`DCMotor`)
     or ``{"motors": [...]}``."""
     p = Path(path)
-    if p.is_dir():
-        raise InputError(f"motor table {p} is a folder, expected a JSON file")
     data = read_json(p, "motor table")
     rows = data.get("motors") if isinstance(data, dict) else data
     if not isinstance(rows, list) or not rows:

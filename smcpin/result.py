@@ -170,8 +170,10 @@ def load_result(path: str | os.PathLike[str]) -> Result:
     """Read a file written by :meth:`Result.save`, checked against what ``save`` writes
     (:func:`check_result_file`): a damaged or foreign file is one :class:`InputError`."""
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise InputError(f"result file not found: {p}")
+    if not p.is_file():  # a folder, a device or a pipe (which may never end)
+        raise InputError(f"{p} is not a regular file, expected a result file (.npz)")
     not_ours = f"{p} is not an smcpin result file (a .npz written by Result.save or --save)"
     try:
         headers = _array_headers(p)

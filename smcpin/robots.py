@@ -343,7 +343,7 @@ def load_urdf(
     """
     p = Path(path)
     if not p.is_file():
-        raise URDFError(f"URDF file not found: {p}")
+        raise URDFError(f"URDF file not found: {p}" if not p.exists() else f"URDF {p} is not a regular file")
     dirs = [str(d) for d in package_dirs]
     for d in dirs:
         if not Path(d).is_dir():

@@ -499,10 +499,10 @@ def _own_files(folder: Path) -> None:
     """Refuse a sweep folder whose journal, description or lock is a symlink: appending to
     it would write wherever it points."""
     for name in (JOURNAL, SPEC_FILE, ".lock"):
-        if (folder / name).is_symlink():
-            raise InputError(
-                f"{folder / name} is a symlink: a sweep writes only files of its own; remove it or use another --out"
-            )
+        path = folder / name
+        if path.is_symlink() or (path.exists() and not path.is_file()):
+            kind = "a symlink" if path.is_symlink() else "not a regular file"
+            raise InputError(f"{path} is {kind}: a sweep writes only files of its own; remove it or use another --out")
 
 
 class JournalWarning(UserWarning):

@@ -244,3 +244,33 @@ def test_damaged_journal_rows_are_run_again_and_said_once(tmp_path, capsys):
     assert [r["id"] for r in again] == [r["id"] for r in first]
     assert again[0] == first[0]  # kept from the journal
     assert again[1]["error_rms"] == first[1]["error_rms"]  # run again, to the same figures
+
+
+@pytest.mark.parametrize("device", ["/dev/zero", "/dev/null", "FIFO", "FOLDER"])
+def test_a_file_that_is_not_regular_is_refused_without_reading_it(tmp_path, capsys, device):
+    """A device, a pipe or a folder named as an input is refused from its type: reading
+    /dev/zero would never end, a FIFO would block."""
+    import os
+
+    path = device
+    if device == "FIFO":
+        path = str(tmp_path / "fifo")
+        os.mkfifo(path)
+    elif device == "FOLDER":
+        path = str(tmp_path)
+    assert main([*MOTORS, "--motors", path]) == 2
+    _one_line_error(capsys, "not a regular file")
+    assert main(["plot", path, "--out", str(tmp_path / "plots")]) == 2
+    _one_line_error(capsys, "not a regular file")
+    assert main(["simulate", "--robot", path, "--duration", "0.01"]) == 2
+    _one_line_error(capsys, "not a regular file")
+
+
+def test_a_sweep_folder_whose_journal_is_a_fifo_is_refused(tmp_path, capsys):
+    import os
+
+    out = tmp_path / "s"
+    out.mkdir()
+    os.mkfifo(out / "samples.jsonl")
+    assert main([*SWEEP, "--out", str(out)]) == 2
+    _one_line_error(capsys, "not a regular file")
