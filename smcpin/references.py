@@ -8,16 +8,18 @@ tabulate it before the loop and the loop pays nothing for it.
 from __future__ import annotations
 
 import math
+import os
 import shlex
 from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin._validate import finite_float, vector
-from smcpin.errors import InputError, UnknownNameError
+from smcpin.errors import InputError, ShapeError, UnknownNameError
 
 FloatArray = NDArray[np.float64]
 
@@ -274,8 +276,200 @@ class Constant(Reference):
         return self.value + z, z, z, z
 
 
+@dataclass(frozen=True)
+class Tabulated(Reference):
+    """A trajectory from data: ``values`` (N, m) at the increasing ``times`` (N,) [s],
+    interpolated by an interpolating B-spline of odd ``degree`` (scipy's
+    ``make_interp_spline``: 5, the default, keeps the acceleration and the jerk
+    continuous; 3 keeps the acceleration continuous), whose derivatives give the velocity,
+    acceleration and jerk. ``ends="rest"`` makes the velocity and the acceleration (for
+    degree 5; the velocity for degree 3) vanish at both ends, as for a motion from rest to
+    rest; ``ends="free"`` leaves them to the data (a not-a-knot spline). Before the first
+    time and after the last the reference holds the first and the last value, at rest.
+    Through two samples with ``ends="rest"`` it is the rest-to-rest quintic.
+
+    Build one from a file with :func:`load_reference` (CSV or ``.npz``) or from waypoints
+    with :func:`waypoints`. ``source`` names where the data came from (kept in the run's
+    settings, beside the data).
+    """
+
+    kind: ClassVar[str] = "tabulated"
+    required: ClassVar[tuple[str, ...]] = ("times", "values")
+    times: Any = (0.0, 1.0)
+    values: Any = (0.0, 0.0)
+    degree: int = 5
+    ends: str = "rest"
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        from scipy.interpolate import make_interp_spline
+
+        where = f" of {self.source}" if self.source else ""
+        try:
+            t = np.asarray(self.times, dtype=float)
+            x = np.asarray(self.values, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"the times and values{where} must be numbers") from None
+        x = x[:, None] if x.ndim == 1 else x
+        if t.ndim != 1 or len(t) < 2:
+            raise InputError(f"a tabulated reference needs at least 2 times in a 1-D list, got shape {t.shape}{where}")
+        if x.ndim != 2 or x.shape[0] != len(t) or x.shape[1] < 1:
+            raise ShapeError(f"values{where}", f"({len(t)}, m): one row per time", x.shape)
+        for name, array in (("times", t), ("values", x)):
+            bad = np.argwhere(~np.isfinite(array))
+            if len(bad):
+                raise InputError(f"{name}{where} hold a value that is not a finite number, at sample {bad[0][0] + 1}")
+        steps = np.diff(t)
+        if (steps <= 0).any():
+            k = int(np.flatnonzero(steps <= 0)[0])
+            raise InputError(
+                f"the times{where} must increase: sample {k + 2} ({t[k + 1]:g} s) does not come after sample {k + 1} "
+                f"({t[k]:g} s)"
+            )
+        if self.degree not in (3, 5):
+            raise InputError(f"degree must be 3 or 5 (an odd spline degree), got {self.degree!r}")
+        if self.ends not in ("rest", "free"):
+            raise InputError(f"ends must be 'rest' or 'free', got {self.ends!r}")
+        if self.ends == "free" and len(t) <= self.degree:
+            raise InputError(
+                f"ends='free' needs more than {self.degree} samples for degree {self.degree}, got {len(t)}"
+            )
+        rest = [(d, np.zeros(x.shape[1])) for d in range(1, (self.degree + 1) // 2)]
+        bc = (rest, rest) if self.ends == "rest" else None
+        spline = make_interp_spline(t, x, k=self.degree, bc_type=bc, axis=0)
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "values", x)
+        object.__setattr__(self, "_derivatives", [spline, *(spline.derivative(d) for d in (1, 2, 3))])
+
+    @property
+    def dim(self) -> int:
+        return int(self.values.shape[1])
+
+    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        tt = t[:, 0]
+        inside = ((tt >= self.times[0]) & (tt <= self.times[-1]))[:, None]
+        tc = np.clip(tt, self.times[0], self.times[-1])
+        p, v, a, j = (f(tc) for f in self._derivatives)  # type: ignore[attr-defined]
+        return p, np.where(inside, v, 0.0), np.where(inside, a, 0.0), np.where(inside, j, 0.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "times": self.times.tolist(),
+            "values": self.values.tolist(),
+            "degree": self.degree,
+            "ends": self.ends,
+            "source": self.source,
+        }
+
+
+def waypoints(points: ArrayLike, durations: ArrayLike, *, degree: int = 5, ends: str = "rest") -> Tabulated:
+    """A smooth reference through ``points`` (K, m), reaching point ``k + 1``
+    ``durations[k]`` seconds after point ``k`` (K - 1 positive durations), from rest to
+    rest by default (:class:`Tabulated`)."""
+    p = np.atleast_2d(np.asarray(points, dtype=float))
+    d = np.atleast_1d(np.asarray(durations, dtype=float))
+    if d.ndim != 1 or len(d) != len(p) - 1:
+        raise InputError(f"{len(p)} waypoints need {len(p) - 1} durations, got {d.size}")
+    if not (np.isfinite(d).all() and (d > 0).all()):
+        raise InputError(f"waypoint durations must be positive, got {d.tolist()}")
+    return Tabulated(np.concatenate([[0.0], np.cumsum(d)]), p, degree=degree, ends=ends, source="waypoints")
+
+
+#: the largest reference file read (a CSV of a 10 min trajectory at 1 kHz is about 10 MB)
+MAX_REFERENCE_BYTES = 256 * 2**20
+
+
+def load_reference(path: str | os.PathLike[str], *, degree: int = 5, ends: str = "rest") -> Tabulated:
+    """A :class:`Tabulated` reference from a file: a CSV whose first column is the time
+    [s] and each further column an output (joint coordinates, or the law's output), with an
+    optional header row of names; or an ``.npz`` holding ``time`` (N,) and ``position``
+    (N, m). Every problem (unsorted times, rows of different lengths, a cell that is not a
+    number, NaN) is one :class:`InputError` naming the row."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"reference file not found: {p}")
+    if not p.is_file():
+        raise InputError(f"reference {p} is not a regular file")
+    size = p.stat().st_size
+    if size > MAX_REFERENCE_BYTES:
+        raise InputError(f"reference {p} is {size / 2**20:.0f} MiB, above the {MAX_REFERENCE_BYTES >> 20} MiB read")
+    suffix = p.suffix.lower()
+    if suffix == ".npz":
+        times, values = _npz_reference(p)
+    elif suffix == ".csv":
+        times, values = _csv_reference(p)
+    else:
+        raise InputError(f"reference file {p}: expected a .csv or .npz file")
+    return Tabulated(times, values, degree=degree, ends=ends, source=p.name)
+
+
+def _csv_reference(p: Path) -> tuple[FloatArray, FloatArray]:
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"reference {p} is not UTF-8 text (a CSV file was expected)") from None
+    except OSError as err:
+        raise InputError(f"cannot read reference {p}: {err.strerror or err}") from None
+    rows = [(k + 1, line) for k, line in enumerate(text.splitlines()) if line.strip() and not line.startswith("#")]
+    if rows and not _numeric(rows[0][1].split(",")[0]):
+        rows = rows[1:]  # a header of names
+    if len(rows) < 2:
+        raise InputError(f"reference {p} has {len(rows)} data row(s), expected a time column and at least 2 rows")
+    width = len(rows[0][1].split(","))
+    if width < 2:
+        raise InputError(f"reference {p}: line {rows[0][0]} has 1 column, expected the time and one per output")
+    data = np.empty((len(rows), width))
+    for i, (line_no, line) in enumerate(rows):
+        cells = line.split(",")
+        if len(cells) != width:
+            raise InputError(f"reference {p}: line {line_no} has {len(cells)} columns, the first row {width}")
+        for j, cell in enumerate(cells):
+            try:
+                data[i, j] = float(cell)
+            except ValueError:
+                raise InputError(
+                    f"reference {p}: line {line_no} column {j + 1}: {cell.strip()[:20]!r} is not a number"
+                ) from None
+            if not math.isfinite(data[i, j]):
+                raise InputError(
+                    f"reference {p}: line {line_no} column {j + 1} is {cell.strip()!r}, not a finite number"
+                )
+    return data[:, 0], data[:, 1:]
+
+
+def _numeric(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _npz_reference(p: Path) -> tuple[FloatArray, FloatArray]:
+    import zipfile
+
+    try:
+        with np.load(p, allow_pickle=False) as data:
+            missing = [key for key in ("time", "position") if key not in data.files]
+            if missing:
+                raise InputError(
+                    f"reference {p} lacks {', '.join(missing)}: expected arrays time (N,) and position (N, m)"
+                )
+            times, values = np.array(data["time"]), np.array(data["position"])
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        if isinstance(err, InputError):
+            raise
+        raise InputError(f"reference {p} is not a readable .npz of arrays time and position") from None
+    for name, array in (("time", times), ("position", values)):
+        if array.dtype.kind not in "fiu":
+            raise InputError(f"reference {p}: {name} has dtype {array.dtype}, expected numbers")
+    return times, values
+
+
 REFERENCES: dict[str, type[Reference]] = {
-    cls.kind: cls for cls in (Cycloidal, CriticallyDampedExponential, CosineRiseHold, Quintic, Sinusoid, Constant)
+    cls.kind: cls
+    for cls in (Cycloidal, CriticallyDampedExponential, CosineRiseHold, Quintic, Sinusoid, Constant, Tabulated)
 }
 
 
@@ -303,6 +497,11 @@ def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Refere
     passes the robot's start coordinates as ``start`` and ``offset``); the parameters in the
     kind's ``required`` must be given.
 
+    Two forms build a :class:`Tabulated` reference: a file, ``"PATH.csv"`` or
+    ``"PATH.npz"`` (:func:`load_reference`), and ``"waypoints points=0,0;1,-1 durations=2"``
+    (:func:`waypoints`: points separated by ``;``), each with optional ``degree=3|5`` and
+    ``ends=rest|free``.
+
     Example:
         ``parse_reference("cycloidal start=0,0 end=1.047,-1.047 duration=2")``
     """
@@ -312,6 +511,8 @@ def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Refere
         raise InputError(f"cannot parse reference {text!r}: {err}") from err
     if not parts:
         raise InputError("empty reference; expected 'KIND key=value ...'")
+    if parts[0] == "waypoints" or parts[0].lower().endswith((".csv", ".npz")):
+        return _tabulated_from_text(parts)
     spec: dict[str, Any] = {"kind": parts[0]}
     if parts[0] not in REFERENCES:
         raise UnknownNameError("reference kind", parts[0], sorted(REFERENCES))
@@ -338,11 +539,42 @@ def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Refere
     return reference_from_dict(spec)
 
 
+def _tabulated_from_text(parts: list[str]) -> Tabulated:
+    options: dict[str, Any] = {}
+    allowed = ("degree", "ends", "points", "durations") if parts[0] == "waypoints" else ("degree", "ends")
+    for item in parts[1:]:
+        key, sep, value = item.partition("=")
+        if not sep or key not in allowed:
+            raise InputError(f"reference parameter {item!r}: expected one of {', '.join(k + '=...' for k in allowed)}")
+        options[key] = value
+    if "degree" in options:
+        if options["degree"] not in ("3", "5"):
+            raise InputError(f"reference degree={options['degree']!r}: expected 3 or 5")
+        options["degree"] = int(options["degree"])
+    if parts[0] != "waypoints":
+        return load_reference(parts[0], **options)
+    missing = [key for key in ("points", "durations") if key not in options]
+    if missing:
+        raise InputError(f"reference 'waypoints' needs {', '.join(missing)} (e.g. {_EXAMPLES['waypoints']!r})")
+    try:
+        rows = [[float(x) for x in row.split(",")] for row in options.pop("points").split(";")]
+        durations = [float(x) for x in options.pop("durations").split(",")]
+    except ValueError:
+        raise InputError(
+            f"reference waypoints: points and durations must be numbers (e.g. {_EXAMPLES['waypoints']!r})"
+        ) from None
+    if len({len(row) for row in rows}) != 1:
+        raise InputError(f"reference waypoints: every point needs the same number of coordinates, got {rows}")
+    return waypoints(rows, durations, **options)
+
+
 _EXAMPLES = {
+    "waypoints": "waypoints points=0,0;1,-1;0.5,0 durations=1.5,1",
     "cycloidal": "cycloidal start=0,0 end=1.047,-1.047 duration=2",
     "exponential": "exponential amplitude=1.6,1.6 rate=8",
     "cosine": "cosine delta=-1.5,1.5 omega=2.6",
     "quintic": "quintic end=0.5,-0.5 duration=2",
     "sinusoid": "sinusoid amplitude=0.2 frequency=0.5",
     "constant": "constant value=0.3,-0.2",
+    "tabulated": "path/to/trajectory.csv (a time column and one column per output)",
 }

@@ -17,6 +17,7 @@ ALL = [
     smcpin.Quintic(start=[0.0, 0.5, -0.2], end=[1.0, 0.0, 0.3], duration=1.5),
     smcpin.Sinusoid(amplitude=[0.2, 0.1], frequency=[0.5, 1.5], phase=[0.0, 1.0], offset=[1.0, 0.0]),
     smcpin.Constant(value=[0.3, -0.2]),
+    smcpin.waypoints([[0.0, 0.0], [0.5, -0.3], [1.0, 0.2], [0.8, 0.0]], [0.4, 0.5, 0.5]),
 ]
 
 
@@ -79,3 +80,98 @@ def test_parse_reference_and_round_trip():
 def test_bad_references_are_refused(text, message):
     with pytest.raises(smcpin.SmcpinError, match=message):
         parse_reference(text)
+
+
+# -- references from data --------------------------------------------------------------------
+def test_two_waypoints_at_rest_are_the_rest_to_rest_quintic():
+    """The quintic spline through two samples with zero velocity and acceleration at both
+    ends is the one quintic polynomial with those six conditions."""
+    spline = smcpin.waypoints([[0.0, 0.2], [1.0, -0.5]], [2.0])
+    quintic = smcpin.Quintic(start=[0.0, 0.2], end=[1.0, -0.5], duration=2.0)
+    t = np.linspace(-0.5, 2.5, 301)  # held before and after
+    a, b = spline.evaluate(t), quintic.evaluate(t)
+    for name in ("position", "velocity", "acceleration", "jerk"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-12, err_msg=name)
+
+
+def test_a_csv_trajectory_gives_its_samples_and_the_derivatives_of_the_motion(tmp_path):
+    """Sampled at 10 ms, a sinusoid's spline passes through every sample and recovers its
+    velocity and acceleration between them (the interpolation error of a quintic spline,
+    O(h^6) in position, is far below these tolerances)."""
+    t = np.linspace(0.0, 2.0, 201)
+    w = np.pi
+    csv = tmp_path / "sin.csv"
+    np.savetxt(csv, np.c_[t, np.sin(w * t), 0.5 * np.cos(w * t)], delimiter=",", header="time,j1,j2", comments="")
+    ref = smcpin.load_reference(csv, ends="free")
+    assert ref.dim == 2 and ref.source == "sin.csv"
+    np.testing.assert_allclose(ref.evaluate(t).position, np.c_[np.sin(w * t), 0.5 * np.cos(w * t)], atol=1e-12)
+    inner = np.linspace(0.1, 1.9, 97)
+    s = ref.evaluate(inner)
+    np.testing.assert_allclose(s.velocity[:, 0], w * np.cos(w * inner), atol=1e-8)
+    np.testing.assert_allclose(s.acceleration[:, 1], -0.5 * w**2 * np.cos(w * inner), atol=1e-6)
+    npz = tmp_path / "sin.npz"
+    np.savez(npz, time=t, position=np.c_[np.sin(w * t), 0.5 * np.cos(w * t)])
+    same = smcpin.load_reference(npz, ends="free").evaluate(inner)
+    np.testing.assert_allclose(same.acceleration, s.acceleration, atol=1e-12)
+
+
+def test_a_recorded_trajectory_is_tracked_from_the_command_line(tmp_path, capsys):
+    """A run's own reference, written as CSV and read back with --reference PATH.csv, is
+    tracked as the original (the spline reproduces the cycloid's samples)."""
+    import json
+
+    from smcpin.cli import main
+
+    original = smcpin.simulate("lee1991", "ctm", duration=2.0)
+    csv = tmp_path / "recorded.csv"
+    np.savetxt(csv, np.c_[original.time, original.reference], delimiter=",", header="t,q1,q2", comments="")
+    out = tmp_path / "run.json"
+    assert main(["simulate", "--reference", str(csv), "--duration", "2", "--json", str(out)]) == 0
+    (run,) = json.loads(out.read_text())["runs"]
+    assert (
+        run["settings"]["reference"]["kind"] == "tabulated" and run["settings"]["reference"]["source"] == "recorded.csv"
+    )
+    np.testing.assert_allclose(run["metrics"]["error_max"], original.metrics()["error_max"], rtol=0.05)
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("t,a\n0,0\n2,1\n1,2\n", r"sample 3 \(1 s\) does not come after sample 2"),
+        ("t,a,b\n0,0,0\n1,1\n", "line 3 has 2 columns"),
+        ("t,a\n0,0\n1,nan\n", "not a finite number"),
+        ("t,a\n0,0\n1,x\n", "'x' is not a number"),
+        ("t,a\n0,0\n", "1 data row"),
+        ("0\n1\n", "1 column"),
+    ],
+)
+def test_bad_trajectory_files_are_one_line(tmp_path, content, message):
+    csv = tmp_path / "bad.csv"
+    csv.write_text(content)
+    with pytest.raises(smcpin.InputError, match=message):
+        smcpin.load_reference(csv)
+
+
+def test_waypoints_from_text_and_their_errors():
+    ref = parse_reference("waypoints points=0,0;1,-1;0.5,0 durations=1.5,1 degree=3")
+    assert isinstance(ref, smcpin.Tabulated) and ref.degree == 3 and ref.dim == 2
+    np.testing.assert_allclose(ref.evaluate([0.0, 1.5, 2.5]).position, [[0, 0], [1, -1], [0.5, 0]], atol=1e-12)
+    for text, message in [
+        ("waypoints points=0,0;1 durations=1", "same number of coordinates"),
+        ("waypoints points=0;1 durations=-1", "must be positive"),
+        ("waypoints points=0;1;2 durations=1", "3 waypoints need 2 durations"),
+        ("waypoints points=0;1", "needs durations"),
+        ("waypoints points=0;1 durations=1 degree=4", "expected 3 or 5"),
+        ("missing.csv", "not found"),
+    ]:
+        with pytest.raises(smcpin.InputError, match=message):
+            parse_reference(text)
+
+
+def test_a_reference_of_the_wrong_size_is_refused_naming_both(tmp_path):
+    csv = tmp_path / "two.csv"
+    csv.write_text("t,a,b\n0,0,0\n1,0.1,0.1\n")
+    with pytest.raises(
+        smcpin.InputError, match=r"the reference \(two.csv\) has 2 channel\(s\); controller 'ctm' tracks 7"
+    ):
+        smcpin.simulate("panda", "ctm", smcpin.load_reference(csv), duration=0.1)
