@@ -7,6 +7,7 @@ visual and collision geometry.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import logging
 import math
@@ -14,6 +15,7 @@ import os
 import re
 import sys
 import tempfile
+import uuid
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -22,9 +24,10 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from smcpin import chain as _chain
+from smcpin._validate import vector
 from smcpin.errors import GeometryWarning, InputError, UnknownNameError, URDFError
 from smcpin.references import CosineRiseHold, CriticallyDampedExponential, Cycloidal, Quintic, Reference
 
@@ -480,20 +483,25 @@ def _check_mass_matrix(model: pin.Model, q: FloatArray, path: Path) -> None:
 
 
 def load_robot(
-    spec: str | os.PathLike[str],
+    spec: str | os.PathLike[str] | pin.Model | Any,
     *,
     lock_joints: Sequence[str] | None = None,
     package_dirs: Sequence[str | os.PathLike[str]] = (),
     mimic: bool | None = None,
     gravity: float | None = None,
     chain: tuple[str, str] | None = None,
+    end_effector: str | None = None,
 ) -> Robot:
-    """Load a robot by bundled name, example-robot-data name, chain name or URDF path.
+    """Load a robot by bundled name, example-robot-data name, chain name or URDF path, or
+    take one Pinocchio already holds (:func:`robot_from_model`).
 
     Args:
         spec: ``"lee1991"``, ``"ferrara2007"``, ``"chain-7"`` / ``"chain-7-spatial"``, an
-            example-robot-data arm (``"panda"``, ``"ur5"``, ``"kinova"``, ...) or a path to a
-            ``.urdf`` file.
+            example-robot-data arm (``"panda"``, ``"ur5"``, ``"kinova"``, ...), a path to a
+            ``.urdf`` file, a ``pinocchio.Model``, or a ``pinocchio.RobotWrapper`` (what
+            ``example_robot_data.load()`` returns). A :class:`Robot` is returned as it is.
+        end_effector: the frame traced and loaded by default (default: the robot's own, for
+            a Pinocchio model its last frame).
         lock_joints: joints to fix; None uses the robot's default (grippers and fingers,
             e.g. the Panda's, unless the robot is a hand).
         chain: ``(base_frame, tip_frame)``: keep only the joints between the two frames (the
@@ -508,6 +516,21 @@ def load_robot(
         UnknownNameError: ``spec`` is neither a known name nor an existing file.
         URDFError: the URDF is malformed or unsupported.
     """
+    if isinstance(spec, Robot):
+        return spec
+    if isinstance(spec, pin.Model) or _is_robot_wrapper(spec):
+        extra = [name for name, value in (("lock_joints", lock_joints), ("chain", chain), ("mimic", mimic)) if value]
+        if extra or package_dirs or gravity is not None:
+            raise InputError(
+                f"{', '.join(extra) or 'package_dirs or gravity'}: apply to robots loaded from a file; a Pinocchio "
+                "model is taken as it is (reduce it with pinocchio.buildReducedModel first)"
+            )
+        return robot_from_model(spec, end_effector=end_effector)
+    if not isinstance(spec, str | os.PathLike):
+        raise InputError(
+            "robot must be a name, a URDF path, a pinocchio.Model, a pinocchio.RobotWrapper (as "
+            f"example_robot_data.load() returns) or a smcpin.Robot, got {type(spec).__name__}"
+        )
     text = os.fspath(spec)
     locks = tuple(lock_joints) if lock_joints is not None else None
     if "@" in text and not Path(text).exists():  # NAME@BASE:TIP: a sub-chain, by name alone
@@ -561,10 +584,82 @@ def load_robot(
             mimic=bool(mimic),
             gravity=9.81 if gravity is None else gravity,
             lock_joints=locks or (),
-            end_effector=ee,
+            end_effector=ee or end_effector,
         )
     choices = [*BUNDLED, "chain-N", "chain-N-spatial", *ERD_ARMS, "<path>.urdf"]
     raise UnknownNameError("robot", text, choices)
+
+
+#: robots built from Pinocchio models in this process, by their spec's id (the latest
+#: IN_MEMORY_KEPT): a result of one can be shown in the same session, the model is not in
+#: the result file
+_IN_MEMORY: collections.OrderedDict[str, Robot] = collections.OrderedDict()
+IN_MEMORY_KEPT = 64
+
+
+def _is_robot_wrapper(x: Any) -> bool:
+    return isinstance(getattr(x, "model", None), pin.Model) and hasattr(x, "visual_model")
+
+
+def robot_from_model(
+    model: pin.Model | Any,
+    *,
+    visual_model: pin.GeometryModel | None = None,
+    collision_model: pin.GeometryModel | None = None,
+    end_effector: str | None = None,
+    q_start: ArrayLike | None = None,
+    name: str | None = None,
+) -> Robot:
+    """A :class:`Robot` from a ``pinocchio.Model`` (or a ``pinocchio.RobotWrapper``, whose
+    geometry and ``q0`` it takes), checked as a URDF is: a fixed base, at least one joint,
+    within the joint limit, a mass matrix that is positive definite at ``q_start`` (default:
+    the wrapper's ``q0``, else the neutral configuration). The model is copied (gravity as
+    it has it); the end effector is its last frame unless given. A model without geometry
+    simulates but cannot be shown. Its runs can be shown in this session; a result file of
+    one records the model's name only, and cannot rebuild it."""
+    wrapper = None
+    if _is_robot_wrapper(model):
+        wrapper, model = model, model.model
+    if not isinstance(model, pin.Model):
+        raise InputError(f"expected a pinocchio.Model or RobotWrapper, got {type(model).__name__}")
+    label = name or model.name or "model"
+    from smcpin.limits import check
+
+    check("dof", model.nv, f"model {label!r} has {model.nv} joints")
+    if model.nv == 0:
+        raise URDFError(f"model {label!r} has no movable joint")
+    for j in range(1, model.njoints):
+        if model.joints[j].shortname() in ("JointModelFreeFlyer", "JointModelPlanar"):
+            raise URDFError(
+                f"model {label!r}: joint {model.names[j]!r} is a floating base; smcpin simulates fixed-base arms"
+            )
+    model = model.copy()
+    if wrapper is not None:
+        visual_model = visual_model or wrapper.visual_model
+        collision_model = collision_model or wrapper.collision_model
+        if q_start is None and getattr(wrapper, "q0", None) is not None and np.shape(wrapper.q0) == (model.nq,):
+            q_start = wrapper.q0
+    q0 = pin.neutral(model) if q_start is None else vector("q_start", q_start, model.nq, broadcast=False)
+    _check_mass_matrix(model, q0, Path(label))
+    ee = end_effector or model.frames[len(model.frames) - 1].name
+    frame_id(model, ee)
+    geometry = visual_model is not None
+    robot = Robot(
+        name=label,
+        model=model,
+        visual_model=visual_model.copy() if visual_model is not None else pin.GeometryModel(),
+        collision_model=collision_model.copy() if collision_model is not None else pin.GeometryModel(),
+        urdf_path=Path(label),
+        q_start=q0,
+        end_effector=ee,
+        description=f"Pinocchio model {label}",
+        geometry_error="" if geometry else f"the Pinocchio model {label!r} was given without its geometry",
+    )
+    robot.spec = {"kind": "model", "name": label, "id": uuid.uuid4().hex}
+    _IN_MEMORY[robot.spec["id"]] = robot
+    while len(_IN_MEMORY) > IN_MEMORY_KEPT:
+        _IN_MEMORY.popitem(last=False)
+    return robot
 
 
 def make_chain(spec: _chain.ChainSpec | int, *, name: str | None = None, **params: Any) -> Robot:
@@ -592,6 +687,14 @@ def robot_from_spec(spec: dict[str, Any]) -> Robot:
     """Reload a robot from its :attr:`Robot.spec` (as stored in saved results); a spec
     that is not one :attr:`Robot.spec` writes is one :class:`InputError`."""
     kind = spec.get("kind") if isinstance(spec, dict) else None
+    if kind == "model":  # a Pinocchio model of this session, if it is still alive
+        robot = _IN_MEMORY.get(str(spec.get("id")))
+        if robot is None:
+            raise InputError(
+                f"the run was made on the Pinocchio model {str(spec.get('name'))[:40]!r}, which a result file does not "
+                "hold: show it in the session that made it, or load the robot from its URDF"
+            )
+        return robot
     required = {"bundled": ("name", str), "erd": ("name", str), "chain": ("chain", dict), "urdf": ("path", str)}
     if kind not in required or not isinstance(spec.get(required[kind][0]), required[kind][1]):
         raise InputError(f"cannot rebuild a robot from the spec {str(spec)[:80]}: not a spec smcpin writes")

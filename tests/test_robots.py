@@ -116,3 +116,63 @@ def test_newly_accepted_arms_run_every_kind_of_law(name):
     for law in ("smc-thm1", "vsc-linear"):
         result = smcpin.simulate(robot, law, duration=0.2, settle=0.05)
         assert result.status == "completed" and np.isfinite(result.q).all() and np.isfinite(result.torque).all()
+
+
+# -- Pinocchio objects in --------------------------------------------------------------------
+def test_pinocchio_objects_are_robots(tmp_path):
+    """What example_robot_data.load() returns, its pin.Model alone, and a model built by
+    hand are accepted by load_robot, simulate and simulate_many: the same dynamics as the
+    URDF (M(q) equal), the last frame as the end effector, the wrapper's geometry shown in
+    this session; a model without geometry simulates but says why it cannot be shown."""
+    import example_robot_data as erd
+    import pinocchio as pin
+
+    wrapper = erd.load("ur5")
+    by_name = smcpin.load_robot("ur5")
+    robot = smcpin.load_robot(wrapper)
+    assert robot.nv == 6 and robot.end_effector == wrapper.model.frames[len(wrapper.model.frames) - 1].name
+    q = np.random.default_rng(3).uniform(-1, 1, 6)
+    np.testing.assert_allclose(
+        pin.crba(robot.model, robot.model.createData(), q),
+        pin.crba(by_name.model, by_name.model.createData(), q),
+        atol=1e-12,
+    )
+    run = smcpin.simulate(wrapper, "ctm", duration=0.2)
+    assert run.status == "completed" and run.robot == "ur5"
+    assert run.to_html(tmp_path / "ur5.html")[1] > 1000  # its geometry, in this session
+    bare = smcpin.simulate_many(wrapper.model, "smc-thm2", duration=0.1, uncertainties=[None, smcpin.Uncertainty()])
+    assert [r.status for r in bare] == ["completed", "completed"]
+    with pytest.raises(smcpin.SmcpinError, match="without its geometry"):
+        bare[0].to_html(tmp_path / "bare.html")
+    chain = smcpin.load_robot(wrapper.model, end_effector="wrist_3_link")
+    assert chain.end_effector == "wrist_3_link"
+    assert wrapper.model.gravity.linear[2] == pytest.approx(-9.81)  # the user's model is not changed
+
+
+def test_pinocchio_objects_that_cannot_be_robots_say_why():
+    import pinocchio as pin
+
+    with pytest.raises(smcpin.URDFError, match="floating base"):
+        smcpin.load_robot(pin.buildSampleModelHumanoid())
+    with pytest.raises(smcpin.URDFError, match="no movable joint"):
+        smcpin.load_robot(pin.Model())
+    with pytest.raises(smcpin.InputError, match=r"a pinocchio.Model, a pinocchio.RobotWrapper .* got int"):
+        smcpin.simulate(42, "ctm")
+    with pytest.raises(smcpin.InputError, match="taken as it is"):
+        smcpin.load_robot(pin.buildSampleModelManipulator(), lock_joints=["wrist1_joint"])
+    with pytest.raises(smcpin.UnknownNameError, match="unknown frame 'hand'"):
+        smcpin.load_robot(pin.buildSampleModelManipulator(), end_effector="hand")
+
+
+def test_a_saved_run_on_a_pinocchio_model_says_it_cannot_rebuild_it(tmp_path):
+    """The model is not in the result file: a result loaded from disk in another process
+    (simulated here by forgetting the session's models) says so in one line."""
+    import pinocchio as pin
+
+    from smcpin import robots
+
+    run = smcpin.simulate(pin.buildSampleModelManipulator(), "ctm", duration=0.1)
+    run.save(tmp_path / "run.npz")
+    robots._IN_MEMORY.clear()
+    with pytest.raises(smcpin.InputError, match="a result file does not hold"):
+        smcpin.load_result(tmp_path / "run.npz").to_html(tmp_path / "run.html")
