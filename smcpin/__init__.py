@@ -34,10 +34,13 @@ from smcpin.references import (
     Quintic,
     Reference,
     Sinusoid,
+    Tabulated,
+    load_reference,
     parse_reference,
+    waypoints,
 )
 from smcpin.result import Result, load_result
-from smcpin.robots import Robot, list_robots, load_robot, load_urdf, make_chain
+from smcpin.robots import Robot, list_robots, load_robot, load_urdf, make_chain, robot_from_model
 from smcpin.simulate import simulate, simulate_many
 from smcpin.uncertainty import ModelError, Payload, Uncertainty, nominal_model, true_model
 
@@ -68,20 +71,24 @@ __all__ = [
     "Sinusoid",
     "SmcpinError",
     "StepLoad",
+    "Tabulated",
     "URDFError",
     "Uncertainty",
     "UnknownNameError",
     "__version__",
     "list_robots",
     "load_motor_table",
+    "load_reference",
     "load_result",
     "load_robot",
     "load_urdf",
     "make_chain",
     "nominal_model",
     "parse_reference",
+    "robot_from_model",
     "simulate",
     "simulate_many",
     "size_motors",
     "true_model",
+    "waypoints",
 ]

@@ -4,7 +4,8 @@ A regular file (or a new one) is written atomically: a temporary file in the tar
 folder, then one rename, so a reader never sees half a file. A symlink is written through
 to the file it points at (the link stays a link); a device or a FIFO (``/dev/null``,
 ``/dev/stdout`` on a pipe, a named pipe) is written directly, since renaming a file over it
-would replace the device; a folder or a socket is refused.
+would replace the device; a folder or a socket is refused. The path ``-`` is the standard
+output (the command line's convention).
 
 A JSON file (a motor table, a sweep's description and journal, a result's metadata) is
 read by :func:`read_json` / :func:`parse_json`: an unreadable, oversized, non-UTF-8,
@@ -18,6 +19,7 @@ import contextlib
 import json
 import os
 import stat
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -32,6 +34,8 @@ def output_target(path: str | os.PathLike[str], label: str) -> tuple[bool, Path,
     atomically (a symlink's target) and ``info`` its status (None for a new file). A folder,
     a socket or a missing folder is refused, the message starting with ``label``."""
     given = Path(path)
+    if str(path) == "-":  # the standard output
+        return True, given, None
     try:
         info: os.stat_result | None = os.stat(given)  # through symlinks: what the path points at
     except (FileNotFoundError, NotADirectoryError):
@@ -60,6 +64,11 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
     never sees a half-written file.
     """
     given = Path(path)
+    if str(path) == "-":  # the standard output, as it is (never closed here)
+        out = sys.stdout.buffer if "b" in mode else sys.stdout
+        yield out
+        out.flush()
+        return
     in_place, target, info = output_target(given, str(given))
     if in_place:  # a device or a pipe: written in place, never replaced
         with open(given, mode) as fh:
@@ -84,9 +93,12 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
 
 
 def same_file(a: str | os.PathLike[str] | None, b: str | os.PathLike[str] | None) -> bool:
-    """Two output paths that name the same file (through symlinks and relative paths)."""
+    """Two output paths that name the same file (through symlinks and relative paths; ``-``,
+    the standard output, is one file)."""
     if a is None or b is None:
         return False
+    if "-" in (str(a), str(b)):
+        return str(a) == str(b)
     return os.path.realpath(a) == os.path.realpath(b)
 
 

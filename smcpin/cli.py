@@ -19,6 +19,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from smcpin._console import CONSOLE
 from smcpin._io import make_folder
 from smcpin.errors import GeometryWarning, InputError, SimulationDiverged, SimulationError, SmcpinError
 
@@ -28,6 +29,15 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+say = CONSOLE.say
+
+
+def _wrote(path: str, size: int | None) -> None:
+    """Say what a JSON output was written to (nothing when it went to the standard output)."""
+    if path != "-":
+        say(f"wrote {path} ({size} bytes)")
 
 
 #: the help of --gains, shared by the commands that take it
@@ -83,7 +93,7 @@ def _writable(path: str | None, what: str) -> None:
     to be writable itself; a symlink is checked where it points."""
     from smcpin._io import output_target
 
-    if path is None:
+    if path is None or path == "-":  # nothing, or the standard output
         return
     in_place, target, _ = output_target(path, f"{what} {path}")
     if in_place:
@@ -122,7 +132,10 @@ def _distinct_outputs(*outputs: tuple[str, str | os.PathLike[str] | None]) -> No
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from smcpin import __version__
+
     parser = _Parser(prog="smcpin", description="Robust tracking control of robot arms on Pinocchio.")
+    parser.add_argument("--version", action="version", version=f"smcpin {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sub.add_parser("robots", help="list bundled robots and example-robot-data arms")
@@ -420,76 +433,92 @@ def build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="figures of a saved result: tracking error, command, logged signals")
     plot.add_argument("result", help="a result file written by 'smcpin simulate --save'")
     plot.add_argument("--out", default=".", metavar="DIR", help="folder for the PNG files (default: here)")
+    for command in sub.choices.values():  # the options every command shares
+        command.add_argument(
+            "-q", "--quiet", action="store_true", help="print nothing but errors and warnings (no tables, no progress)"
+        )
+    for command in (sim, rep, sw, bench, mx):
+        for action in command._actions:
+            if action.dest == "json":
+                action.help = f"{action.help} ('-': to the standard output, the text then goes to standard error)"
     return parser
 
 
 def _one_line_warning(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> str:
     """A warning on the command line: one line, its kind and its message (no source line)."""
-    return f"smcpin: {category.__name__}: {message}\n"
+    return f"{CONSOLE.prefix}: warning: {category.__name__}: {message}\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line ``argv`` (default: ``sys.argv[1:]``); return the exit status:
+    0, 1 for a run that diverged or failed (or a reproduction whose checks fail), 2 for bad
+    input (one line on standard error), 130 when interrupted, 141 when the reader of the
+    standard output went away (``| head``)."""
     warnings.formatwarning = _one_line_warning
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("MPLBACKEND", "Agg")  # headless: figures to files only
     parser = build_parser()
     args = parser.parse_args(argv)
+    CONSOLE.configure(args.command, quiet=args.quiet, json_to_stdout=getattr(args, "json", None) == "-")
+    commands = {
+        "robots": _robots,
+        "controllers": _controllers,
+        "simulate": _simulate,
+        "play": _play,
+        "reproduce": _reproduce,
+        "plot": _plot,
+        "bench": _bench,
+        "sweep": _sweep,
+        "matrix": _matrix,
+    }
     try:
-        if args.command == "robots":
-            return _robots()
-        if args.command == "controllers":
-            return _controllers()
-        if args.command == "simulate":
-            return _simulate(args)
-        if args.command == "play":
-            return _play(args)
-        if args.command == "reproduce":
-            return _reproduce(args)
-        if args.command == "plot":
-            return _plot(args)
-        if args.command == "bench":
-            return _bench(args)
-        if args.command == "sweep":
-            return _sweep(args)
-        if args.command == "matrix":
-            return _matrix(args)
-    except SimulationDiverged as err:
-        print(f"smcpin: {err}", file=sys.stderr)
-        return 1
-    except SimulationError as err:
-        print(f"smcpin: {err}", file=sys.stderr)
+        status = commands[args.command](args)
+        sys.stdout.flush()  # here, where a reader that went away is caught, not at exit
+        return status
+    except BrokenPipeError:
+        return _reader_gone()
+    except SimulationError as err:  # a run that diverged or failed: its partial result is kept
+        print(f"{CONSOLE.prefix}: error: {err}", file=sys.stderr)
         return 1
     except SmcpinError as err:
-        print(f"smcpin {args.command}: error: {err}", file=sys.stderr)
+        print(f"{CONSOLE.prefix}: error: {err}", file=sys.stderr)
         return 2
     except OSError as err:  # a file that could not be written after all (disk full, ...)
-        print(
-            f"smcpin {args.command}: error: {err.strerror or err}: {err.filename or ''}".rstrip(": "), file=sys.stderr
-        )
+        print(f"{CONSOLE.prefix}: error: {err.strerror or err}: {err.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("smcpin: interrupted", file=sys.stderr)
+        print(f"{CONSOLE.prefix}: interrupted", file=sys.stderr)
         return 130
-    parser.error(f"unknown command {args.command!r}")  # pragma: no cover
 
 
-def _robots() -> int:
+def _reader_gone() -> int:
+    """The standard output's reader closed it (``smcpin robots | head -1``): end quietly,
+    with the status of a program ended by SIGPIPE; what is still buffered goes nowhere."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no real file descriptor (captured)
+        pass
+    return 128 + 13
+
+
+def _robots(args: argparse.Namespace) -> int:
     from smcpin.robots import list_robots
 
     robots = list_robots()
     width = max(map(len, robots))
     for name, description in robots.items():
-        print(f"{name:<{width}}  {description}")
+        say(f"{name:<{width}}  {description}")
     return 0
 
 
-def _controllers() -> int:
+def _controllers(args: argparse.Namespace) -> int:
     from smcpin.controllers import list_controllers
 
     ctrls = list_controllers()
     width = max(map(len, ctrls))
     for name, description in ctrls.items():
-        print(f"{name:<{width}}  {description}")
+        say(f"{name:<{width}}  {description}")
     return 0
 
 
@@ -558,7 +587,7 @@ def _simulate(args: argparse.Namespace) -> int:
         from smcpin.loads import parse_load
 
         load = parse_load(args.load)
-    progress = args.progress if args.progress is not None else (sys.stderr.isatty() and n_steps >= 20000)
+    progress = args.progress if args.progress is not None else (CONSOLE.shows_progress and n_steps >= 20000)
     try:
         result = simulate(
             robot,
@@ -582,25 +611,25 @@ def _simulate(args: argparse.Namespace) -> int:
         if partial is not None and len(partial.time) > 0:
             if args.save:
                 partial.save(args.save)
-                print(f"partial result ({len(partial.time)} samples) saved to {args.save}", file=sys.stderr)
+                CONSOLE.note(f"partial result ({len(partial.time)} samples) saved to {args.save}")
             if args.json:
                 run = partial.to_json_run(partial.controller)
                 run["error"] = str(err)
                 write_json(args.json, [run])
-                print(f"partial metrics written to {args.json}", file=sys.stderr)
+                CONSOLE.note(f"partial metrics written to {args.json}")
         raise
     _print_table(result)
     if args.json:
         size = write_json(args.json, [result.to_json_run(result.controller)])
-        print(f"wrote {args.json} ({size} bytes)")
+        _wrote(args.json, size)
     if args.save:
         path = result.save(args.save)
-        print(f"saved {path} ({path.stat().st_size} bytes)")
+        say(f"saved {path} ({path.stat().st_size} bytes)")
     if args.html:
         from smcpin.viewer import record_html
 
         path, size = record_html(result, args.html)
-        print(f"wrote {path} ({size / 1e6:.1f} MB): open it in a browser, no network needed")
+        say(f"wrote {path} ({size / 1e6:.1f} MB): open it in a browser, no network needed")
     if args.play:
         _serve(result, host=args.host, speed=1.0, start=0.0, once=False)
     return 0
@@ -625,7 +654,7 @@ def _serve(
     server = None if zmq_url else MeshcatServer(host).start()
     try:
         player = Player(result, labels, server=server, zmq_url=zmq_url, robots=robots)
-        print(f"meshcat viewer: {player.url}" + ("" if once else "  (looping; Ctrl-C to stop)"), flush=True)
+        say(f"meshcat viewer: {player.url}" + ("" if once else "  (looping; Ctrl-C to stop)"), flush=True)
         if not once:
             time.sleep(1.0)  # give a browser that is already open a moment to connect
         player.play(speed=speed, start=start, loop=not once)
@@ -686,25 +715,27 @@ def _reproduce(args: argparse.Namespace) -> int:
     if args.robot:
         options["robot"] = args.robot
     start = time.perf_counter()
-    rep = module.run(progress=lambda run_id: print(f"running {run_id} ...", file=sys.stderr, flush=True), **options)
+    total = len(module.run_ids()) if hasattr(module, "run_ids") else None
+    with CONSOLE.bar(total, "run", f"reproduce {args.experiment}") as bar:
+        rep = module.run(progress=bar.step, **options)
     elapsed = time.perf_counter() - start
     if args.play is not None and args.play not in rep.runs and not any(i.endswith("/" + args.play) for i in rep.runs):
         raise InputError(f"--play {args.play!r}: expected a run id ({', '.join(rep.runs)}) or a case")
-    print(module.table(rep))
-    print()
+    say(module.table(rep))
+    say()
     failed = 0
     for what, ok, detail in module.checks(rep):
         failed += not ok
-        print(f"[{'ok' if ok else 'FAILS'}] {what}: {detail}")
-    print()
-    print(f"{len(rep.runs)} runs in {elapsed:.2f} s")
+        say(f"[{'ok' if ok else 'FAILS'}] {what}: {detail}")
+    say()
+    say(f"{len(rep.runs)} runs in {elapsed:.2f} s")
     runs_dir = make_folder(make_folder(out) / "runs")
     for run_id, result in rep.runs.items():
         result.save(runs_dir / f"{run_id.replace('/', '_')}.npz")
-    print(f"saved the runs in {runs_dir}")
+    say(f"saved the runs in {runs_dir}")
     if not args.no_figures:
         files = module.figures(rep, out)
-        print(f"wrote {len(files)} figures in {out}")
+        say(f"wrote {len(files)} figures in {out}")
     if args.json:
         docs = []
         for run_id, result in rep.runs.items():
@@ -713,10 +744,10 @@ def _reproduce(args: argparse.Namespace) -> int:
                 doc["case"] = result.settings["case"]
             docs.append(doc)
         size = write_json(args.json, docs)
-        print(f"wrote {args.json} ({size} bytes)")
+        _wrote(args.json, size)
     if html is not None:
         path, size = module.recording(rep, html)
-        print(f"wrote {path} ({size / 1e6:.1f} MB): open it in a browser, no network needed")
+        say(f"wrote {path} ({size / 1e6:.1f} MB): open it in a browser, no network needed")
     if args.play is not None:
         ids = [args.play] if args.play in rep.runs else [i for i in rep.runs if i.endswith("/" + args.play)]
         _serve(
@@ -777,28 +808,29 @@ def _sweep(args: argparse.Namespace) -> int:
     digest = hashlib.sha256(json.dumps(spec.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
     out = _writable_folder(Path(args.out or f"sweep-{Path(spec.robot).stem}-{digest}"))
     try:
-        result = sweep.run(
-            spec,
-            folder=out,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            progress=sweep.print_progress,
-            threads=args.threads,
-        )
+        with CONSOLE.bar(len(spec.jobs()), "sample", "sweep") as bar:
+            result = sweep.run(
+                spec,
+                folder=out,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                progress=bar.done,
+                threads=args.threads,
+            )
     except KeyboardInterrupt:
-        print(
+        say(
             f"\nsmcpin sweep: interrupted; the finished samples are in {out}: run the same command to resume",
             file=sys.stderr,
         )
         raise
     if result.skipped:
-        print(f"resumed: {result.skipped} samples were already in {out}")
-    print(result.table())
+        say(f"resumed: {result.skipped} samples were already in {out}")
+    say(result.table())
     figure = result.figure(out / "error_vs_payload.png")
-    print(f"samples in {out / sweep.JOURNAL}; figure {figure}")
+    say(f"samples in {out / sweep.JOURNAL}; figure {figure}")
     if args.json:
         size = write_text_atomic(args.json, json.dumps(result.to_json(), indent=1))
-        print(f"wrote {args.json} ({size} bytes)")
+        _wrote(args.json, size)
     return 0
 
 
@@ -807,13 +839,14 @@ def _bench(args: argparse.Namespace) -> int:
     from smcpin._io import write_text_atomic
 
     _writable(args.json, "--json")
-    report = bench.run(quick=args.quick, progress=lambda what: print(f"bench: {what} ...", file=sys.stderr, flush=True))
-    print(bench.table(report))
+    with CONSOLE.bar(None, "step", "bench") as bar:
+        report = bench.run(quick=args.quick, progress=bar.step)
+    say(bench.table(report))
     if args.json:
         import json
 
         size = write_text_atomic(args.json, json.dumps(report, indent=2))
-        print(f"wrote {args.json} ({size} bytes)")
+        _wrote(args.json, size)
     return 0
 
 
@@ -825,23 +858,27 @@ def _matrix(args: argparse.Namespace) -> int:
     _distinct_outputs(("--json", args.json), ("--png", args.png))
     scenario = matrix.scenario(args.scenario)
 
-    def progress(done: int, total: int) -> None:
-        print(f"\rmatrix: {done}/{total} cells", end="" if done < total else "\n", file=sys.stderr, flush=True)
-
     from smcpin.controllers import REGISTRY
 
     controllers = args.controller or list(REGISTRY)
     gains = _sweep_gains(args.gain, controllers, "matrix", gain_set=args.gains)
-    report = matrix.run(
-        args.robot or matrix.DEFAULT_ROBOTS, controllers, scenario, gains=gains, workers=args.workers, progress=progress
-    )
-    print(matrix.table(report))
+    robots = args.robot or matrix.DEFAULT_ROBOTS
+    with CONSOLE.bar(len(robots) * len(controllers), "cell", "matrix") as bar:
+        report = matrix.run(
+            robots,
+            controllers,
+            scenario,
+            gains=gains,
+            workers=args.workers,
+            progress=bar.done,
+        )
+    say(matrix.table(report))
     if args.json:
         path = matrix.write_json(report, args.json)
-        print(f"wrote {path} ({path.stat().st_size} bytes)")
+        _wrote(args.json, None if args.json == "-" else path.stat().st_size)
     if args.png:
         path = matrix.heat_map(report, args.png)
-        print(f"wrote {path} ({path.stat().st_size} bytes)")
+        say(f"wrote {path} ({path.stat().st_size} bytes)")
     return 0
 
 
@@ -851,7 +888,7 @@ def _plot(args: argparse.Namespace) -> int:
 
     result = load_result(args.result)
     for path in plot_result(result, Path(args.out)):
-        print(f"wrote {path} ({path.stat().st_size} bytes)")
+        say(f"wrote {path} ({path.stat().st_size} bytes)")
     return 0
 
 
@@ -860,7 +897,7 @@ def _print_table(result: Any) -> None:
     metrics = result.metrics()
     names = settings["output"]["names"]
     unit = settings["controller"]["command_unit"]
-    print(
+    say(
         f"robot {result.robot}  controller {result.controller}  duration {result.duration:g} s  "
         f"steps {result.timing['steps']}  loop {result.timing['loop_s']:.3f} s "
         f"({1e6 * result.timing['loop_s'] / max(result.timing['steps'], 1):.1f} us/step)"
@@ -868,16 +905,16 @@ def _print_table(result: Any) -> None:
     rows = [(key, values) for key, values in metrics.items()]
     width = max(len(k) for k, _ in rows) + 8
     col = max(12, *(len(n) + 2 for n in names))
-    print(f"{'metric':<{width}}" + "".join(f"{n:>{col}}" for n in names))
+    say(f"{'metric':<{width}}" + "".join(f"{n:>{col}}" for n in names))
     for key, values in rows:
         label = f"{key} [{_unit(key, unit, settings['output']['unit'], result.signal_units)}]"
         cells = "".join(f"{v:>{col}.4g}" if math.isfinite(v) else f"{'nan':>{col}}" for v in values)
         if len(values) != len(names):
             cells = "  ".join(f"{v:.4g}" for v in values)
-        print(f"{label:<{width}}{cells}")
+        say(f"{label:<{width}}{cells}")
     if settings["output"]["unit"] == "rad":
         deg = np.degrees(metrics["error_max"])
-        print("error_max [deg]".ljust(width) + "".join(f"{v:>{col}.4g}" for v in deg))
+        say("error_max [deg]".ljust(width) + "".join(f"{v:>{col}.4g}" for v in deg))
 
 
 def _unit(key: str, command_unit: str, output_unit: str, signal_units: dict[str, str]) -> str:

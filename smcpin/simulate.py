@@ -54,7 +54,7 @@ CHECK_EVERY = 256
 
 
 def simulate(
-    robot: Robot | str,
+    robot: Robot | str | Any,
     controller: Controller | str,
     reference: Reference | None = None,
     *,
@@ -95,7 +95,7 @@ def simulate(
 
 
 def simulate_many(
-    robot: Robot | str,
+    robot: Robot | str | Any,
     controller: Controller | str,
     reference: Reference | None = None,
     *,
@@ -137,9 +137,12 @@ def simulate_many(
         delay: input delay [s], a multiple of ``control_dt`` (e.g. a model computation
             time). Before the first delayed command arrives the plant receives the first
             command, as if the controller had been holding the arm before ``t = 0``.
-        q0, v0: initial state of every rollout; default: the reference at ``t = 0`` (joint
-            outputs), so the run starts on the reference. Pass ``q0=robot.q_start`` for a
-            paper's initial configuration (Ferrara & Magnani start at (pi/4, -pi/2)).
+        q0: initial configuration of every rollout; default: the reference at ``t = 0``
+            (joint outputs), so the run starts on the reference, else the robot's
+            ``q_start``. Pass ``q0=robot.q_start`` for a paper's initial configuration
+            (Ferrara & Magnani start at (pi/4, -pi/2)).
+        v0: initial velocity of every rollout; default: the reference's at ``t = 0`` when
+            the run starts on a joint reference, else zero.
         disturbance: external joint torques ``tau_ext(t, q, v)`` on the true arm (see
             :data:`smcpin.plant.Disturbance`).
         settle: [s] before ``t = 0``, let the controller hold the start (reference frozen at
@@ -207,7 +210,7 @@ def simulate_many(
 
 def _subset(
     group: list[int],
-    robot: Robot | str,
+    robot: Robot | str | Any,
     controller: Controller | str,
     reference: Reference | None,
     uncertainties: list[Uncertainty | None],
@@ -273,7 +276,7 @@ class _Run:
 
 
 def _build(
-    robot: Robot | str,
+    robot: Robot | str | Any,
     controller: Controller | str,
     reference: Reference | None,
     uncertainties: list[Uncertainty | None],
@@ -295,8 +298,7 @@ def _build(
 ) -> _Run:
     """Validate the arguments and make the plant, the nominal model, the tabulated
     reference and the initial state of every rollout."""
-    if isinstance(robot, str):
-        robot = load_robot(robot)
+    robot = load_robot(robot)  # a name, a path, a Pinocchio model or wrapper (a Robot as it is)
     if isinstance(controller, str):
         from smcpin.controllers import make_controller
 
@@ -320,6 +322,15 @@ def _build(
     _check_memory({**size, "nu": robot.nv, "channels": 0}, duration, control_dt)  # before the reference is tabulated
     if reference is None:
         reference = _default_reference(robot, controller.output, duration, q0)
+    if not isinstance(reference, Reference):
+        raise InputError(f"reference must be a smcpin.Reference (or None), got {type(reference).__name__}")
+    if reference.dim != size["m"]:
+        name = getattr(reference, "source", "")
+        source = f" ({name})" if name else ""
+        raise InputError(
+            f"the reference{source} has {reference.dim} channel(s); controller {controller.name!r} tracks "
+            f"{size['m']} ({controller.output.kind} of {robot.name})"
+        )
 
     if actuator is None and controller.command_kind == "voltage":
         actuator = "dc-motor"  # a voltage law drives motors

@@ -31,7 +31,6 @@ import json
 import math
 import os
 import re
-import sys
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -794,7 +793,3 @@ def _run_dask(
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-def print_progress(done: int, total: int) -> None:
-    print(f"\rsweep: {done}/{total} samples", end="" if done < total else "\n", file=sys.stderr, flush=True)

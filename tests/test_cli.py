@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+import threading
 
 import numpy as np
 import pytest
@@ -215,3 +217,126 @@ def test_simulate_declares_bounds_for_the_design(tmp_path, capsys):
     assert (
         "--bound mass: expected one of frame, length_error, mass_error, payload" in err and len(err.splitlines()) == 1
     )
+
+
+# -- shell conventions -----------------------------------------------------------------------
+SMCPIN = [sys.executable, "-m", "smcpin.cli"]
+
+
+def test_version_is_the_package_version(capsys):
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0
+    assert capsys.readouterr().out.strip() == f"smcpin {smcpin.__version__}" == f"smcpin {version('smcpin')}"
+
+
+def test_json_dash_is_the_standard_output_alone(capsys, tmp_path):
+    """With --json -, the standard output is the JSON and nothing else (the table goes to
+    standard error): a pipe into a JSON reader works, for every command with --json."""
+    assert main(["simulate", "--duration", "0.05", "--json", "-"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["runs"][0]["controller"] == "ctm" and "error_max [rad]" in err
+    sweep = ["sweep", "--robot", "lee1991", "--controller", "ctm", "--payload", "0,1", "--duration", "0.05"]
+    assert main([*sweep, "--out", str(tmp_path / "sweep"), "--json", "-"]) == 0
+    out, err = capsys.readouterr()
+    assert len(json.loads(out)["rows"]) == 2 and "wrote" not in out
+    assert main(["matrix", "--robot", "lee1991", "--controller", "ctm", "--json", "-"]) == 0
+    out, _ = capsys.readouterr()
+    assert json.loads(out)["cells"]
+    assert main(["simulate", "--duration", "0.05", "--json", "-", "--save", "-"]) == 2  # one standard output
+    assert "name the same file" in capsys.readouterr().err
+
+
+def test_quiet_prints_nothing_but_errors(capsys, tmp_path):
+    assert main(["simulate", "--duration", "0.05", "--quiet", "--json", str(tmp_path / "r.json")]) == 0
+    assert capsys.readouterr() == ("", "")
+    assert (tmp_path / "r.json").is_file()
+    assert main(["simulate", "--duration", "0.05", "-q", "--robot", "nope"]) == 2
+    assert "unknown robot" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--robot", "nope"],
+        ["simulate", "--duration", "-1"],
+        ["play", "/nonexistent.npz"],
+        ["plot", "/nonexistent.npz"],
+        ["reproduce", "nope"],
+        ["sweep", "--robot", "nope", "--controller", "ctm"],
+        ["matrix", "--robot", "nope"],
+        ["bench", "--json", "/nonexistent/folder/b.json"],
+        ["simulate", "--gain", "Kp=1e7", "--gain", "Kv=1e4", "--no-saturation"],  # diverges: status 1
+    ],
+    ids=lambda argv: argv[0] + ("-diverges" if "--no-saturation" in argv else ""),
+)
+def test_every_command_has_one_error_prefix(capsys, argv):
+    code = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == (1 if "--no-saturation" in argv else 2)
+    assert len(err) == 1 and err[0].startswith(f"smcpin {argv[0]}: error: "), err
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    """`smcpin robots | head -1`: when the reader has closed the pipe, the command ends with
+    the status of a program ended by SIGPIPE (141) and says nothing."""
+    import subprocess
+
+    for command in (["robots"], ["controllers"]):
+        read, write = os.pipe()
+        os.close(read)  # the reader is gone before anything is written
+        proc = subprocess.run([*SMCPIN, *command], stdout=write, stderr=subprocess.PIPE, text=True, timeout=60)
+        os.close(write)
+        assert proc.returncode == 141 and proc.stderr == "", (proc.returncode, proc.stderr)
+
+
+@pytest.mark.slow
+def test_progress_bars_on_a_terminal_only(tmp_path):
+    """simulate, sweep, matrix and reproduce draw a progress bar on standard error when it is
+    a terminal, and nothing of it in a pipe or a log (or when quiet)."""
+    import fcntl
+    import pty
+    import struct
+    import subprocess
+    import termios
+
+    commands = {
+        "simulate": ["simulate", "--duration", "25"],  # 25,000 steps: long enough for a bar
+        "sweep": ["sweep", "--robot", "lee1991", "--controller", "ctm", "--payload", "0,1", "--duration", "0.5"],
+        "matrix": ["matrix", "--robot", "lee1991", "--controller", "ctm"],
+        "reproduce": ["reproduce", "jezernik1994", "--no-figures", "--out", str(tmp_path / "rep")],
+    }
+    for name, argv in commands.items():
+        if name == "sweep":
+            argv = [*argv, "--out", str(tmp_path / "sweep")]
+        piped = subprocess.run([*SMCPIN, *argv], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+        assert piped.returncode in (0, 1), (name, piped.stderr)
+        assert "\r" not in piped.stderr and "it/s" not in piped.stderr and "%|" not in piped.stderr, (
+            name,
+            piped.stderr,
+        )
+        leader, follower = pty.openpty()
+        fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a terminal's size
+        chunks: list[bytes] = []
+
+        def read(fd: int = leader, chunks: list[bytes] = chunks) -> None:  # drain the terminal meanwhile
+            while True:
+                try:
+                    chunk = os.read(fd, 65536)
+                except OSError:  # every writer closed
+                    return
+                if not chunk:
+                    return
+                chunks.append(chunk)
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
+        tty = subprocess.run([*SMCPIN, *argv], stdout=subprocess.DEVNULL, stderr=follower, timeout=300, cwd=tmp_path)
+        os.close(follower)
+        reader.join(timeout=10)
+        os.close(leader)
+        drawn = b"".join(chunks)
+        assert tty.returncode in (0, 1), name
+        assert b"\r" in drawn and b"|" in drawn, (name, drawn[-300:])
