@@ -3,7 +3,9 @@
 meshcat 0.3.2 calls tornado's ``Application.listen(port)`` without an address, which
 listens on every interface. This launcher binds the ZeroMQ side to loopback and gives the
 web side the address asked for, then runs meshcat's own server loop. It prints the two
-URLs on stdout, as meshcat's server does, and nothing else.
+URLs on stdout, as meshcat's server does, and nothing else. Its viewer page is meshcat's
+with smcpin's additions (the camera's target and the run's clock, see
+:mod:`smcpin._viewer_page`).
 
 Run by :class:`smcpin.viewer.MeshcatServer`; not meant to be started by hand, but it
 works: ``python -m smcpin._meshcat_server --host 127.0.0.1``.
@@ -23,7 +25,6 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     import tornado.web
-    from meshcat.servers import zmqserver
 
     listen = tornado.web.Application.listen
 
@@ -31,7 +32,7 @@ def main(argv: list[str] | None = None) -> None:
         return listen(self, port, address=args.host if address is None else address, **kwargs)
 
     tornado.web.Application.listen = listen_on_host  # type: ignore[method-assign]
-    bridge = zmqserver.ZMQWebSocketBridge(host="127.0.0.1")  # ZeroMQ stays on loopback
+    bridge = _bridge_class()(host="127.0.0.1")  # ZeroMQ stays on loopback
     if args.host in ("", "0.0.0.0", "::"):  # every interface: name the machine for the people it is shared with
         shown = socket.gethostname()
     else:
@@ -46,6 +47,41 @@ def main(argv: list[str] | None = None) -> None:
     except KeyboardInterrupt:
         pass
     sys.exit(0)
+
+
+def _bridge_class() -> type:
+    """meshcat's bridge, serving its viewer page with smcpin's script (the rest as meshcat does)."""
+    import os
+
+    import tornado.web
+    from meshcat.servers import zmqserver
+
+    from smcpin._viewer_page import with_page_script
+
+    with open(os.path.join(zmqserver.VIEWER_ROOT, zmqserver.VIEWER_HTML), encoding="utf-8") as fh:
+        page = with_page_script(fh.read())
+
+    class Page(tornado.web.RequestHandler):
+        def get(self) -> None:
+            self.set_header("Content-Type", "text/html; charset=UTF-8")
+            self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+            self.write(page)
+
+    class Bridge(zmqserver.ZMQWebSocketBridge):  # type: ignore[misc]
+        def make_app(self) -> tornado.web.Application:
+            return tornado.web.Application(
+                [
+                    (r"/static/(?:index\.html)?", Page),
+                    (
+                        r"/static/(.*)",
+                        zmqserver.StaticFileHandlerNoCache,
+                        {"path": zmqserver.VIEWER_ROOT, "default_filename": zmqserver.VIEWER_HTML},
+                    ),
+                    (r"/", zmqserver.WebSocketHandler, {"bridge": self}),
+                ]
+            )
+
+    return Bridge
 
 
 if __name__ == "__main__":

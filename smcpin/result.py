@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import io
 import json
 import math
@@ -9,7 +10,7 @@ import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,6 +18,9 @@ from numpy.typing import NDArray
 from smcpin._io import atomic_write, parse_json, write_text_atomic
 from smcpin.errors import InputError
 from smcpin.metrics import compute_metrics
+
+if TYPE_CHECKING:
+    from smcpin.viewer import Player, Recording
 
 FloatArray = NDArray[np.float64]
 
@@ -78,14 +82,17 @@ class Result:
 
     @property
     def duration(self) -> float:
+        """The time from the first sample to the last [s] (0 with fewer than two samples)."""
         return float(self.time[-1] - self.time[0]) if len(self.time) > 1 else 0.0
 
     @property
     def controller(self) -> str:
+        """The name of the run's controller, from its settings ('' when they do not say)."""
         return str(self.settings.get("controller", {}).get("name", ""))
 
     @property
     def robot(self) -> str:
+        """The name of the run's robot, from its settings ('' when they do not say)."""
         return str(self.settings.get("robot", {}).get("name", ""))
 
     def metrics(self) -> dict[str, list[float]]:
@@ -108,19 +115,128 @@ class Result:
                 f"it {self.status} before its first sample"
             )
 
+    def metric_unit(self, key: str) -> str:
+        """The unit of metric ``key`` (see :meth:`metrics`): the output's unit for the error,
+        the command's for the control, N m for the joint torque, a signal's own unit for its
+        statistics, per second more for a total variation (``_tv``); "" when unknown."""
+        base, _, stat = key.rpartition("_")
+        if base.endswith("_tail"):
+            base, stat = base[:-5], "tail_max"
+        if base == "error":
+            unit = str(self.settings.get("output", {}).get("unit", ""))
+        elif base == "control":
+            unit = str(self.settings.get("controller", {}).get("command_unit", ""))
+        elif base == "torque":
+            unit = "N m"
+        else:
+            unit = self.signal_units.get(base, "")
+        return f"{unit}/s" if stat == "tv" and unit else unit
+
     # -- seeing it ------------------------------------------------------------------------
-    def play(self, *, speed: float = 1.0, start: float = 0.0, loop: bool = False, host: str = "127.0.0.1") -> Any:
+    def __repr__(self) -> str:
+        """One line: robot, controller, duration, samples, status (the arrays are left out)."""
+        where = ""
+        if self.divergence:
+            where = f" at {_number(self.divergence.get('time'))} s"
+        return (
+            f"Result(robot={_short(self.robot)}, controller={_short(self.controller)}, "
+            f"duration={self.duration:g} s, samples={len(self.time)}, status={_short(self.status)}{where})"
+        )
+
+    def _repr_html_(self) -> str:
+        """A notebook's summary: the run in one line, then its metrics, one row per metric
+        and one column per channel (4 significant figures), with units."""
+        e = html.escape
+        head = (
+            f"robot <b>{e(self.robot)}</b> &middot; controller <b>{e(self.controller)}</b> &middot; "
+            f"{self.duration:g} s, {len(self.time)} samples &middot; {e(self.status)}"
+        )
+        lines = [f'<div class="smcpin-result"><p style="margin:0 0 4px 0">{head}</p>']
+        if self.divergence:
+            d = self.divergence
+            lines.append(
+                f'<p style="margin:0 0 4px 0;color:#b00020">diverged at t = {_number(d.get("time"))} s: '
+                f"{e(str(d.get('quantity', '')))} of {e(str(d.get('joint', '')))} reached "
+                f"{_number(d.get('value'))} (bound {_number(d.get('bound'))})</p>"
+            )
+        lines.append(self._metrics_table())
+        lines.append("</div>")
+        return "\n".join(lines)
+
+    def _metrics_table(self) -> str:
+        e = html.escape
+        outputs = [str(x) for x in self.settings.get("output", {}).get("names") or []]
+        joints = [str(x) for x in self.settings.get("robot", {}).get("joints") or []]
+        metrics = self.metrics()
+        width = max([len(outputs), *(len(v) for v in metrics.values())])
+
+        def channels(n: int) -> list[str]:
+            return outputs if n == len(outputs) else joints if n == len(joints) else [str(i + 1) for i in range(n)]
+
+        def header(labels: list[str]) -> str:
+            cells = "".join(f"<th>{e(x)}</th>" for x in labels) + "<th></th>" * (width - len(labels))
+            return f'<tr><th style="text-align:left">metric</th><th style="text-align:left">unit</th>{cells}</tr>'
+
+        shown = channels(len(outputs) or width)
+        rows = [f"<thead>{header(shown)}</thead><tbody>"]
+        for key, values in metrics.items():
+            labels = channels(len(values))
+            if len(values) > 1 and labels != shown:  # other channels (e.g. joints for a task-space output)
+                shown = labels
+                rows.append(header(shown))
+            cells = [f"<td>{_number(v)}</td>" for v in values]
+            if len(values) == 1 and width > 1:
+                cells = [f'<td colspan="{width}">{_number(values[0])}</td>']
+            else:
+                cells += ["<td></td>"] * (width - len(values))
+            rows.append(
+                f'<tr><td style="text-align:left">{e(key)}</td>'
+                f'<td style="text-align:left">{e(self.metric_unit(key))}</td>{"".join(cells)}</tr>'
+            )
+        rows.append("</tbody>")
+        return '<table class="smcpin-metrics">' + "".join(rows) + "</table>"
+
+    def play(
+        self,
+        *,
+        speed: float = 1.0,
+        start: float = 0.0,
+        loop: bool = False,
+        host: str = "127.0.0.1",
+        block: bool | None = None,
+    ) -> Player:
         """Play the run in the browser (meshcat, on this session's loopback server); returns
-        the :class:`~smcpin.viewer.Player` so it can be replayed or sought."""
+        the :class:`~smcpin.viewer.Player` so it can be replayed, sought or stopped.
+
+        ``block``: wait until the playback ends (the default, except in a notebook), or play
+        in the background and return at once (the default in a Jupyter kernel: the player,
+        as the value of a cell, shows the live viewer there)."""
         from smcpin.viewer import play
 
-        return play(self, speed=speed, start=start, loop=loop, host=host)
+        return play(self, speed=speed, start=start, loop=loop, host=host, block=block)
 
-    def to_html(self, path: str | os.PathLike[str]) -> tuple[Path, int]:
-        """Write a self-contained HTML recording (see :func:`smcpin.viewer.record_html`)."""
-        from smcpin.viewer import record_html
+    @overload
+    def to_html(self, path: None = None, *, fps: float = 30.0) -> str: ...
 
-        return record_html(self, path)
+    @overload
+    def to_html(self, path: str | os.PathLike[str], *, fps: float = 30.0) -> tuple[Path, int]: ...
+
+    def to_html(self, path: str | os.PathLike[str] | None = None, *, fps: float = 30.0) -> str | tuple[Path, int]:
+        """The self-contained HTML recording (see :func:`smcpin.viewer.recording_html`): with
+        no ``path``, the page as text; else written there atomically, returning the path and
+        its size in bytes."""
+        from smcpin.viewer import record_html, recording_html
+
+        if path is None:
+            return recording_html(self, fps=fps)
+        return record_html(self, path, fps=fps)
+
+    def show(self, *, height: int = 480, fps: float = 30.0) -> Recording:
+        """The recording for a notebook cell (see :func:`smcpin.viewer.show`): it plays inline,
+        in a saved notebook and offline, and nothing keeps running."""
+        from smcpin.viewer import show
+
+        return show(self, fps=fps, height=height)
 
     def plot(self, out_dir: str | os.PathLike[str] | None = None, *, show: bool = False) -> list[Path]:
         """Tracking error, command and every logged signal (see :func:`smcpin.plotting.plot_result`)."""
@@ -164,6 +280,18 @@ class Result:
             "settings": self.settings,
             "timing": self.timing,
         }
+
+
+def _short(name: str, limit: int = 40) -> str:
+    """A name for a one-line summary: quoted, escaped, cut to ``limit`` characters."""
+    return repr(name if len(name) <= limit else name[: limit - 3] + "...")
+
+
+def _number(x: Any) -> str:
+    """A value with 4 significant figures ("nan" for what is not a number)."""
+    if isinstance(x, bool) or not isinstance(x, int | float | np.floating | np.integer):
+        return "nan"
+    return f"{float(x):.4g}"
 
 
 def load_result(path: str | os.PathLike[str]) -> Result:

@@ -8,14 +8,21 @@ its parent if that dies. Every ZeroMQ call to it has a timeout, so a dead server
 A scene holds one or more runs side by side (each robot under its own root node, offset
 along ``y``), each with a translucent ghost at the reference configuration and the traced
 paths of the end effector (actual in colour, reference in grey). :class:`Player` plays
-it in real time; :func:`record_html` writes it as one HTML file that plays offline with
-meshcat's own animation controls.
+it in real time; :func:`recording_html` makes it one HTML page that plays offline with
+meshcat's own animation controls, which :func:`record_html` writes to a file and
+:func:`show` puts in a notebook cell.
+
+The camera frames the robots: it looks at the middle of everything the runs' robots
+reach over their trajectories, from far enough to see all of it (:func:`fit_camera`), and
+the page shows the time of the poses it draws (see :mod:`smcpin._viewer_page`).
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
+import html as _html
+import itertools
 import math
 import os
 import re
@@ -26,8 +33,10 @@ import sys
 import tempfile
 import threading
 import time
+import types
+import uuid
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -39,6 +48,7 @@ from numpy.typing import NDArray
 from smcpin._io import write_text_atomic
 from smcpin._process import die_with_parent
 from smcpin._validate import finite_float
+from smcpin._viewer_page import CLOCK_NODE, TARGET_NODE, with_page_script
 from smcpin.errors import GeometryWarning, InputError, SmcpinError
 from smcpin.robots import Robot, configuration, robot_from_spec
 from smcpin.textures import safe_geometry
@@ -56,6 +66,17 @@ DEFAULT_TIMEOUT = 10.0
 PATH_COLORS = (0x1F77B4, 0xD62728, 0x2CA02C, 0x9467BD, 0xFF7F0E, 0x8C564B)
 REFERENCE_PATH_COLOR = 0x777777
 GHOST_RGBA = (0.55, 0.6, 0.7, 0.3)
+#: where the camera looks from, seen from the target (world axes, z up): the papers' planar
+#: arms move in the x-z plane, so from the -y side, a little from the right and above
+CAMERA_DIRECTION = (0.2, -1.0, 0.35)
+#: [deg] vertical field of view of meshcat's camera
+CAMERA_FOV = 75.0
+#: width / height of the smallest window the framing is made for: wider windows show it all
+CAMERA_ASPECT = 4.0 / 3.0
+#: share of the view (each way) the robots may fill
+CAMERA_FILL = 0.85
+#: [px] height of a viewer in a notebook cell
+CELL_HEIGHT = 480
 
 
 class ViewerError(SmcpinError, RuntimeError):
@@ -95,10 +116,12 @@ class MeshcatServer:
 
     @property
     def pid(self) -> int | None:
+        """The process id of the server this object started (None before :meth:`start`)."""
         return None if self._proc is None else self._proc.pid
 
     @property
     def alive(self) -> bool:
+        """Whether the server this object started is still running."""
         return self._proc is not None and self._proc.poll() is None
 
     def start(self) -> MeshcatServer:
@@ -393,6 +416,46 @@ def _labels(results: Sequence[Result]) -> list[str]:
     return [f"{name}_{i + 1}" for i, name in enumerate(base)]
 
 
+def _samples(n: int, count: int = 200) -> NDArray[np.intp]:
+    """At most ``count`` row indices spread over ``n`` samples, the first and the last included."""
+    return np.unique(np.linspace(0, n - 1, min(n, count)).round().astype(np.intp))
+
+
+def _geometry_points(robot: Robot, geometry: pin.GeometryModel, configurations: FloatArray) -> FloatArray:
+    """World positions of the corners of every geometry's bounding box (in its own frame)
+    along a trajectory, and of its origin (a geometry without a finite box: a plane)."""
+    boxes = []
+    for obj in geometry.geometryObjects:
+        try:
+            obj.geometry.computeLocalAABB()
+            lo, hi = np.array(obj.geometry.aabb_local.min_), np.array(obj.geometry.aabb_local.max_)
+        except (AttributeError, RuntimeError):
+            lo = hi = np.zeros(3)
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+            lo = hi = np.zeros(3)
+        boxes.append(np.array(list(itertools.product(*zip(lo, hi, strict=True)))))  # (8, 3)
+    model, data, gdata = robot.model, robot.model.createData(), pin.GeometryData(geometry)
+    out = [np.zeros((1, 3))]
+    for q in configurations:
+        pin.forwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, geometry, gdata)
+        out += [corners @ M.rotation.T + M.translation for corners, M in zip(boxes, gdata.oMg, strict=True)]
+    return np.vstack(out)
+
+
+def _extent(track: _Track, offset: float) -> FloatArray:
+    """Points (world, with the run's offset) that bound what the run shows over its whole
+    trajectory: its robot's geometries, its ghost's, and the end effector's paths."""
+    robot = track.robot
+    rows = _samples(len(track.q))
+    parts = [_geometry_points(robot, robot.visual_model, track.q[rows]), _body_points(robot, track.q[rows])]
+    if track.q_ref is not None:
+        parts.append(_body_points(robot, track.q_ref[rows]))
+        if track.ghost is not None:
+            parts.append(_geometry_points(robot, robot.visual_model, track.q_ref[rows]))
+    return np.vstack(parts) + np.array([offset, 0.0, 0.0])
+
+
 def build_scene(
     visualizer: meshcat.Visualizer,
     results: Sequence[Result],
@@ -404,7 +467,8 @@ def build_scene(
     robots: Sequence[Robot] | None = None,
 ) -> list[_Track]:
     """Load every run's robot (and ghost, and paths) into ``visualizer``, side by side
-    (``robots``: the runs' robots, from :func:`robots_of`, when they are at hand)."""
+    (``robots``: the runs' robots, from :func:`robots_of`, when they are at hand), and frame
+    them all with the camera (:func:`fit_camera`)."""
     _import_meshcat()
     import meshcat.geometry as g
     import meshcat.transformations as tf
@@ -414,7 +478,7 @@ def build_scene(
     if len(names) != len(results) or len(set(names)) != len(names):
         raise InputError(f"labels must be one distinct name per result, got {names}")
     robots = robots if robots is not None else robots_of(results)
-    sampled = [_body_points(rb, r.q[:: max(1, len(r.q) // 50)]) for rb, r in zip(robots, results, strict=True)]
+    sampled = [_body_points(rb, r.q[_samples(len(r.q), 50)]) for rb, r in zip(robots, results, strict=True)]
     reach = max(0.1, max(float(np.linalg.norm(p, axis=1).max()) for p in sampled))
     if spacing is None:
         spacing = 2.2 * reach
@@ -448,23 +512,83 @@ def build_scene(
                     g.Line(g.PointsGeometry(reference.T), g.LineBasicMaterial(color=REFERENCE_PATH_COLOR, linewidth=1))
                 )
         tracks.append(_Track(label, result, robot, viz, ghost_viz, result.q, q_ref, root))
-    points = np.vstack([p + np.array([dx, 0.0, 0.0]) for p, dx in zip(sampled, offsets, strict=True)])
-    _frame_camera(visualizer, points, reach)
+    points = np.vstack([_extent(track, dx) for track, dx in zip(tracks, offsets, strict=True)])
+    _frame_camera(visualizer, points)
+    visualizer[CLOCK_NODE].set_transform(_clock(0.0, _duration(results)))
     return tracks
 
 
-def _frame_camera(visualizer: meshcat.Visualizer, points: FloatArray, reach: float) -> None:
-    """Look at the origin (the middle of the row of robots) from the -y side, a little from
-    above and the right, far enough to see every robot of ``reach`` [m] whole.
+def fit_camera(
+    points: FloatArray,
+    *,
+    direction: Sequence[float] = CAMERA_DIRECTION,
+    fov: float = CAMERA_FOV,
+    aspect: float = CAMERA_ASPECT,
+    fill: float = CAMERA_FILL,
+) -> tuple[FloatArray, FloatArray]:
+    """Where a perspective camera must stand to see every one of ``points`` (N, 3) [m].
 
-    (Pinocchio's setCameraPosition fails with meshcat 0.3.2: set the camera node directly.
-    Its position is in three.js axes, (x, z, -y) of ours, and the orbit controls keep
-    looking at the origin.)
+    It looks at the middle of their bounding box, ``target``, from ``direction`` (z up),
+    with a vertical field of view ``fov`` [deg] and a window ``aspect`` (width / height)
+    wide. A point ``p`` is in view, within ``fill`` of the half-width and half-height,
+    when with ``q = p - target`` and the camera's right and up axes ``r`` and ``w``
+
+    .. math::
+        |q \\cdot r| \\le f \\tan(\\phi_h / 2)\\,(d - q \\cdot u), \\qquad
+        |q \\cdot w| \\le f \\tan(\\phi_v / 2)\\,(d - q \\cdot u),
+
+    ``u`` the unit direction and ``d`` the distance to the target: the smallest ``d`` that
+    satisfies both for every point is the camera's. Returns ``(position, target)`` [m].
     """
-    width = float(np.ptp(points[:, 0])) if len(points) else 0.0
-    d = max(1.6 * reach, 0.45 * width + 0.8 * reach)
-    direction = np.array([0.2, 0.35, 1.0]) / np.linalg.norm([0.2, 0.35, 1.0])
-    visualizer["/Cameras/default/rotated/<object>"].set_property("position", (d * direction).tolist())
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(pts) == 0 or not np.isfinite(pts).all():
+        raise InputError("the camera needs finite points to frame")
+    target = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    u = np.asarray(direction, dtype=float)
+    if u.shape != (3,) or not np.isfinite(u).all() or np.linalg.norm(u[:2]) < 1e-6 * np.linalg.norm(u):
+        raise InputError(f"the camera's direction must be 3 finite numbers, not vertical, got {direction!r}")
+    u = u / np.linalg.norm(u)
+    right = np.cross(-u, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -u)
+    tan_v = fill * math.tan(math.radians(fov) / 2)
+    tan_h = tan_v * aspect
+    q = pts - target
+    along = q @ u
+    d = max(float(np.max(along + np.abs(q @ right) / tan_h)), float(np.max(along + np.abs(q @ up) / tan_v)))
+    # and in front of the nearest point (a point alone: a little away from it)
+    d = max(d, float(np.max(along)) + 0.1 * float(np.ptp(pts, axis=0).max()), 0.05)
+    return target + d * u, target
+
+
+def _frame_camera(visualizer: meshcat.Visualizer, points: FloatArray) -> None:
+    """Frame ``points`` (world) with meshcat's camera (:func:`fit_camera`).
+
+    The camera's position is a property of ``/Cameras/default/rotated/<object>``, in
+    three.js axes, (x, z, -y) of ours (Pinocchio's setCameraPosition fails with meshcat
+    0.3.2). Its orbit controls look at the origin unless the page's script moves their
+    target to the node :data:`~smcpin._viewer_page.TARGET_NODE` (recordings and smcpin's
+    server carry that script; another meshcat server keeps looking at the origin).
+    """
+    import meshcat.transformations as tf
+
+    position, target = fit_camera(points)
+    camera = visualizer["/Cameras/default/rotated/<object>"]
+    camera.set_property("position", [float(position[0]), float(position[2]), float(-position[1])])
+    far = 4.0 * float(np.linalg.norm(position - target) + np.ptp(points, axis=0).max())
+    camera.set_property("far", max(100.0, far))  # meshcat's default, unless the scene is larger
+    visualizer[TARGET_NODE].set_transform(tf.translation_matrix(target))
+
+
+def _clock(t: float, duration: float) -> FloatArray:
+    """The clock node's transform: the time shown and the duration, as its x and y [s]."""
+    matrix = np.eye(4)
+    matrix[0, 3], matrix[1, 3] = min(max(t, 0.0), duration), duration
+    return matrix
+
+
+def _duration(results: Sequence[Result]) -> float:
+    return max(float(r.time[-1]) for r in results)
 
 
 def _show(tracks: Sequence[_Track], t: float) -> None:
@@ -499,7 +623,13 @@ class Player:
         server: a running :class:`MeshcatServer` (default: this session's shared one).
         host: address of the shared server when one has to be started.
         zmq_url: connect to an already running meshcat server instead.
-        ghost, paths: show the reference ghost and the traced end-effector paths.
+        ghost: show the reference ghost (a translucent arm at the reference configuration).
+        paths: show the traced end-effector paths (actual in colour, reference in grey).
+        robots: the robot of each run (default: rebuilt from the runs' settings).
+
+    The viewer is at :attr:`url`; in a notebook, a player as the value of a cell shows it
+    there (:meth:`show`). :meth:`play` blocks until the playback ends, or with
+    ``block=False`` plays in a background thread (:meth:`stop` ends it).
     """
 
     def __init__(
@@ -514,9 +644,7 @@ class Player:
         paths: bool = True,
         robots: Sequence[Robot] | None = None,
     ) -> None:
-        from smcpin.result import Result as _Result
-
-        self.results = [results] if isinstance(results, _Result) else list(results)
+        self.results = _runs(results)
         robots = robots if robots is not None else robots_of(self.results)
         if zmq_url is not None:
             self.server = None
@@ -525,18 +653,46 @@ class Player:
             self.server = server or shared_server(host)
             self.visualizer = self.server.visualizer()
         self.url = str(self.visualizer.window.web_url)
+        self._lock = threading.Lock()  # one request at a time on the server's socket
+        self._playback: tuple[threading.Thread, threading.Event] | None = None
         self.tracks = build_scene(self.visualizer, self.results, labels, ghost=ghost, paths=paths, robots=robots)
-        self.duration = max(float(r.time[-1]) for r in self.results)
+        self.duration = _duration(self.results)
         self.seek(0.0)
 
     def seek(self, t: float) -> None:
         """Show every run at time ``t`` [s]."""
-        _show(self.tracks, finite_float("time", t))
+        t = finite_float("time", t)
+        with self._lock:
+            _show(self.tracks, t)
+            self.visualizer[CLOCK_NODE].set_transform(_clock(t, self.duration))
 
-    def play(self, speed: float = 1.0, start: float = 0.0, *, loop: bool = False, fps: float = 30.0) -> None:
-        """Play from ``start`` at ``speed`` times real time; loop until interrupted if asked."""
+    def play(
+        self, speed: float = 1.0, start: float = 0.0, *, loop: bool = False, fps: float = 30.0, block: bool = True
+    ) -> None:
+        """Play from ``start`` at ``speed`` times real time; loop until interrupted (or
+        :meth:`stop`) if asked. With ``block=False``, play in a background thread and return
+        at once (a playback already running is stopped first)."""
         speed, start = check_playback(speed, start, self.duration)
         fps = finite_float("fps", fps, positive=True)
+        self.stop()
+        if block:
+            self._run(speed, start, loop, fps, None)
+            return
+        stop = threading.Event()
+        thread = threading.Thread(
+            target=self._run, args=(speed, start, loop, fps, stop), name="smcpin-player", daemon=True
+        )
+        self._playback = (thread, stop)
+        thread.start()
+
+    def _run(self, speed: float, start: float, loop: bool, fps: float, stop: threading.Event | None) -> None:
+        def pause(seconds: float) -> bool:
+            """Wait; False when asked to stop."""
+            if stop is None:
+                time.sleep(seconds)
+                return True
+            return not stop.wait(seconds)
+
         while True:
             t0 = time.perf_counter()
             while True:
@@ -545,16 +701,58 @@ class Player:
                     self.seek(self.duration)
                     break
                 self.seek(t)
-                time.sleep(max(0.0, 1.0 / fps - ((time.perf_counter() - t0) * speed + start - t) / speed))
-            if not loop:
+                if not pause(max(0.0, 1.0 / fps - ((time.perf_counter() - t0) * speed + start - t) / speed)):
+                    return
+            if not loop or not pause(0.5):
                 return
-            time.sleep(0.5)
             start = 0.0
 
+    @property
+    def playing(self) -> bool:
+        """Whether a background playback is running."""
+        return self._playback is not None and self._playback[0].is_alive()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """End a background playback (and wait for it, at most ``timeout`` [s])."""
+        playback, self._playback = self._playback, None
+        if playback is not None:
+            thread, stop = playback
+            stop.set()
+            if thread is not threading.current_thread():
+                thread.join(timeout)
+
+    def show(self, height: int = CELL_HEIGHT) -> LiveView:
+        """The live viewer for a notebook cell: an iframe of :attr:`url`, ``height`` [px]
+        high (it needs this server, reachable from the notebook's browser)."""
+        return LiveView(self.url, height)
+
+    def _repr_html_(self) -> str:
+        return self.show()._repr_html_()
+
     def close(self) -> None:
-        """Disconnect (the shared server keeps running for the next player)."""
+        """Stop playing and disconnect (the shared server keeps running for the next player)."""
+        self.stop()
         with contextlib.suppress(Exception):
             self.visualizer.window.close()
+
+    def __repr__(self) -> str:
+        runs = ", ".join(t.label for t in self.tracks)
+        return f"Player({runs} at {self.url}{', playing' if self.playing else ''})"
+
+
+def _runs(results: Result | Sequence[Result]) -> list[Result]:
+    from smcpin.result import Result as _Result
+
+    return [results] if isinstance(results, _Result) else list(results)
+
+
+def in_notebook() -> bool:
+    """Whether this Python runs a Jupyter kernel (IPython's kernel shell is active)."""
+    ipython = sys.modules.get("IPython")
+    if ipython is None:
+        return False
+    shell = ipython.get_ipython()
+    return shell is not None and getattr(shell, "kernel", None) is not None
 
 
 def play(
@@ -565,15 +763,65 @@ def play(
     loop: bool = False,
     host: str = "127.0.0.1",
     server: MeshcatServer | None = None,
+    block: bool | None = None,
 ) -> Player:
-    """Play runs in the browser (see :class:`Player`); prints the URL to open."""
+    """Play runs in the browser (see :class:`Player`); prints the URL to open.
+
+    ``block``: wait for the playback to end (the default outside a notebook), or play in
+    the background and return at once (the default in a Jupyter kernel, whose cell then
+    shows the viewer). Returns the player, to replay, seek or :meth:`~Player.stop` it.
+    """
     player = Player(results, server=server, host=host)
     print(f"meshcat viewer: {player.url}", flush=True)
-    player.play(speed=speed, start=start, loop=loop)
+    player.play(speed=speed, start=start, loop=loop, block=not in_notebook() if block is None else block)
     return player
 
 
 # -- recordings ---------------------------------------------------------------------------
+def recording_html(
+    results: Result | Sequence[Result],
+    labels: Sequence[str] | None = None,
+    *,
+    fps: float = 30.0,
+    ghost: bool = True,
+    paths: bool = True,
+    title: str | None = None,
+) -> str:
+    """One self-contained HTML page that plays the runs with meshcat's controls.
+
+    The page inlines meshcat's JavaScript and every mesh: it opens from ``file://`` with no
+    network. The animation runs at ``fps`` key frames per second over the whole run. A
+    caption names the runs from left to right; a box at the bottom left shows the time.
+    The same runs give the same page (meshcat's random object ids are numbered instead).
+    """
+    from meshcat.animation import Animation
+
+    runs = _runs(results)
+    fps = finite_float("fps", fps, positive=True)
+    robots = robots_of(runs)
+    with MeshcatServer() as server, _numbered_uuids():  # a fresh scene of our own, on loopback
+        vis = server.visualizer()
+        tracks = build_scene(vis, runs, labels, ghost=ghost, paths=paths, robots=robots)
+        duration = _duration(runs)
+        anim = Animation(default_framerate=fps)
+        n_frames = max(1, math.ceil(duration * fps - 1e-9))
+        for frame in range(n_frames + 1):
+            t = min(frame / fps, duration)
+            with anim.at_frame(vis, frame) as recorder:
+                for track in tracks:
+                    _display_into(track.viz, recorder, track.q[_index(track.result.time, t)])
+                    if track.ghost is not None and track.q_ref is not None:
+                        _display_into(track.ghost, recorder, track.q_ref[_index(track.result.time, t)])
+                recorder[CLOCK_NODE].set_transform(_clock(t, duration))
+        vis.set_animation(anim, play=True, repetitions=1)
+        page = vis.static_html()
+        vis.close()
+    caption = (
+        title or "  |  ".join(f"{t.label}: {t.robot.name}" for t in tracks) + "  (left to right; grey ghost: reference)"
+    )
+    return with_page_script(page.replace("<body>", f"<body>{_caption_html(caption)}", 1))
+
+
 def record_html(
     results: Result | Sequence[Result],
     path: str | os.PathLike[str],
@@ -584,44 +832,87 @@ def record_html(
     paths: bool = True,
     title: str | None = None,
 ) -> tuple[Path, int]:
-    """Write one self-contained HTML file that plays the runs with meshcat's controls.
-
-    The file inlines meshcat's JavaScript and every mesh: it opens from ``file://`` with
-    no network. The animation runs at ``fps`` key frames per second over the whole run.
-    A caption names the runs from left to right. Written atomically; returns the path and
-    its size in bytes.
-    """
-    from meshcat.animation import Animation
-
-    from smcpin.result import Result as _Result
-
-    runs = [results] if isinstance(results, _Result) else list(results)
-    fps = finite_float("fps", fps, positive=True)
+    """Write :func:`recording_html`'s page to ``path``, atomically; returns the path and
+    its size in bytes."""
     target = Path(path)
     if target.is_dir():
         raise InputError(f"{target} is a folder, expected an .html file name")
-    robots = robots_of(runs)
-    with MeshcatServer() as server:  # a fresh scene of our own, on loopback
-        vis = server.visualizer()
-        tracks = build_scene(vis, runs, labels, ghost=ghost, paths=paths, robots=robots)
-        duration = max(float(r.time[-1]) for r in runs)
-        anim = Animation(default_framerate=fps)
-        n_frames = max(1, math.ceil(duration * fps - 1e-9))
-        for frame in range(n_frames + 1):
-            t = min(frame / fps, duration)
-            with anim.at_frame(vis, frame) as recorder:
-                for track in tracks:
-                    _display_into(track.viz, recorder, track.q[_index(track.result.time, t)])
-                    if track.ghost is not None and track.q_ref is not None:
-                        _display_into(track.ghost, recorder, track.q_ref[_index(track.result.time, t)])
-        vis.set_animation(anim, play=True, repetitions=1)
-        html = vis.static_html()
-    caption = (
-        title or "  |  ".join(f"{t.label}: {t.robot.name}" for t in tracks) + "  (left to right; grey ghost: reference)"
-    )
-    html = html.replace("<body>", f"<body>{_caption_html(caption)}", 1)
-    size = write_text_atomic(target, html)
+    page = recording_html(results, labels, fps=fps, ghost=ghost, paths=paths, title=title)
+    size = write_text_atomic(target, page)
     return target, size
+
+
+def show(
+    results: Result | Sequence[Result],
+    labels: Sequence[str] | None = None,
+    *,
+    fps: float = 30.0,
+    ghost: bool = True,
+    paths: bool = True,
+    title: str | None = None,
+    height: int = CELL_HEIGHT,
+) -> Recording:
+    """The runs' recording (:func:`recording_html`) for a notebook cell: the value of a cell
+    shows it as an iframe holding the whole page, so that it plays in a saved notebook and
+    offline; nothing waits for a browser or keeps running. The page is about 1 MB for an arm
+    of primitives and 10 MB for one with meshes: a notebook saved with it is that much larger."""
+    return Recording(recording_html(results, labels, fps=fps, ghost=ghost, paths=paths, title=title), height)
+
+
+def _iframe(height: int, *, src: str | None = None, srcdoc: str | None = None) -> str:
+    source = f'src="{_html.escape(src or "")}"' if srcdoc is None else f'srcdoc="{_html.escape(srcdoc)}"'
+    return f'<iframe {source} style="width: 100%; height: {int(height)}px; border: none" allow="fullscreen"></iframe>'
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A recording's page (:func:`recording_html`), shown inline by a notebook.
+
+    Attributes:
+        html: the self-contained page.
+        height: [px] of the view in a cell.
+    """
+
+    html: str
+    height: int = CELL_HEIGHT
+
+    def _repr_html_(self) -> str:
+        return _iframe(self.height, srcdoc=self.html)
+
+    def save(self, path: str | os.PathLike[str]) -> tuple[Path, int]:
+        """Write the page, atomically; returns the path and its size in bytes."""
+        target = Path(path)
+        return target, write_text_atomic(target, self.html)
+
+    def __repr__(self) -> str:
+        return f"Recording({len(self.html):,} characters of HTML; a notebook cell shows it, save(path) writes it)"
+
+
+@dataclass(frozen=True)
+class LiveView:
+    """A live viewer (a :class:`Player`'s page at ``url``) for a notebook cell."""
+
+    url: str
+    height: int = CELL_HEIGHT
+
+    def _repr_html_(self) -> str:
+        return _iframe(self.height, src=self.url)
+
+
+@contextlib.contextmanager
+def _numbered_uuids() -> Iterator[None]:
+    """meshcat names each geometry and material by a time-based ``uuid1``: number them
+    instead while a recording's scene is built, so that the same runs give the same page
+    (the ids only need to be distinct within the scene)."""
+    import meshcat.geometry
+
+    counter = itertools.count(1)
+    module = meshcat.geometry.uuid
+    meshcat.geometry.uuid = types.SimpleNamespace(uuid1=lambda: uuid.UUID(int=next(counter)))
+    try:
+        yield
+    finally:
+        meshcat.geometry.uuid = module
 
 
 def _display_into(viz: Any, recorder: Any, q: FloatArray) -> None:
@@ -635,8 +926,6 @@ def _display_into(viz: Any, recorder: Any, q: FloatArray) -> None:
 
 
 def _caption_html(text: str) -> str:
-    import html as _html
-
     return (
         '<div id="smcpin-caption" style="position:absolute;top:8px;left:8px;z-index:10;'
         "font:14px sans-serif;color:#222;background:rgba(255,255,255,0.8);padding:4px 8px;"

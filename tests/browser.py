@@ -60,7 +60,11 @@ def chromium(*, offline: bool = False) -> Iterator[Any]:
         # no name resolves and nothing may be fetched: the page must be self-contained
         options.add_argument("--host-resolver-rules=MAP * ~NOTFOUND")
         options.add_argument("--proxy-server=http://127.0.0.1:9")
-    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    try:
+        driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    except Exception:  # it did not start (e.g. under a low memory limit): nothing to quit
+        shutil.rmtree(profile, ignore_errors=True)
+        raise
     try:
         driver.set_script_timeout(30)
         if offline:
@@ -141,3 +145,48 @@ def three_rotation(R: np.ndarray) -> np.ndarray:
     """The rotation part of a node's three.js world matrix for a body at world rotation R
     (the root's axis change, then the body's own rotation)."""
     return THREE_FROM_WORLD @ R
+
+
+def projected_extent(driver: Any, path: list[str]) -> dict[str, Any]:
+    """Where the page's camera puts every vertex of the meshes and lines below a scene node,
+    now: ``lo`` and ``hi`` (x, y) in normalized device coordinates (the window is -1..1
+    both ways), ``count`` vertices, ``behind`` of them behind the camera."""
+    return dict(
+        driver.execute_script(
+            """const node = viewer.scene_tree.find(arguments[0]);
+               const camera = viewer.camera;
+               node.object.updateWorldMatrix(true, true);
+               camera.updateWorldMatrix(true, false);
+               camera.matrixWorldInverse.copy(camera.matrixWorld).invert();
+               camera.updateProjectionMatrix();
+               const v = new MeshCat.THREE.Vector3();
+               const lo = [Infinity, Infinity], hi = [-Infinity, -Infinity];
+               let count = 0, behind = 0;
+               node.object.traverseVisible(o => {
+                 if (!(o.isMesh || o.isLine) || !o.geometry || !o.geometry.attributes.position) { return; }
+                 const position = o.geometry.attributes.position;
+                 for (let i = 0; i < position.count; i++) {
+                   v.fromBufferAttribute(position, i).applyMatrix4(o.matrixWorld);
+                   v.applyMatrix4(camera.matrixWorldInverse);
+                   if (v.z >= -camera.near) { behind++; }
+                   v.applyMatrix4(camera.projectionMatrix);
+                   lo[0] = Math.min(lo[0], v.x); lo[1] = Math.min(lo[1], v.y);
+                   hi[0] = Math.max(hi[0], v.x); hi[1] = Math.max(hi[1], v.y);
+                   count++;
+                 }
+               });
+               return {lo: lo, hi: hi, count: count, behind: behind};""",
+            path,
+        )
+    )
+
+
+def shown_time(driver: Any) -> tuple[float, float] | None:
+    """The time and duration [s] the page's time box shows (None if it shows none)."""
+    import re
+
+    text = driver.execute_script(
+        "const e = document.getElementById('smcpin-time'); return e && e.style.display !== 'none' ? e.textContent : '';"
+    )
+    match = re.fullmatch(r"t = (\d+\.\d{3}) s / (\d+\.\d{3}) s", text or "")
+    return (float(match.group(1)), float(match.group(2))) if match else None

@@ -3,6 +3,8 @@ recordings checked in a real headless Chromium, and the figures."""
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import time
 
 import numpy as np
@@ -13,7 +15,9 @@ from browser import (
     changed_fraction,
     chromium,
     node_children,
+    projected_extent,
     screenshot,
+    shown_time,
     three_from_world,
     three_rotation,
     wait_for,
@@ -23,7 +27,7 @@ from browser import (
 
 import smcpin
 from smcpin.cli import main
-from smcpin.viewer import MeshcatServer, Player, ViewerError, connect, record_html
+from smcpin.viewer import MeshcatServer, Player, ViewerError, connect, fit_camera, record_html
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +81,7 @@ def test_an_explicit_host_is_honoured_for_the_web_server_only():
         assert server.web_url.startswith("http://127.0.0.2:")
 
 
+@pytest.mark.slow
 def test_a_dead_server_gives_an_error_not_a_hang():
     server = MeshcatServer(timeout=1.0).start()
     vis = connect(server.zmq_url, timeout=1.0)
@@ -96,6 +101,7 @@ def test_bad_host_is_refused():
 
 
 # -- recordings -----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_recording_is_self_contained_and_written_atomically(lee_run, tmp_path):
     path, size = lee_run.to_html(tmp_path / "run.html")
     assert path.stat().st_size == size > 100_000
@@ -106,11 +112,17 @@ def test_recording_is_self_contained_and_written_atomically(lee_run, tmp_path):
 
 
 def _our_servers() -> set[int]:
-    return {
-        p.pid for p in psutil.process_iter(["cmdline"]) if "smcpin._meshcat_server" in " ".join(p.info["cmdline"] or [])
-    }
+    """The meshcat servers this test process started (and that still run): other processes'
+    servers, which may come and go meanwhile, are not counted."""
+    servers = set()
+    for child in psutil.Process().children(recursive=True):
+        with contextlib.suppress(psutil.Error):
+            if "smcpin._meshcat_server" in " ".join(child.cmdline()) and child.status() != psutil.STATUS_ZOMBIE:
+                servers.add(child.pid)
+    return servers
 
 
+@pytest.mark.slow
 def test_cli_writes_html_and_plays_once_without_leftover_servers(lee_run, tmp_path, capsys):
     before = _our_servers()
     npz = tmp_path / "run.npz"
@@ -160,6 +172,7 @@ def test_bad_result_files_are_refused(tmp_path, capsys, content):
         assert "is not an smcpin result file" in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_two_runs_side_by_side(lee_run, tmp_path):
     other = smcpin.simulate("lee1991", "ctm", duration=1.0)
     path, _ = record_html([lee_run, other], tmp_path / "two.html")  # same controller: numbered labels
@@ -168,6 +181,7 @@ def test_two_runs_side_by_side(lee_run, tmp_path):
 
 
 # -- figures --------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_plot_writes_error_command_and_signals_with_units(lee_run, tmp_path):
     from smcpin.plotting import plot_quantity
 
@@ -216,6 +230,7 @@ def _robot_drawn_fraction(driver) -> float:
     return changed_fraction(screenshot(driver), without)
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_live_page_shows_the_robot_and_follows_the_playback(lee_run):
     robot = smcpin.load_robot("lee1991")
@@ -252,6 +267,7 @@ def test_live_page_shows_the_robot_and_follows_the_playback(lee_run):
         player.close()
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_recording_plays_offline_with_the_runs_duration_and_poses(lee_run, tmp_path):
     robot = smcpin.load_robot("lee1991")
@@ -273,6 +289,7 @@ def test_recording_plays_offline_with_the_runs_duration_and_poses(lee_run, tmp_p
             _assert_pose(driver, [*visuals, link], _pose(robot, lee_run.q[k], link))
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_recording_of_a_mesh_arm_renders_offline(tmp_path):
     """UR5: meshes embedded in the file load (asynchronously) with no network."""
@@ -324,6 +341,7 @@ def _gone(process, timeout=10.0):
     return not process.is_running() or process.status() == psutil.STATUS_ZOMBIE
 
 
+@pytest.mark.slow
 def test_play_serves_until_ctrl_c_then_stops_its_server(lee_run, tmp_path):
     import signal
 
@@ -337,6 +355,7 @@ def test_play_serves_until_ctrl_c_then_stops_its_server(lee_run, tmp_path):
     assert _gone(server)
 
 
+@pytest.mark.slow
 def test_a_killed_player_leaves_no_orphan_server(lee_run, tmp_path):
     npz = tmp_path / "run.npz"
     lee_run.save(npz)
@@ -344,3 +363,153 @@ def test_a_killed_player_leaves_no_orphan_server(lee_run, tmp_path):
     proc.kill()  # SIGKILL: no chance to clean up; the server must go with it
     proc.wait(timeout=10)
     assert _gone(server)
+
+
+# -- framing and the time shown --------------------------------------------------------------
+def _assert_framed(extents):
+    """Every vertex of the robots, ghosts and paths over the poses ``extents`` were taken at
+    is in the window (normalized device coordinates within -1..1, none behind the camera),
+    and together they fill a good part of it, around its middle. meshcat's default camera
+    (3 m off, at the origin) fails the filling, the camera looking at the origin (the
+    robots' base) fails the centring."""
+    lo = np.min([e["lo"] for e in extents], axis=0)
+    hi = np.max([e["hi"] for e in extents], axis=0)
+    assert all(e["count"] > 1000 and e["behind"] == 0 for e in extents)
+    assert (lo > -1).all() and (hi < 1).all(), (lo, hi)  # all of it in view
+    assert (hi - lo).max() > 0.9, (lo, hi)  # not a speck: half the window or more one way
+    assert np.abs(0.5 * (lo + hi)).max() < 0.2, (lo, hi)  # around the middle
+
+
+def _framing_fails_for(driver, position, target, seek):
+    """The check of :func:`_assert_framed` rejects a camera at ``position`` looking at
+    ``target`` (three.js axes): it can tell a wrong camera."""
+    driver.execute_script(
+        "viewer.camera.position.set(...arguments[0]); viewer.controls.target.set(...arguments[1]);"
+        "viewer.controls.update(); viewer.set_dirty();",
+        position,
+        target,
+    )
+    extents = []
+    for t in (0.0, 1.0):
+        seek(t)
+        extents.append(projected_extent(driver, ["meshcat", "smcpin"]))
+    with pytest.raises(AssertionError):
+        _assert_framed(extents)
+
+
+def _old_camera(reach: float, width: float) -> list[float]:
+    """Where the camera stood before it framed the robots: looking at the origin."""
+    d = max(1.6 * reach, 0.45 * width + 0.8 * reach)
+    u = np.array([0.2, 0.35, 1.0])
+    return (d * u / np.linalg.norm(u)).tolist()
+
+
+def test_fit_camera_sees_every_point_within_the_fill():
+    rng = np.random.default_rng(7)
+    points = rng.normal(size=(200, 3)) * [0.6, 0.1, 0.3] + [0.4, -0.2, 0.5]
+    position, target = fit_camera(points, fov=75.0, aspect=4 / 3, fill=0.85)
+    np.testing.assert_allclose(target, 0.5 * (points.min(axis=0) + points.max(axis=0)))
+    # project with a look-at camera built here: x right, y up, looking at the target
+    forward = (target - position) / np.linalg.norm(target - position)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    q = points - position
+    depth = q @ forward
+    x = (q @ right) / depth / (np.tan(np.radians(37.5)) * 4 / 3)
+    y = (q @ up) / depth / np.tan(np.radians(37.5))
+    assert (depth > 0).all()
+    assert max(np.abs(x).max(), np.abs(y).max()) == pytest.approx(0.85)  # the tightest that fits
+    np.testing.assert_allclose(np.cross(position - target, [0.2, -1.0, 0.35]), 0, atol=1e-12)  # from the side asked
+    with pytest.raises(smcpin.InputError, match="not vertical"):
+        fit_camera(points, direction=(0.0, 0.0, 1.0))
+
+
+@pytest.fixture(scope="module")
+def smc_run():
+    return smcpin.simulate("lee1991", "smc-thm2", duration=1.0)
+
+
+@pytest.mark.slow
+@pytest.mark.browser
+def test_recording_frames_the_robots_and_shows_the_time(lee_run, smc_run, tmp_path):
+    path, _ = record_html([lee_run, smc_run], tmp_path / "two.html", fps=25.0)
+    with chromium(offline=True) as driver:
+        driver.get(path.as_uri())
+        wait_for(lambda: driver.execute_script("return viewer.animator.duration > 0"))
+        wait_for(lambda: len(node_children(driver, ["meshcat", "smcpin", "smc-thm2", "robot", "visuals"])) == 5)
+        wait_for(lambda: shown_time(driver))
+
+        # the time box follows the animation as it plays, at the animator's own time
+        log = driver.execute_async_script(
+            """const done = arguments[arguments.length - 1];
+               viewer.animator.reset(); viewer.animator.play();
+               const log = [], t0 = performance.now();
+               (function poll() {
+                 log.push([viewer.animator.time, document.getElementById('smcpin-time').textContent]);
+                 if (performance.now() - t0 < 1600) { setTimeout(poll, 100); } else { done(log); }
+               })();"""
+        )
+        shown = [float(text.split()[2]) for _, text in log[1:]]
+        assert all(b >= a for a, b in itertools.pairwise(shown))
+        assert len(set(shown)) >= 5 and shown[-1] == pytest.approx(1.0)
+        assert all(abs(float(text.split()[2]) - t) < 0.05 for t, text in log[1:])
+        assert log[-1][1] == "t = 1.000 s / 1.000 s"
+
+        # a paused, sought recording shows the time of the poses it draws
+        def seek(t):
+            driver.execute_script("viewer.animator.pause(); viewer.animator.seek(arguments[0]);", t)
+            wait_for(lambda: shown_time(driver) == (round(t, 3), 1.0), timeout=5, interval=0.05)
+
+        seek(0.4)
+        # the camera frames both robots over their whole motion
+        wait_for(lambda: driver.execute_script("return viewer.controls.target.length() > 0.01"))
+        extents = []
+        for t in np.linspace(0.0, 1.0, 6):
+            seek(float(t))
+            extents.append(projected_extent(driver, ["meshcat", "smcpin"]))
+        _assert_framed(extents)
+        _framing_fails_for(driver, [3.0, 1.0, 0.0], [0.0, 0.0, 0.0], seek)  # meshcat's default
+        _framing_fails_for(driver, _old_camera(0.46, 2.2 * 0.46), [0.0, 0.0, 0.0], seek)
+
+
+@pytest.mark.slow
+@pytest.mark.browser
+def test_live_page_frames_the_robot_shows_the_time_and_plays_in_the_background(lee_run):
+    with MeshcatServer() as server, chromium() as driver:
+        driver.get(server.web_url)
+        wait_for(lambda: driver.execute_script("return typeof viewer !== 'undefined'"))
+        player = Player(lee_run, server=server)
+        assert player.show(300)._repr_html_() == (
+            f'<iframe src="{server.web_url}" style="width: 100%; height: 300px; border: none" '
+            'allow="fullscreen"></iframe>'
+        )
+        wait_for(lambda: len(node_children(driver, ["meshcat", "smcpin", "ctm", "robot", "visuals"])) == 5)
+        assert wait_for(lambda: shown_time(driver)) == (0.0, 1.0)
+
+        def seek(t):
+            player.seek(t)
+            wait_for(lambda: shown_time(driver) == (round(t, 3), 1.0), timeout=5, interval=0.05)
+
+        extents = []
+        for t in np.linspace(0.0, 1.0, 4):
+            seek(float(t))
+            extents.append(projected_extent(driver, ["meshcat", "smcpin"]))
+        _assert_framed(extents)
+
+        # in the background: play() returns at once, the page's time advances meanwhile
+        started = time.monotonic()
+        player.play(speed=0.1, block=False)  # 10 s for the run
+        assert time.monotonic() - started < 0.5 and player.playing
+        seen = []
+        for _ in range(4):
+            time.sleep(0.3)
+            seen.append(shown_time(driver)[0])
+        assert all(b > a for a, b in itertools.pairwise(seen)), seen
+        player.stop()
+        assert not player.playing
+        stopped = shown_time(driver)
+        time.sleep(0.4)
+        assert shown_time(driver) == stopped and stopped[0] < 1.0  # it stopped where it was
+        _framing_fails_for(driver, _old_camera(0.46, 0.0), [0.0, 0.0, 0.0], seek)
+        player.close()
