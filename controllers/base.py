@@ -33,6 +33,8 @@ class ControllerParams:
     """Base of every controller's parameter dataclass (frozen, validated in ``__post_init__``)."""
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field as plain JSON values (arrays as lists): the ``params`` a run's settings
+        record for its controller."""
         return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self)}
 
 
@@ -203,6 +205,8 @@ class Controller(ABC):
 
     @property
     def command_dim(self) -> int:
+        """The number of command channels, one per joint of the nominal model (0 before
+        :meth:`reset`)."""
         return 0 if self.nominal is None else self.nominal.nv
 
     def add_signal(self, name: str, size: int, unit: str) -> FloatArray:

@@ -450,6 +450,7 @@ class FerraraParams(ControllerParams):
         object.__setattr__(self, "null_stiffness", nonnegative_gain("null_stiffness", self.null_stiffness))
 
     def to_dict(self) -> dict[str, Any]:
+        """The gains as plain JSON values, the output map as its own ``to_dict``."""
         out = super().to_dict()
         out["output"] = self.output.to_dict()
         return out
@@ -840,6 +841,8 @@ class SubOptimal:
         self._dy_prev = np.zeros(shape)
 
     def step(self, y1: FloatArray, dt: float) -> FloatArray:
+        """Advance one sample of ``dt`` [s] with the new ``y1``: update the extrema, then
+        integrate ``eta``; returns ``nu`` after the step."""
         if self.y1M is None:
             self.y1M = np.array(y1, dtype=float)
         elif self._y_prev is not None:

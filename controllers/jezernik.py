@@ -18,7 +18,8 @@ held over the control period (the paper's 0.5 ms). The bang-bang armature voltag
 a power converter gives; the motor inductance keeps the current, hence the torque,
 continuous. Disturbance observers:
 
-- ``vsc-pi`` (11)-(13), (32)-(33), as restated in SPEC.md part C: integrate the model
+- ``vsc-pi`` (11)-(13), (32)-(33), read as the PI speed-error estimator the paper's text
+  and its Fig. 1 describe (the scan of these equations is unreadable): integrate the model
   ``hat(qd)_i = int(hat(qdd)_i)`` and correct from the speed mismatch,
   ``h_hat_i = J_i [l_P (hat(qd)_i - qd_i) + l_I int(hat(qd)_i - qd_i)]``. With exact J_i
   ``h_hat / h = (l_P s + l_I) / (s^2 + l_P s + l_I)``: zero steady-state error for a
@@ -238,6 +239,9 @@ class DecentralizedVSC(Controller):
         self.setup_observer(q0, v0)
 
     def setup_observer(self, q0: FloatArray, v0: FloatArray) -> None:
+        """Build the observer's state from the first measurement (``q0``, ``v0`` columns), its
+        estimate starting at zero (the PI estimator also checks here that it is stable at the
+        control period)."""
         raise NotImplementedError
 
     def estimate(self, tau: FloatArray, v: FloatArray) -> FloatArray:

@@ -93,6 +93,7 @@ class LeeSMCParams(ControllerParams):
             gain_matrix("J_N", J, J.shape[0])
 
     def to_dict(self) -> dict[str, Any]:
+        """The gains as plain JSON values, the ``inertia`` choice as its name."""
         out = super().to_dict()
         out["inertia"] = self.inertia
         return out
@@ -486,9 +487,11 @@ class Lemma1:
     t_sup: float
 
     def eps1(self, gamma: float) -> float:
+        """The bound on ``||e||`` [rad] that ``||s|| <= gamma`` guarantees, (10a)."""
         return gamma * self.eps1_per_gamma
 
     def eps2(self, gamma: float) -> float:
+        """The bound on ``||ed||`` [rad/s] that ``||s|| <= gamma`` guarantees, (10b)."""
         return gamma * self.eps2_per_gamma
 
     def gamma_for(self, error_bound: float) -> float:

@@ -80,6 +80,7 @@ class DCMotor:
         return self.voltage_limit / (self.back_emf * self.gear)
 
     def to_dict(self) -> dict[str, Any]:
+        """The motor's fields by name: one entry of a motor table (``load_motor_table``)."""
         return asdict(self)
 
 
@@ -90,6 +91,7 @@ class IdealTorque:
     command_unit = "N m"
 
     def to_dict(self) -> dict[str, Any]:
+        """The actuator as a run's settings record it: ``{"kind": "torque"}``."""
         return {"kind": self.kind}
 
 
@@ -120,6 +122,8 @@ class DCMotors:
         )
 
     def check(self, nv: int) -> None:
+        """Refuse (:class:`ShapeError`) a table that does not hold one motor per joint of an
+        arm with ``nv`` joints."""
         if self.n != nv:
             raise ShapeError("motor table", f"({nv},): {nv} motors, one per joint", (self.n,))
 
@@ -137,9 +141,11 @@ class DCMotors:
 
     @property
     def time_constants(self) -> FloatArray:
+        """The electrical time constant ``L / R`` of each motor [s]."""
         return self.L / self.R  # type: ignore[no-any-return]
 
     def to_dict(self) -> dict[str, Any]:
+        """The actuator as a run's settings record it: its kind and each motor's fields."""
         return {"kind": self.kind, "motors": [m.to_dict() for m in self.motors]}
 
     @property

@@ -31,6 +31,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -295,7 +296,17 @@ def _stats(values: list[float]) -> dict[str, float]:
 
 
 def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Every measurement; ``quick``: fewer rounds and shorter runs (a smoke run)."""
+    """Every measurement; ``quick``: fewer rounds and shorter runs (a smoke run). The
+    designs' warnings (a short run's default reference asks more of the Panda than its
+    effort limits give) are not shown: the bench measures time, not tracking."""
+    from smcpin.errors import DesignWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DesignWarning)
+        return _run(quick, progress)
+
+
+def _run(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
     from smcpin.controllers import REGISTRY
 
     rounds, duration = (2, 0.3) if quick else (5, 2.0)
@@ -368,6 +379,9 @@ def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> d
 
 
 def table(report: dict[str, Any]) -> str:
+    """The text ``smcpin bench`` prints for a ``report`` of :func:`run`: the machine; per robot
+    and loop the median microseconds per step, their range, the ratio to the hand loop and
+    the law's own time; the rollouts stepped together; the raw Pinocchio calls."""
     m = report["machine"]
     lines = [
         f"smcpin bench on {m['cpu']} ({m['cores']} cores), Python {m['python']}, Pinocchio {m['pinocchio']}, "

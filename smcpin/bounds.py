@@ -43,6 +43,7 @@ class Bounds:
         return lo, hi
 
     def to_dict(self) -> dict[str, Any]:
+        """The bounds as a run's settings record them (``bounds``)."""
         return {
             "payload": self.payload,
             "frame": self.frame,

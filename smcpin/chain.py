@@ -194,6 +194,7 @@ def spec_from_name(name: str) -> ChainSpec | None:
 
 
 def spec_to_dict(spec: ChainSpec) -> dict[str, Any]:
+    """``spec`` as plain JSON values (arrays as lists), as a chain robot's ``spec`` records it."""
     return json.loads(json.dumps(asdict(spec), default=lambda x: np.asarray(x).tolist()))
 
 

@@ -132,6 +132,8 @@ def _distinct_outputs(*outputs: tuple[str, str | os.PathLike[str] | None]) -> No
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The parser of the ``smcpin`` command, every subcommand and option (the documentation's
+    command-line reference is generated from it)."""
     from smcpin import __version__
 
     parser = _Parser(prog="smcpin", description="Robust tracking control of robot arms on Pinocchio.")
@@ -896,7 +898,6 @@ def _print_table(result: Any) -> None:
     settings = result.settings
     metrics = result.metrics()
     names = settings["output"]["names"]
-    unit = settings["controller"]["command_unit"]
     say(
         f"robot {result.robot}  controller {result.controller}  duration {result.duration:g} s  "
         f"steps {result.timing['steps']}  loop {result.timing['loop_s']:.3f} s "
@@ -907,7 +908,7 @@ def _print_table(result: Any) -> None:
     col = max(12, *(len(n) + 2 for n in names))
     say(f"{'metric':<{width}}" + "".join(f"{n:>{col}}" for n in names))
     for key, values in rows:
-        label = f"{key} [{_unit(key, unit, settings['output']['unit'], result.signal_units)}]"
+        label = f"{key} [{result.metric_unit(key)}]"
         cells = "".join(f"{v:>{col}.4g}" if math.isfinite(v) else f"{'nan':>{col}}" for v in values)
         if len(values) != len(names):
             cells = "  ".join(f"{v:.4g}" for v in values)
@@ -915,21 +916,6 @@ def _print_table(result: Any) -> None:
     if settings["output"]["unit"] == "rad":
         deg = np.degrees(metrics["error_max"])
         say("error_max [deg]".ljust(width) + "".join(f"{v:>{col}.4g}" for v in deg))
-
-
-def _unit(key: str, command_unit: str, output_unit: str, signal_units: dict[str, str]) -> str:
-    base, _, stat = key.rpartition("_")
-    if base.endswith("_tail"):
-        base, stat = base[:-5], "tail_max"
-    if base == "error":
-        unit = output_unit
-    elif base == "control":
-        unit = command_unit
-    elif base == "torque":
-        unit = "N m"
-    else:
-        unit = signal_units.get(base, "")
-    return f"{unit}/s" if stat == "tv" else unit
 
 
 if __name__ == "__main__":  # pragma: no cover

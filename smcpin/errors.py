@@ -29,11 +29,11 @@ class ShapeError(InputError):
         got: the shape that was given.
     """
 
-    def __init__(self, name: str, expected: str, got: Any) -> None:
+    def __init__(self, name: str, expected: str, got: Any, message: str | None = None) -> None:
         self.name = name
         self.expected = expected
         self.got = got
-        super().__init__(f"{name} has shape {got}, expected {expected}")
+        super().__init__(message or f"{name} has shape {got}, expected {expected}")
 
 
 class GainError(InputError):

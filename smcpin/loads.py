@@ -53,6 +53,7 @@ class StepLoad:
         return self.value if t >= self.start else 0.0 * self.value  # type: ignore[no-any-return]
 
     def to_dict(self) -> dict[str, Any]:
+        """The load as a run's settings record it (under ``load``)."""
         return {"kind": "step", "value": self.value.tolist(), "start": self.start}
 
 
@@ -74,6 +75,7 @@ class RampLoad:
         return s * self.value  # type: ignore[no-any-return]
 
     def to_dict(self) -> dict[str, Any]:
+        """The load as a run's settings record it (under ``load``)."""
         return {"kind": "ramp", "value": self.value.tolist(), "start": self.start, "rise": self.rise}
 
 

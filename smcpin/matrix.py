@@ -103,6 +103,8 @@ SCENARIOS = {
 
 
 def scenario(name: str) -> Scenario:
+    """The scenario named ``name`` (``standard``, ``nominal`` or ``heavy``); an unknown name is
+    an :class:`InputError` listing them."""
     try:
         return SCENARIOS[name]
     except KeyError:

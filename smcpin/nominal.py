@@ -182,6 +182,8 @@ class NominalModel:
 
     # -- kinematics, per column -------------------------------------------------------------
     def frame_id(self, name: str) -> int:
+        """The index of the nominal model's frame ``name`` (a link's body frame where a link
+        and a joint share the name); an unknown name is an :class:`UnknownNameError`."""
         return frame_id(self.model, name)
 
     def frame_position(self, q: ArrayLike, frame: int | str) -> FloatArray:

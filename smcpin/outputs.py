@@ -65,6 +65,8 @@ class Output(ABC):
         return np.zeros(self.dim(model), dtype=bool)
 
     def to_dict(self) -> dict[str, Any]:
+        """The output map as a run's settings record it (under ``output``): its kind and
+        its parameters."""
         return {"kind": self.kind}
 
 

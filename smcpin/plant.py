@@ -115,6 +115,7 @@ class PlantOptions:
                 raise InputError(f"extra {name} must be finite and >= 0, got {value.tolist()}")
 
     def to_dict(self) -> dict[str, Any]:
+        """The options as a run's settings record them (under ``plant``)."""
         return {
             "integrator": self.integrator,
             "sim_dt": self.sim_dt,

@@ -144,10 +144,12 @@ class Robot:
 
     @property
     def nq(self) -> int:
+        """The size of a configuration of the loaded model (the locked joints removed)."""
         return int(self.model.nq)
 
     @property
     def nv(self) -> int:
+        """The number of degrees of freedom of the loaded model (its velocity's size)."""
         return int(self.model.nv)
 
     @property

@@ -327,10 +327,11 @@ def _build(
     if reference.dim != size["m"]:
         name = getattr(reference, "source", "")
         source = f" ({name})" if name else ""
-        raise InputError(
+        message = (
             f"the reference{source} has {reference.dim} channel(s); controller {controller.name!r} tracks "
             f"{size['m']} ({controller.output.kind} of {robot.name})"
         )
+        raise ShapeError("reference", f"{size['m']} channels", reference.dim, message)
 
     if actuator is None and controller.command_kind == "voltage":
         actuator = "dc-motor"  # a voltage law drives motors

@@ -167,6 +167,7 @@ class SweepSpec:
         return make_controller(name, **self.gains.get(name, {}))
 
     def to_dict(self) -> dict[str, Any]:
+        """The spec as plain JSON values: what ``sweep.json`` holds and workers receive."""
         d = asdict(self)
         d["controllers"], d["payloads"] = list(self.controllers), list(self.payloads)
         d["gains"] = json.loads(json.dumps(self.gains, default=_plain))
@@ -174,6 +175,7 @@ class SweepSpec:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SweepSpec:
+        """The spec :meth:`to_dict` wrote."""
         return cls(**{**d, "controllers": tuple(d["controllers"]), "payloads": tuple(d["payloads"])})
 
     def jobs(self) -> list[Job]:
@@ -188,6 +190,9 @@ class SweepSpec:
 
 @dataclass(frozen=True)
 class Job:
+    """One sample of a sweep: a controller on draw ``sample`` of payload ``payload_index``
+    (``payload`` [kg])."""
+
     controller: str
     payload_index: int
     sample: int
@@ -195,6 +200,7 @@ class Job:
 
     @property
     def id(self) -> str:
+        """``controller/pI/sJ``: the sample's key in the journal and the results."""
         return f"{self.controller}/p{self.payload_index}/s{self.sample}"
 
 
@@ -429,6 +435,9 @@ class Sweep:
         return out
 
     def table(self) -> str:
+        """The text ``smcpin sweep`` prints: per controller the counts of completed, diverged
+        and failed samples and the median [p10 - p90] of ``error_rms``, ``error_max`` and
+        ``control_tv`` (worst joint) over the completed ones."""
         s = self.spec
         width = max(18, *(len(name) + 2 for name in s.controllers))
         lines = [
@@ -472,6 +481,7 @@ class Sweep:
         return save_figure(fig, path)
 
     def to_json(self) -> dict[str, Any]:
+        """What ``--json`` writes: the spec, the :meth:`summary` and every sample's row."""
         return {"spec": self.spec.to_dict(), "summary": self.summary(), "rows": self.rows}
 
 

@@ -36,6 +36,8 @@ class TextureWarning(UserWarning):
 
 
 def is_image(path: Path) -> bool:
+    """Whether the file at ``path`` is a PNG, JPEG, GIF or BMP image by its first bytes (its
+    name is not trusted); False for a file that cannot be read."""
     try:
         with open(path, "rb") as fh:
             head = fh.read(8)

@@ -58,6 +58,7 @@ class Payload:
         return pin.Inertia(self.mass, self.offset, rot)
 
     def to_dict(self) -> dict[str, Any]:
+        """The payload as a run's settings record it (under ``uncertainty``)."""
         return {
             "mass": self.mass,
             "frame": self.frame,
@@ -128,9 +129,12 @@ class ModelError:
 
     @property
     def is_zero(self) -> bool:
+        """Whether every mass and length error is zero (the nominal model keeps the true
+        masses and lengths)."""
         return bool(np.all(np.asarray(self.mass) == 0) and np.all(np.asarray(self.length) == 0))
 
     def to_dict(self) -> dict[str, Any]:
+        """The errors as a run's settings record them (under ``uncertainty``)."""
         return {"mass": np.asarray(self.mass).tolist(), "length": np.asarray(self.length).tolist()}
 
 
@@ -154,6 +158,7 @@ class Uncertainty:
         return Uncertainty(payloads=payloads, model_error=self.model_error)
 
     def to_dict(self) -> dict[str, Any]:
+        """The uncertainty as a run's settings record it (under ``uncertainty``)."""
         return {"payloads": [p.to_dict() for p in self.payloads], "model_error": self.model_error.to_dict()}
 
 

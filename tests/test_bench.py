@@ -26,6 +26,7 @@ def test_hand_written_loop_is_the_same_closed_loop_as_simulate_with_ctm(name):
     assert np.abs(result.v[-1]).max() > 1e-3  # it moved
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["ctm", "smc-thm1", "fosmc", "vsc-pi"])
 def test_law_cost_replays_a_run_with_the_same_commands(name):
     """The replayed law gets the run's states (and currents) and returns the run's commands:
@@ -38,6 +39,7 @@ def test_law_cost_replays_a_run_with_the_same_commands(name):
     np.testing.assert_allclose(commands, result.command, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_bench_quick_reports_every_controller_on_both_robots(tmp_path, capsys):
     import smcpin.controllers as controllers
 

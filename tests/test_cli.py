@@ -142,6 +142,7 @@ def test_bad_input_exits_2_with_one_line(argv, message, capsys):
     assert "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_malformed_urdf_from_the_console_script(tmp_path):
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'>")
@@ -232,6 +233,7 @@ def test_version_is_the_package_version(capsys):
     assert capsys.readouterr().out.strip() == f"smcpin {smcpin.__version__}" == f"smcpin {version('smcpin')}"
 
 
+@pytest.mark.slow
 def test_json_dash_is_the_standard_output_alone(capsys, tmp_path):
     """With --json -, the standard output is the JSON and nothing else (the table goes to
     standard error): a pipe into a JSON reader works, for every command with --json."""
@@ -279,6 +281,7 @@ def test_every_command_has_one_error_prefix(capsys, argv):
     assert len(err) == 1 and err[0].startswith(f"smcpin {argv[0]}: error: "), err
 
 
+@pytest.mark.slow
 def test_a_reader_that_goes_away_ends_the_command_quietly():
     """`smcpin robots | head -1`: when the reader has closed the pipe, the command ends with
     the status of a program ended by SIGPIPE (141) and says nothing."""

@@ -67,6 +67,7 @@ def test_every_law_is_tested_here():
     assert set(CASES) == set(REGISTRY) | set(USER_LAWS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_rollouts_stepped_together_equal_one_run_each(name):
     robot_name, gains, options = CASES[name]
@@ -235,6 +236,7 @@ def test_a_law_is_found_by_name_import_path_register_and_entry_point(tmp_path, m
     assert main(["controllers"]) == 0
 
 
+@pytest.mark.slow
 def test_the_command_line_runs_a_users_law_alone_and_in_a_sweep(tmp_path, capsys):
     import json
     import os
@@ -310,6 +312,7 @@ def test_sweeps_take_gains_reference_and_control_period():
         sweep.SweepSpec(robot="lee1991", controllers=("ctm",), gains={"fosmc": {"rho": 1.0}})
 
 
+@pytest.mark.slow
 def test_a_controllers_folder_in_the_working_directory_changes_nothing(tmp_path):
     import subprocess
 
@@ -320,6 +323,7 @@ def test_a_controllers_folder_in_the_working_directory_changes_nothing(tmp_path)
     assert proc.returncode == 0 and proc.stdout.strip() == "completed", proc.stderr
 
 
+@pytest.mark.slow
 def test_a_rollout_whose_divergence_breaks_a_solve_leaves_the_others_intact():
     """A task-space law's pseudo-inverse fails on a diverged column's NaN: the other rollouts
     are stepped again without it and give what they give alone."""

@@ -38,6 +38,7 @@ def _reset(ctrl, robot, q, v):
     return ref.evaluate([0.0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(controllers.REGISTRY))
 def test_every_controller_gives_a_finite_deterministic_command(name, robot):
     rng = np.random.default_rng(7)

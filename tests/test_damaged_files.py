@@ -143,6 +143,7 @@ def test_a_run_without_samples_loads_but_is_neither_plotted_nor_shown(saved, tmp
     assert not (tmp_path / "run.html").exists()
 
 
+@pytest.mark.slow
 def test_a_hostile_name_in_a_result_makes_no_path(saved, tmp_path):
     """The controller's name in a file becomes part of a figure's file name: only its safe
     characters do, so a name cannot point a figure elsewhere."""

@@ -26,6 +26,7 @@ ROBUST = sorted(name for name, cls in REGISTRY.items() if cls.robust)
 
 
 # -- the pieces the rules are built from ---------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("T", [(400.0, 40.0, 1.0), (4.0, 4.0, 1.0), (1.0, 1.0, 1.0), (25.0, 10.0, 2.0)])
 def test_surface_error_gain_is_the_worst_case_of_the_filter(T):
     """sup |e| <= c sup |S| with c the L1 norm of e = s / (T3 s^2 + T2 s + T1) S; the input
@@ -66,6 +67,7 @@ def test_ultimate_bound_is_where_the_sliding_dynamics_settle_against_the_worst_r
 
 
 # -- Lee (1991) ------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["smc-thm1", "smc-thm2"])
 def test_lee_design_meets_conditions_28_39_and_its_lemma1_bound_holds_on_the_papers_arm(lee, name):
     """The paper's arm, case 3 (10 % mass and length error, 1 kg payload), declared as
@@ -96,6 +98,7 @@ def test_lee_design_meets_conditions_28_39_and_its_lemma1_bound_holds_on_the_pap
     assert fast.design["gains"]["Kp"] == pytest.approx(1600.0) and fast.design["gains"]["kx1"] == pytest.approx(100.0)
 
 
+@pytest.mark.slow
 def test_lee_residual_estimate_covers_the_measured_one_on_several_arms():
     """The a-priori N of the design against the N measured on a run (the settle removes the
     cold start): within the design's margin on the Panda, the UR5 and a 6-link spatial chain."""
@@ -179,6 +182,7 @@ def test_a_tolerance_the_period_cannot_hold_warns_with_the_bound_it_can():
     assert law.design["error_bound"] > 1e-4 and law.design["reaching_gain"] * 1e-3 == pytest.approx(LOOP_GAIN_X_DT)
 
 
+@pytest.mark.slow
 def test_sub_optimal_design_meets_its_condition_for_the_plants_gain_range():
     """alpha* and V_M of the sub-optimal law for d2S/dt2 = F + G eta with G in [G_m, G_M] (the
     eigenvalues of M^-1 B0): alpha* = 3 G_m / (4 G_m + G_M) (the paper's 0.6 at G = 1),

@@ -15,6 +15,7 @@ def _mass_matrix(model, data, q):
     return np.triu(M) + np.triu(M, 1).T
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["lee1991", "ferrara2007", "chain-4", "chain-5-spatial", "panda", "kinova"])
 def test_plant_acceleration_is_M_inverse_of_tau_minus_h_minus_friction(name, rng):
     robot = smcpin.load_robot(name)
@@ -124,6 +125,7 @@ def test_the_implicit_plant_takes_a_stiff_damper_at_its_closed_form():
     assert Plant(robot.model, dt).integrator == "rosenbrock"  # what auto takes here
 
 
+@pytest.mark.slow
 def test_plant_warns_when_its_step_is_longer_than_a_joints_friction_time_constant():
     """z1's last joint: M_66 ~ 8e-4 kg m^2 with d = 1 N m s/rad is a 0.8 ms viscous time
     constant, its smoothed Coulomb friction (1 N m at 1 mrad/s) far shorter: explicit RK4

@@ -12,6 +12,7 @@ from smcpin.controllers.ferrara import SubOptimal
 from smcpin.outputs import LinearJointOutput
 
 
+@pytest.mark.slow
 def test_sub_optimal_algorithm_steers_a_double_integrator_to_zero():
     """y1' = y2, y2' = F + eta, |F| <= F_bar, V_M > max(F_bar/alpha*, 4 F_bar/(3 - alpha*))."""
     F_bar, alpha_star = 1.0, 0.5
@@ -63,6 +64,7 @@ def ferrara_runs():
     return {name: _ferrara_run(name) for name in ("inverse-dynamics", "fosmc", "fosmc-smooth", "sosmc")}
 
 
+@pytest.mark.slow
 def test_inverse_dynamics_does_not_converge_under_the_load(ferrara_runs):
     tail = ferrara_runs["inverse-dynamics"].metrics()["error_tail_max"]
     assert min(tail) > 0.03  # rad: a steady error remains (the paper's Fig. 2)
@@ -78,7 +80,7 @@ def test_sliding_modes_track_and_second_order_is_continuous(ferrara_runs):
     assert max(m["sosmc"]["S_tail_max"]) < max(m["fosmc"]["S_tail_max"])
 
 
-# the paper's arm in closed form (SPEC.md part B, Table 1) with the 50 kg load at the tip
+# the paper's arm in closed form (Ferrara & Magnani 2007, Table 1) with the 50 kg load at the tip
 B0_PAPER = np.array([[200.0, 23.5], [23.5, 122.5]])
 L1_PAPER = np.array([[1.0, 0.0], [1.0, 1.0]])
 KI, GAMMA, RHO, M_PAPER = np.array([20.0, 45.0]), np.array([5.0, 10.0]), 10.0, np.array([100.0, 100.0])
@@ -117,6 +119,7 @@ def test_first_order_law_settles_where_its_constant_rho_balances_the_load(ferrar
     assert np.all(smooth > 1.2 * sharp)
 
 
+@pytest.mark.slow
 def test_second_order_accuracy_is_quadratic_in_the_period_first_order_chatter_grows_with_its_inverse():
     """Sampled at tau, the sub-optimal algorithm keeps |S| = O(tau^2) and nu2's variation at
     alpha V_M per second whatever tau (continuous), while the first order law's nu2 jumps
@@ -170,6 +173,7 @@ def test_bad_ferrara_parameters():
         make_controller("fosmc-smooth", T2=-1.0)
 
 
+@pytest.mark.slow
 def test_reproduce_ferrara2007_command_line(tmp_path, capsys):
     import json
 
@@ -253,6 +257,7 @@ def test_default_task_reference_starts_at_the_start_output(lee):
     assert np.linalg.norm(s.position, axis=1).max() <= np.linalg.norm(z0) + 1e-12
 
 
+@pytest.mark.slow
 def test_exact_known_part_gives_the_designed_third_order_error_dynamics():
     """One link with constant inertia (so B0 = B exactly) and the exact known part M:
     then edd + Kv ed + Kp e + Ki int(e) = 0 (eq. 12 with nu2 cancelling the rest), whose
@@ -283,6 +288,7 @@ def test_exact_known_part_gives_the_designed_third_order_error_dynamics():
     assert np.abs(e - designed).max() < 2e-3 * e0  # the zero-order hold at 0.1 ms is all that is left
 
 
+@pytest.mark.slow
 def test_task_space_tracking_on_the_panda_under_payload_and_mass_error(panda):
     """The hand follows a 5 cm circle; fosmc-smooth and sosmc remove most of what the payload
     and the mass error leave to inverse dynamics. T1 = 25, T2 = 10 put the motion on S = 0
@@ -301,6 +307,7 @@ def test_task_space_tracking_on_the_panda_under_payload_and_mass_error(panda):
     assert max(tails["fosmc-smooth"], tails["sosmc"]) < tails["inverse-dynamics"] / 4
 
 
+@pytest.mark.slow
 def test_a_length_error_biases_the_hand_by_the_nominal_kinematics(panda):
     """A task-space law reads its output through the nominal kinematics: with 10 % length
     error it tracks the nominal hand position (what it sees) to a few mm while the true hand

@@ -50,6 +50,7 @@ def test_a_fifo_is_written_in_place_not_replaced(tmp_path):
     assert got == [b'{"x": 1}'] and stat.S_ISFIFO(os.stat(fifo).st_mode)
 
 
+@pytest.mark.slow
 def test_json_to_stdout_on_a_pipe(tmp_path):
     """``--json /dev/stdout`` writes the JSON into the pipe the caller reads."""
     done = subprocess.run(
@@ -220,6 +221,7 @@ DAE = """<?xml version="1.0" encoding="utf-8"?>
 </COLLADA>"""
 
 
+@pytest.mark.slow
 def test_a_recording_inlines_only_the_robots_own_images(tmp_path, capsys):
     """A mesh naming a local file outside the robot's folders (or a file that is not an
     image) does not get it into the recording; its own texture does; one line says what
@@ -314,6 +316,7 @@ def test_a_sweeps_workers_end_with_it(tmp_path, sig):
     assert not alive, [p.cmdline() for p in alive]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm, law, B", [("lee", "ctm", 1), ("lee", "vsc-pi", 3), ("panda", "smc-thm2", 1)])
 def test_the_memory_estimate_is_what_a_run_holds(request, monkeypatch, arm, law, B):
     """The estimate that refuses a run too big for memory (SMCPIN_MAX_LOG_GIB) follows what

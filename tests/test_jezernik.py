@@ -42,6 +42,7 @@ def test_scara_inertia_matches_its_closed_form_and_triples_along_the_motion():
     )
 
 
+@pytest.mark.slow
 def test_reproduction_shows_what_the_papers_figures_show(rep):
     failing = [(what, detail) for what, ok, detail in experiment.checks(rep) if not ok]
     assert not failing
@@ -82,6 +83,7 @@ def test_motor_torque_and_current_obey_the_motor_equations(rep):
         assert switches.min() > 0.2 * len(u)  # it switches most samples
 
 
+@pytest.mark.slow
 def test_reproduce_jezernik1994_command_line(tmp_path, capsys):
     out, report = tmp_path / "out", tmp_path / "runs.json"
     assert main(["reproduce", "jezernik1994", "--out", str(out), "--json", str(report)]) == 0
@@ -168,6 +170,7 @@ def test_designed_poles_follow_the_period_and_keep_the_sampled_estimator_stable(
         assert paper.design == {} and paper._l == 500.0 and paper._Kp[0, 0] == 625.0
 
 
+@pytest.mark.slow
 def test_designed_poles_track_where_the_papers_do_not():
     """Under the matrix's standard scenario (a payload of 20 % of the arm's mass, 10 % mass
     errors, friction draws), the voltage laws with the designed poles track within 1e-2 rad

@@ -94,6 +94,7 @@ def test_one_sample_of_the_law_is_eqs_18_to_22(lee, name, rng):
     assert not np.allclose(tau0, wrong, rtol=1e-6)  # the test tells the two theorems apart
 
 
+@pytest.mark.slow
 def test_controller_logs_the_observer_estimate(lee):
     """In closed loop, tau_D tracks D + (J - J_N) qdd of the true arm (the disturbance it
     estimates) to within a small fraction of the inertia-error part it has to learn."""
@@ -114,6 +115,7 @@ def test_controller_logs_the_observer_estimate(lee):
     assert max(errors) < 0.05 * max(inertia_part)
 
 
+@pytest.mark.slow
 def test_lemma1_constants_match_the_paper():
     L = lemma1(Kp=400.0, Kv=40.0, lam=10.0)
     assert L.K == pytest.approx(14.7, rel=0.01)
@@ -134,6 +136,7 @@ def test_lemma1_constants_match_the_paper():
         lemma1(lam=25.0)
 
 
+@pytest.mark.slow
 def test_lemma1_bound_holds_in_simulation(lee):
     """Whenever ||s|| has stayed below gamma, ||e|| stays below eps1 = gamma K / lambda."""
     L = lemma1()
@@ -158,6 +161,7 @@ def test_switching_gain_conditions():
     assert not bad["thm1"]["satisfied"] and not bad["thm2"]["satisfied"]
 
 
+@pytest.mark.slow
 def test_the_papers_table_relations_hold(reproduction):
     checks = exp.checks(reproduction)
     assert len(checks) == 9
@@ -238,6 +242,7 @@ def test_bad_smc_gains(gains, message):
         make_controller("smc-thm2", **gains)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", range(2, 9))
 def test_smc_tracks_n_link_chains_10x_better_than_ctm(n):
     for name in (f"chain-{n}", f"chain-{n}-spatial"):
@@ -258,6 +263,7 @@ def test_smc_tracks_the_panda_under_payload_and_model_error(panda):
         assert max(smc.metrics()["control_tv"]) < 2 * max(ctm.metrics()["control_tv"])  # no chattering
 
 
+@pytest.mark.slow
 def test_reproduce_command_line(tmp_path, capsys):
     import json
 
@@ -296,6 +302,7 @@ def _pencil(J, M):
     return eigh(J, M, eigvals_only=True)
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::smcpin.errors.DesignWarning")  # kinova's contraction is slow: the point
 @pytest.mark.parametrize("name", ["lee1991", "kinova", "panda", "chain-6-spatial"])
 def test_designed_j_n_meets_the_time_delay_condition_on_drawn_true_arms(name):
@@ -336,6 +343,7 @@ def test_designed_j_n_meets_the_time_delay_condition_on_drawn_true_arms(name):
     assert max(seen) <= EIGENVALUE_CAP + 1e-9 and min(seen) > 0
 
 
+@pytest.mark.slow
 def test_designed_j_n_tracks_where_the_start_inertia_does_not():
     """Kinova along its default reference: M(q)^-1 J_N at the start configuration reaches
     eigenvalues far above 2 (the estimate diverges: 0.9 rad of error, torques 200x the

@@ -90,6 +90,7 @@ def test_a_cell_that_diverges_or_fails_fails_alone():
     assert cell["status"] == "failed" and not cell["pass"] and "no.such.module" in cell["message"]
 
 
+@pytest.mark.slow
 def test_the_command_line_writes_table_json_and_heat_map(tmp_path, capsys):
     out, png = tmp_path / "m.json", tmp_path / "m.png"
     argv = ["matrix", "--robot", "lee1991", "--robot", "chain-3", "--controller", "ctm", "--controller", "smc-thm2"]

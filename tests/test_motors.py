@@ -104,6 +104,7 @@ def _relative_change(a, b):
     return max(float((np.abs(x - y).max(axis=0) / np.ptp(x, axis=0)).max()) for x, y in zip(a[1:], b[1:], strict=True))
 
 
+@pytest.mark.slow
 def test_default_step_resolves_the_motors_halving_it_moves_a_run_less_than_one_percent(jezernik):
     """RK4 on (q, v, i) with at least MOTOR_STEPS_PER_TAU steps per fastest L/R is converged:
     halving the step changes the state and current histories of a bang-bang run by < 1 %

@@ -31,6 +31,7 @@ def _close(name: str, got: np.ndarray, pinned: np.ndarray, tolerance: float = TO
     assert worst <= tolerance, f"{name}: moved by {worst:.3g} of its scale {scale:.3g}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("paper", ["lee1991", "ferrara2007", "jezernik1994"])
 def test_reproduction_is_pinned(paper):
     with np.load(PINS) as data:
@@ -54,6 +55,7 @@ def test_reproduction_is_pinned(paper):
             _close(f"{key} metric {name}", np.array(got[name]), np.array(values), tolerance)
 
 
+@pytest.mark.slow
 def test_the_loosely_pinned_runs_are_the_rounding_sensitive_ones():
     """A run is pinned loosely only when a change at the level of rounding (1e-15 on q0)
     really moves it beyond TOLERANCE, and its tolerance is ten times what that change does

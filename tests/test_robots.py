@@ -22,6 +22,7 @@ def _erd_urdf(name):
     return os.path.join(getModelPath(sub), sub)
 
 
+@pytest.mark.slow
 def test_every_example_robot_data_robot_is_listed_with_its_dof_or_why_not(capsys):
     listing = list_robots()
     names = erd_names()
@@ -45,6 +46,7 @@ def test_a_robot_that_cannot_be_used_says_why_in_one_line(capsys):
     assert "'iris' cannot be used" in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["a1", "so100", "talos_arm"])
 def test_a_floating_base_is_welded_to_the_world(name):
     """With the base welded, M(q) is the joint block of the floating-base M(q) (the same
@@ -60,6 +62,7 @@ def test_a_floating_base_is_welded_to_the_world(name):
     np.testing.assert_allclose(np.triu(M), np.triu(Mf[6:, 6:]), rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_grippers_are_locked_by_default_and_on_request_not():
     so100 = smcpin.load_robot("so100")
     assert "gripper" not in dof_names(so100.model) and so100.nv == 5  # its jaw (a joint named like a link)
@@ -72,6 +75,7 @@ def test_grippers_are_locked_by_default_and_on_request_not():
     assert hand.nv == 16
 
 
+@pytest.mark.slow
 def test_a_sub_chain_keeps_the_arm_of_a_mobile_manipulator():
     """TIAGo's arm between its torso and its tool: 7 joints, the rest locked at the start
     posture; its M is the arm block of the whole robot's M there."""
@@ -104,6 +108,7 @@ def test_a_sub_chain_keeps_the_arm_of_a_mobile_manipulator():
         smcpin.load_robot("lee1991", chain=("base", "tip"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name", ["so101", "talos_arm", "bravo7_no_ee", "ur5_gripper", "finger_edu", "double_pendulum_continuous"]
 )
@@ -119,6 +124,7 @@ def test_newly_accepted_arms_run_every_kind_of_law(name):
 
 
 # -- Pinocchio objects in --------------------------------------------------------------------
+@pytest.mark.slow
 def test_pinocchio_objects_are_robots(tmp_path):
     """What example_robot_data.load() returns, its pin.Model alone, and a model built by
     hand are accepted by load_robot, simulate and simulate_many: the same dynamics as the

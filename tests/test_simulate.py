@@ -74,6 +74,7 @@ def test_euler_is_available_but_less_accurate(lee):
     assert np.all(np.abs(np.subtract(fine, rk4)) < np.abs(np.subtract(euler, rk4)) / 5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["z1", "xarm7"])
 def test_stiff_joint_friction_runs_converged_at_the_default_step(name):
     """z1 and xarm7 carry URDF damping and Coulomb friction with time constants of 1e-4 to
@@ -232,6 +233,7 @@ def test_result_arrays_have_the_documented_shapes(lee):
     np.testing.assert_array_equal(res.output, res.q)
 
 
+@pytest.mark.slow
 def test_continuous_joints_are_tracked_in_joint_coordinates():
     robot = smcpin.load_robot("kinova")  # continuous joints: nq = 9, nv = 6
     assert (robot.nq, robot.nv) == (9, 6)
@@ -247,6 +249,7 @@ def test_continuous_joints_are_tracked_in_joint_coordinates():
     assert max(res.metrics()["error_max"]) < 1e-3
 
 
+@pytest.mark.slow
 def test_continuous_joint_metrics_are_wrapped_when_the_reference_starts_beyond_pi():
     robot = smcpin.load_robot("kinova")
     start = smcpin.NominalModel(robot.model).joint_coordinates(robot.q_start[:, None])[:, 0]

@@ -69,6 +69,7 @@ def test_draws_are_seeded_by_payload_and_sample_only():
     assert all(len(v) == 2 and v[0] == v[1] for v in by_draw.values())
 
 
+@pytest.mark.slow
 def test_in_process_processes_and_local_dask_give_identical_samples(tmp_path):
     spec = _spec()
     here = sweep.run(spec)
@@ -97,6 +98,7 @@ def test_local_dask_cluster_listens_on_loopback_only():
         cluster.close()
 
 
+@pytest.mark.slow
 def test_an_interrupted_sweep_keeps_its_samples_and_resumes(tmp_path):
     spec = _spec()
     folder = tmp_path / "sweep"
@@ -139,6 +141,7 @@ def test_a_sweep_folder_is_ours_alone(tmp_path):
         sweep.run(spec, folder=folder)
 
 
+@pytest.mark.slow
 def test_bad_sweeps_are_refused_before_running(monkeypatch):
     with pytest.raises(smcpin.InputError, match="multiple of ctm's control period"):
         _spec(duration=0.0015)
@@ -175,6 +178,7 @@ def test_computed_torque_degrades_with_the_payload_the_sliding_mode_law_does_not
     assert all(s < c / 100 for s, c in zip(smc[1:], ctm[1:], strict=True))
 
 
+@pytest.mark.slow
 def test_sweep_command_line(tmp_path, capsys):
     report = tmp_path / "sweep.json"
     argv = ["sweep", "--robot", "lee1991", "--controller", "ctm", "--controller", "smc-thm2", "--payload", "0:1:3"]

@@ -40,6 +40,7 @@ REACHING = 1.0  # [s] the reaching phase the sliding-phase figures leave out
 
 
 def run_ids() -> list[str]:
+    """The ids of the runs: one per law, its registered name."""
     return list(CONTROLLERS)
 
 
@@ -55,10 +56,15 @@ def reference() -> CriticallyDampedExponential:
 
 @dataclass
 class Reproduction:
+    """The four runs, by law."""
+
     robot: str
     runs: dict[str, Result] = field(default_factory=dict)
 
     def summary(self, run_id: str) -> dict[str, float]:
+        """One row of the table (rad, rad/s^2): the output error's maximum, final and tail
+        values, the manifold's peak and final ``|S|``, nu2's range and total variations (over
+        the run, and per second after the reaching phase), and the command's variation."""
         r = self.runs[run_id]
         m = r.metrics()
         S, nu2 = r.signals["S"], r.signals["nu2"]
@@ -88,6 +94,8 @@ def run(
     progress: Any = None,
     **_: Any,
 ) -> Reproduction:
+    """Run the experiment with the paper's gains, ``B0`` and known part ``M``;
+    ``progress(run_id)`` is called before each run (other keywords are ignored)."""
     from smcpin.controllers import find, make_controller
     from smcpin.controllers.ferrara import PAPER_M, FOSMCParams
 
@@ -133,6 +141,7 @@ def sliding_dynamics_deviation(run: Result, start: float = 1.5) -> tuple[float, 
 
 
 def table(rep: Reproduction) -> str:
+    """The table ``reproduce ferrara2007`` prints: a row of :meth:`Reproduction.summary` per law."""
     cols = ("error_max", "error_end", "error_tail_max", "S_peak", "S_end", "nu2_min", "nu2_max", "nu2_tv_sliding")
     heads = ("err max", "err end", "err tail", "|S| peak", "|S| end", "nu2 min", "nu2 max", "nu2 tv>1s")
     lines = [
@@ -147,7 +156,7 @@ def table(rep: Reproduction) -> str:
 
 
 def checks(rep: Reproduction) -> list[tuple[str, bool, str]]:
-    """What the paper's figures show (SPEC.md part B)."""
+    """What the paper's figures show (its Figs. 2-11)."""
     s = {k: rep.summary(k) for k in rep.runs}
     out: list[tuple[str, bool, str]] = []
     if "inverse-dynamics" in s:
@@ -230,6 +239,8 @@ def figures(rep: Reproduction, folder: Path) -> list[Path]:
 
 
 def recording(rep: Reproduction, path: Path) -> tuple[Path, int]:
+    """The four runs side by side in one HTML file at ``path``; returns the path and its size
+    in bytes."""
     from smcpin.viewer import record_html
 
     ids = [i for i in CONTROLLERS if i in rep.runs]

@@ -40,20 +40,28 @@ STEADY = 0.1  # [s] the window at the end over which the steady estimation error
 
 
 def run_ids() -> list[str]:
+    """The ids of the runs: one per observer, the law's registered name."""
     return list(CONTROLLERS)
 
 
 def load() -> RampLoad:
+    """The load torque: from zero at ``LOAD_START`` to ``LOAD`` [N m per joint] over ``LOAD_RISE``."""
     return RampLoad(list(LOAD), start=LOAD_START, rise=LOAD_RISE)
 
 
 @dataclass
 class Reproduction:
+    """The two runs, by law, and the joint-1 inertia d11 along each."""
+
     robot: str
     runs: dict[str, Result] = field(default_factory=dict)
     d11: dict[str, np.ndarray] = field(default_factory=dict)  # joint-1 inertia along each run
 
     def summary(self, run_id: str) -> dict[str, float]:
+        """One row of the table (rad, N m, A; total variations per second): the tracking
+        error, the disturbance estimate's error (per sample, and averaged over the last
+        ``STEADY`` seconds), the currents and their largest jump, the voltage's and the
+        torque's variation beside a bang-bang torque's, and d11's max / min ratio."""
         r = self.runs[run_id]
         m = r.metrics()
         steady = r.time >= r.time[-1] - STEADY
@@ -85,6 +93,8 @@ def run(
     progress: Any = None,
     **_: Any,
 ) -> Reproduction:
+    """Run the experiment with the paper's poles on the arm's DC motors under :func:`load`;
+    ``progress(run_id)`` is called before each run (other keywords are ignored)."""
     from smcpin.actuators import dc_motors
     from smcpin.controllers import make_controller
 
@@ -110,6 +120,7 @@ def run(
 
 
 def table(rep: Reproduction) -> str:
+    """The table ``reproduce jezernik1994`` prints: a row of :meth:`Reproduction.summary` per law."""
     cols = (
         "error_max",
         "error_rms",
@@ -134,7 +145,7 @@ def table(rep: Reproduction) -> str:
 
 
 def checks(rep: Reproduction) -> list[tuple[str, bool, str]]:
-    """What the paper's figures show (SPEC.md part C)."""
+    """What the paper's figures show (its Figs. 3-8)."""
     out: list[tuple[str, bool, str]] = []
     for name in rep.runs:
         s = rep.summary(name)
@@ -228,6 +239,8 @@ def figures(rep: Reproduction, folder: Path) -> list[Path]:
 
 
 def recording(rep: Reproduction, path: Path) -> tuple[Path, int]:
+    """Both runs side by side in one HTML file at ``path``; returns the path and its size in
+    bytes."""
     from smcpin.viewer import record_html
 
     ids = [i for i in CONTROLLERS if i in rep.runs]

@@ -5,7 +5,7 @@ Nine runs: three cases (no error; 10 % mass and length error + 0.5 kg payload; 1
 delay), ``smc-thm1`` and ``smc-thm2``, on the two-link arm of eq. (46) following the
 cycloid of eq. (47) for 2 s with the paper's gains.
 
-Choices where the paper is silent (SPEC.md part A): the nominal model has 0.9 x the true
+Choices where the paper is silent: the nominal model has 0.9 x the true
 masses and lengths; the payload is a point mass at the tip (on m2); the SMC sample period
 h is the control period, 1 ms; ``J_N`` is the nominal M at the start. Every run starts on
 the reference at rest. The observer needs ``tau(t0 - h)``, the torque that held the arm
@@ -47,7 +47,8 @@ CTM_DELAY = 2e-3  # [s] the paper's model computation time, an input delay for C
 DURATION = 2.0  # [s]
 SETTLE = 0.5  # [s]
 
-#: Table 1 of the paper, as printed (two figures per column; see SPEC.md part A)
+#: Table 1 of the paper, as printed (two figures per column; the scan's column order is
+#: ambiguous)
 PAPER: dict[tuple[str, str], dict[str, float]] = {
     ("ctm", "case1"): {"error_max": 0.0066, "error_rms": 0.0073, "control_max": 3.6438, "control_rms": 3.7569},
     ("ctm", "case2"): {"error_max": 3.6375, "error_rms": 3.6801, "control_max": 5.7958, "control_rms": 5.8300},
@@ -215,7 +216,7 @@ def _cell(x: float | None) -> str:
 
 
 def checks(rep: Reproduction) -> list[tuple[str, bool, str]]:
-    """The relations the paper's experiment must show (SPEC.md part A), evaluated on ``rep``."""
+    """The relations the paper's experiment must show (section 5, Table 1), evaluated on ``rep``."""
     s = {run_id: rep.summary(run_id) for run_id in rep.runs}
     out: list[tuple[str, bool, str]] = []
 
