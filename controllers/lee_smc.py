@@ -144,6 +144,11 @@ class LeeSMC(Controller):
         self._phi_prev = np.zeros((n, B))
         self._v_prev = np.array(v0, dtype=float)  # so that qdd_hat(0) = 0
         self._tau_prev = np.zeros((n, B))  # tau(-h): nothing was applied before the start
+        # tau(t - h) of (19) is the torque the arm received: the command clipped at the
+        # actuators' effort limits (the designer's data), or the estimate would wind up
+        # while the command saturates
+        limit = nominal.effort_limit
+        self._limit = limit if np.isfinite(limit).any() else None
         # the nominal friction enters the estimate (19) at the current speed: its change since
         # the last sample is added (damping * dv where it is viscous only)
         self._friction = nominal.friction_torque if p.friction == "nominal" and nominal.has_friction else None
@@ -212,7 +217,8 @@ class LeeSMC(Controller):
         self._s[:] = s
         self._s_prev, self._phi_prev = s, phi
         self._v_prev = v
-        self._tau_prev = tau
+        limit = self._limit
+        self._tau_prev = tau if limit is None else np.minimum(np.maximum(tau, -limit), limit)
         return tau
 
     def evaluation_signals(self, result: Any, rollout: int = 0) -> dict[str, tuple[FloatArray, str]]:

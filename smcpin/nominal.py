@@ -54,6 +54,9 @@ class NominalModel:
         joint_names: one name per velocity coordinate.
         q_start: the robot's default start configuration ``(nq,)``.
         motors: the DC motors' nominal (catalogue) data, one per joint, when motor-driven.
+        effort_limit: ``(nv, 1)`` the torque each joint's actuator can give [N m] (the URDF's
+            effort limits where the actuators saturate, inf where they do not), the data
+            of the actuators the designer has.
         bounds: the declared uncertainty bounds (:class:`smcpin.Bounds`), for design rules.
     """
 
@@ -87,6 +90,8 @@ class NominalModel:
         self.end_effector = end_effector
         self.q_start = pin.neutral(self.model) if q_start is None else np.array(q_start, dtype=float)
         self.motors: list[Any] | None = None
+        limits = np.array(self.model.effortLimit, dtype=float)
+        self.effort_limit = np.where((limits > 0) & np.isfinite(limits), limits, np.inf)[:, None]
         #: the uncertainty the designer declares (:class:`~smcpin.bounds.Bounds`, set by the
         #: simulator): design rules may choose gains from it, never correct the model with it
         self.bounds: Bounds | None = None

@@ -244,6 +244,12 @@ class Plant:
         return int(substeps)
 
     # -- dynamics -------------------------------------------------------------------------
+    @property
+    def saturates(self) -> bool:
+        """The joint torque is clipped at the effort limits (some joint has one, and the
+        options ask for it)."""
+        return self._saturate
+
     def joint_torque(self, command: FloatArray) -> FloatArray:
         """The torque the joints receive for a command ``(nv, B)``: saturated at the effort limits."""
         if self._saturate:

@@ -348,6 +348,8 @@ def _build(
     if bounds is not None and not isinstance(bounds, Bounds):
         raise InputError(f"bounds must be smcpin.Bounds, got {type(bounds).__name__}")
     nominal.bounds = bounds or Bounds()
+    if not the_plant.saturates:  # the actuators give any torque asked (--no-saturation)
+        nominal.effort_limit = np.full((robot.nv, 1), np.inf)
     samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
     q, v = np.repeat(qi[:, None], B, axis=1), np.repeat(vi[:, None], B, axis=1)

@@ -70,14 +70,17 @@ def test_one_sample_of_the_law_is_eqs_18_to_22(lee, name, rng):
     expected0, s0, _ = _lee_step_by_hand(name, J_N, h, r0, rd0, rdd0, q0, v0, v0, np.zeros(2), np.zeros(2))
     np.testing.assert_allclose(tau0, expected0, rtol=1e-12)
     assert np.abs(s0).min() > 0.5  # >> delta: Theorem 1 and 2 differ here
-    # second sample: the integral of e (trapezoidal), the Euler acceleration, tau(t - h)
+    # second sample: the integral of e (trapezoidal), the Euler acceleration, tau(t - h): the
+    # torque the arm received, the first command clipped at the effort limits (100 N m)
+    applied0 = np.clip(tau0, -lee.model.effortLimit, lee.model.effortLimit)
+    assert not np.array_equal(applied0, tau0)  # the limits are met here
     q1, v1 = q0 + h * v0, v0 + np.array([0.05, -0.02])
     r1, rd1, rdd1 = r0 + h * rd0, rd0 + h * rdd0, rdd0
     tau1 = ctrl.compute(h, q1[:, None], v1[:, None], r1[:, None], rd1[:, None], rdd1[:, None])
     assert tau1.shape == (2, 1)
     tau1 = tau1[:, 0]
     int_e = 0.5 * h * ((r0 - q0) + (r1 - q1))
-    expected1, s1, tau_D1 = _lee_step_by_hand(name, J_N, h, r1, rd1, rdd1, q1, v1, v0, tau0, int_e)
+    expected1, s1, tau_D1 = _lee_step_by_hand(name, J_N, h, r1, rd1, rdd1, q1, v1, v0, applied0, int_e)
     np.testing.assert_allclose(tau1, expected1, rtol=1e-12)
     for signal in ("s", "tau_D"):
         assert ctrl.signals[signal].shape == (2, 1), signal
@@ -387,3 +390,36 @@ def test_a_design_that_barely_meets_its_condition_warns():
         smcpin.Bounds(mass_error=1.0)
     with pytest.raises(smcpin.InputError, match=r"bounds must be smcpin\.Bounds"):
         smcpin.simulate(robot, "smc-thm1", duration=0.05, bounds={"payload": 1.0})
+
+
+def test_the_observer_remembers_the_torque_the_arm_received_under_saturation(monkeypatch):
+    """Eq. (19)'s tau(t - h) is the torque the arm received: while the command saturates at
+    the effort limits (4 N m on a 2-link chain that needs about 6 N m against gravity), the
+    estimate is tau_D(t) = torque(t - h) - J_N (v(t) - v(t - h)) / h, the logged applied
+    torque, to rounding, and stays of the size of the real torques; remembering the
+    computed command instead (a law that does not know its actuators' limits) winds it up
+    by six orders of magnitude."""
+    import sys
+
+    from smcpin.controllers import make_controller
+
+    robot = smcpin.make_chain(2, effort=4.0)
+    law = make_controller("smc-thm1")
+    with pytest.warns(smcpin.errors.DesignWarning):
+        run = smcpin.simulate(robot, law, duration=1.0)
+    h = run.settings["control_dt"]
+    assert (np.abs(run.command) > 4.0 + 1e-9).mean() > 0.3  # it saturates
+    expected = run.torque[:-1] - (np.diff(run.v, axis=0) / h) @ law.J_N.T
+    np.testing.assert_allclose(run.signals["tau_D"][1:], expected, atol=1e-9 * np.abs(expected).max())
+    assert np.abs(run.signals["tau_D"]).max() < 10.0
+    simulation = sys.modules["smcpin.simulate"]
+    reset = simulation._reset
+
+    def unaware(controller, nominal, *args):  # the law's model of its actuators: unlimited
+        nominal.effort_limit = np.full((nominal.nv, 1), np.inf)
+        return reset(controller, nominal, *args)
+
+    monkeypatch.setattr(simulation, "_reset", unaware)
+    with pytest.warns(smcpin.errors.DesignWarning):
+        wound = smcpin.simulate(robot, "smc-thm1", duration=1.0)
+    assert np.abs(wound.signals["tau_D"]).max() > 1e5
