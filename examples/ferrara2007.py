@@ -69,7 +69,9 @@ def main() -> None:
             law,
             reference,
             duration=10.0,
-            control_dt=1e-3,
+            # 0.5 ms: at 1 ms the smoothed law's boundary layer, a high gain, chatters when
+            # sampled (nu2 reverses hundreds of times a second); at 0.5 ms it is continuous
+            control_dt=5e-4,
             q0=[math.pi / 4, -math.pi / 2],
             v0=[0.0, 0.0],
             uncertainty=uncertainty,
@@ -85,8 +87,10 @@ def main() -> None:
             f"{f'{nu2.min():.0f} .. {nu2.max():.0f}':>20}{max(m['nu2_tv']):>15.3g}"
         )
     print("\nInverse dynamics keeps an error under the load; the sliding mode laws track. The first")
-    print("order law's nu2 switches (large variation); the second order law integrates a switching")
-    print("signal, so its nu2 and the torque are continuous. With a constant rho the first order law")
+    print("order law's nu2 switches (large variation); the smoothed one's is continuous once the")
+    print("reaching phase is over (its variation above is that phase's; at 1 ms it chatters on);")
+    print("the second order law integrates a switching signal, so its nu2 and the torque are")
+    print("continuous throughout. With a constant rho the first order law")
     print("settles at S = L1 B0^-1 dM / (Ki (1 + rho) + Gamma_s), a few hundredths here (dM: the")
     print("load's gravity the known part M does not cancel); the smoothed one lowers the effective")
     print("rho near S = 0 and settles farther out. sosmc holds S = 0 to O(tau^2), so its error")

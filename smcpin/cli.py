@@ -334,6 +334,13 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--host", default="127.0.0.1", help="address the viewer serves on (default: this machine only)")
     rep.add_argument("--robot", default=None, help="arm variant (lee1991: lee1991 or lee1991-midmass)")
     rep.add_argument(
+        "--control-dt",
+        type=float,
+        default=None,
+        metavar="S",
+        help="control period [s] (default the experiment's: 1 ms for lee1991, 0.5 ms for the others)",
+    )
+    rep.add_argument(
         "--error",
         type=float,
         default=None,
@@ -456,7 +463,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     0, 1 for a run that diverged or failed (or a reproduction whose checks fail), 2 for bad
     input (one line on standard error), 130 when interrupted, 141 when the reader of the
     standard output went away (``| head``)."""
-    warnings.formatwarning = _one_line_warning
+    formatwarning, warnings.formatwarning = warnings.formatwarning, _one_line_warning
+    try:
+        return _main(argv)
+    finally:  # a program that calls main() gets its own warning format back
+        warnings.formatwarning = formatwarning
+        CONSOLE.configure("")
+
+
+def _main(argv: Sequence[str] | None) -> int:
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("MPLBACKEND", "Agg")  # headless: figures to files only
     parser = build_parser()
@@ -716,6 +731,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     )
     if args.robot:
         options["robot"] = args.robot
+    if args.control_dt is not None:
+        from smcpin._validate import finite_float
+
+        options["control_dt"] = finite_float("--control-dt", args.control_dt, positive=True)
     start = time.perf_counter()
     total = len(module.run_ids()) if hasattr(module, "run_ids") else None
     with CONSOLE.bar(total, "run", f"reproduce {args.experiment}") as bar:

@@ -178,6 +178,7 @@ def test_reproduce_ferrara2007_command_line(tmp_path, capsys):
     import json
 
     from smcpin.cli import main
+    from smcpin.experiments import ferrara2007 as paper
 
     code = main(["reproduce", "ferrara2007", "--out", str(tmp_path / "out"), "--json", str(tmp_path / "runs.json")])
     assert code == 0
@@ -196,7 +197,9 @@ def test_reproduce_ferrara2007_command_line(tmp_path, capsys):
             "nu2_tail_max",
             "error_tail_max",
         } <= set(r["metrics"])
-        assert r["settings"]["output"]["kind"] == "linear" and r["timing"]["steps"] == 10001
+        assert (
+            r["settings"]["output"]["kind"] == "linear" and r["timing"]["steps"] == round(10.0 / paper.CONTROL_DT) + 1
+        )
     assert len(list((tmp_path / "out").glob("fig*.png"))) == 10
 
 
@@ -328,3 +331,25 @@ def test_a_length_error_biases_the_hand_by_the_nominal_kinematics(panda):
     bias = np.linalg.norm(res.output - seen, axis=1)[tail]
     assert bias.min() > 0.03
     np.testing.assert_allclose(np.linalg.norm(res.error, axis=1)[tail], bias, atol=3e-3)
+
+
+@pytest.mark.slow
+def test_the_smoothed_law_is_continuous_at_the_reproductions_period_and_chatters_at_1ms():
+    """The boundary layer of eq. (23) is a high gain: sampled at 1 ms its loop chatters
+    (nu2 reverses tens of times a second after the reaching phase), at the reproduction's
+    0.5 ms nu2 is continuous as in Fig. 7 (variation 1000x below), and halving the period
+    again changes nothing (the 0.5 ms run has converged)."""
+    from smcpin.experiments import ferrara2007 as paper
+
+    def variation(dt):  # total variation of nu2 per second, from 2 s to 10 s, worst output
+        run = _ferrara_run("fosmc-smooth", control_dt=dt)
+        late = run.time >= 2.0
+        nu2 = run.signals["nu2"][late]
+        reversals = (np.diff(np.sign(np.diff(nu2, axis=0)), axis=0) != 0).sum(axis=0).max() / 8.0
+        return np.abs(np.diff(nu2, axis=0)).sum(axis=0).max() / 8.0, reversals
+
+    assert paper.CONTROL_DT == 5e-4
+    (chatter, flips), (smooth, calm), (finer, _) = variation(1e-3), variation(5e-4), variation(2.5e-4)
+    assert flips > 20 and calm < 1
+    assert chatter > 1000 * smooth
+    assert abs(finer - smooth) < 0.05 * smooth

@@ -73,7 +73,14 @@ def test_the_loosely_pinned_runs_are_the_rounding_sensitive_ones():
         controller = make_controller(law, **options, M=list(PAPER_M))
         q0 = list(np.asarray(paper.Q0) + dq)
         return smcpin.simulate(
-            arm, controller, paper.reference(), duration=paper.DURATION, q0=q0, v0=[0.0, 0.0], uncertainty=uncertainty
+            arm,
+            controller,
+            paper.reference(),
+            duration=paper.DURATION,
+            control_dt=paper.CONTROL_DT,
+            q0=q0,
+            v0=[0.0, 0.0],
+            uncertainty=uncertainty,
         )
 
     def moved(a: np.ndarray, b: np.ndarray) -> float:

@@ -6,7 +6,16 @@ tracks the critically damped reference of eq. (22) on the outputs
 with the paper's gains, under four laws: inverse dynamics (Fig. 2), first order sliding
 mode (Figs. 3-6), its smoothed version (Figs. 7-8) and the sub-optimal second order
 algorithm (Figs. 9-11). ``B0`` is the nominal M at theta2 = pi/2 (the paper's B0).
-Control period 1 ms (the paper does not say).
+
+The paper gives no control period; :data:`CONTROL_DT` is 0.5 ms, the longest period at
+which the smoothed law's nu2 is continuous after the reaching phase, as its Fig. 7 shows.
+The boundary layer of eq. (23), ``y / (|y| + alpha e^{-beta t})``, has the slope
+``1 / (alpha e^{-beta t})`` at ``y = 0`` (33 at the start, growing as ``e^{beta t}``): with
+``rho`` and the loop through the arm it is a high gain, and sampled and held its loop is
+stable only while gain times period stays small enough. Measured (total variation of nu2
+per second from 2 to 10 s): 1 ms, 2.1e3 (nu2 reverses about 80 times a second: it
+chatters); 0.8 ms, 1.3e3; 0.625 ms, 307; 0.5 ms, 0.39; 0.25 ms, 0.39 (the same: converged).
+``smcpin reproduce ferrara2007 --control-dt 0.001`` shows the chattering one.
 """
 
 from __future__ import annotations
@@ -26,6 +35,9 @@ from smcpin.result import Result
 from smcpin.robots import load_robot
 from smcpin.simulate import simulate
 from smcpin.uncertainty import Payload, Uncertainty
+
+#: [s] the control period of the reproduction (the paper gives none; see the module docstring)
+CONTROL_DT = 5e-4
 
 DESCRIPTION = "Ferrara & Magnani (2007): inverse dynamics vs. first, smoothed and second order sliding modes"
 #: the paper's arm has two joints: the experiment's reference, gains and checks are for two
@@ -90,7 +102,7 @@ def run(
     *,
     robot: str = "ferrara2007",
     controllers: Sequence[str] = CONTROLLERS,
-    control_dt: float = 1e-3,
+    control_dt: float = CONTROL_DT,
     progress: Any = None,
     **_: Any,
 ) -> Reproduction:
@@ -145,7 +157,7 @@ def table(rep: Reproduction) -> str:
     cols = ("error_max", "error_end", "error_tail_max", "S_peak", "S_end", "nu2_min", "nu2_max", "nu2_tv_sliding")
     heads = ("err max", "err end", "err tail", "|S| peak", "|S| end", "nu2 min", "nu2 max", "nu2 tv>1s")
     lines = [
-        f"Ferrara & Magnani (2007) on {rep.robot}, 50 kg load, 10 s (rad, rad/s^2; "
+        f"Ferrara & Magnani (2007) on {rep.robot}, 50 kg load, 10 s at {_period(rep)} (rad, rad/s^2; "
         f"tv>1s: total variation per second after t = {REACHING:g} s)",
         f"{'run':<18}" + "".join(f"{h:>11}" for h in heads),
     ]
@@ -153,6 +165,11 @@ def table(rep: Reproduction) -> str:
         row = rep.summary(run_id)
         lines.append(f"{run_id:<18}" + "".join(f"{row[c]:>11.4g}" for c in cols))
     return "\n".join(lines)
+
+
+def _period(rep: Reproduction) -> str:
+    periods = {float(r.settings["control_dt"]) for r in rep.runs.values()}
+    return ", ".join(f"{p * 1e3:g} ms" for p in sorted(periods))
 
 
 def checks(rep: Reproduction) -> list[tuple[str, bool, str]]:
@@ -177,7 +194,13 @@ def checks(rep: Reproduction) -> list[tuple[str, bool, str]]:
         )
     if "fosmc" in s and "fosmc-smooth" in s:
         a, b = s["fosmc"]["nu2_tv_sliding"], s["fosmc-smooth"]["nu2_tv_sliding"]
-        out.append(("smoothing removes most of nu2's chattering (Figs. 6, 7)", b < a / 2, f"tv>1s {b:.3g} vs {a:.3g}"))
+        out.append(
+            (
+                "the smoothed law's nu2 is continuous after the reaching (Fig. 7): 1000x less variation than fosmc's",
+                b < a / 1000,
+                f"tv>1s {b:.3g} vs {a:.3g}",
+            )
+        )
         a, b = s["fosmc"]["S_end"], s["fosmc-smooth"]["S_end"]
         out.append(
             ("the smoothed law ends farther from S = 0 (Fig. 8)", b > 1.2 * a, f"|S| at the end {b:.3g} vs {a:.3g}")

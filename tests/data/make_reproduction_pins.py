@@ -2,7 +2,9 @@
 
 The pins were written before the laws moved onto rollout columns (commit d08cd4a) and are
 kept: ``tests/test_pins.py`` checks that every run still gives the same numbers to 1e-9.
-Run it again only for a change that is meant to move the numbers, and say why.
+Run it again only for a change that is meant to move the numbers, and say why. Written
+again on 2026-12-18 when Ferrara & Magnani's reproduction moved to its 0.5 ms period
+(its smoothed law chatters at 1 ms); Lee's and Jezernik's runs were unchanged to 1e-9.
 """
 
 from __future__ import annotations
