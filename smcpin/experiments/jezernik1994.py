@@ -68,6 +68,7 @@ class Reproduction:
         current = r.signals["current"]
         torque_peak = float(np.abs(r.torque).max())
         dt = float(r.settings["control_dt"])
+        ripple = torque_ripple(r.torque, dt)
         return {
             "error_max": float(max(m["error_max"])),
             "error_rms": float(max(m["error_rms"])),
@@ -81,8 +82,24 @@ class Reproduction:
             "torque_tv": float(max(m["torque_tv"])),
             # a torque switching between +-its peak every sample: 2 peak / dt per second
             "bang_bang_torque_tv": 2.0 * torque_peak / dt,
+            "torque_peak": torque_peak,
+            "ripple_rms": float(np.sqrt((ripple**2).mean(axis=0)).max()),
+            "ripple_max": float(np.abs(ripple).max()),
             "d11_ratio": float(self.d11[run_id].max() / self.d11[run_id].min()),
         }
+
+
+#: [s] the window of the moving average the torque's ripple is measured against
+RIPPLE_WINDOW = 5e-3
+
+
+def torque_ripple(torque: np.ndarray, dt: float) -> np.ndarray:
+    """The torque's ripple: its deviation from its centred moving average over
+    :data:`RIPPLE_WINDOW` (the window's ends left out), ``(N - 2 n, nv)``."""
+    n = max(1, round(RIPPLE_WINDOW / dt))
+    kernel = np.ones(n) / n
+    smooth = np.column_stack([np.convolve(torque[:, j], kernel, mode="same") for j in range(torque.shape[1])])
+    return (torque - smooth)[n:-n]
 
 
 def run(
@@ -179,9 +196,10 @@ def checks(rep: Reproduction) -> list[tuple[str, bool, str]]:
         )
         out.append(
             (
-                f"{name}: the voltage switches, the torque does not chatter",
+                f"{name}: the voltage switches, the torque only ripples",
                 s["torque_tv"] < 0.1 * s["bang_bang_torque_tv"],
-                f"torque tv {s['torque_tv']:.3g} vs {s['bang_bang_torque_tv']:.3g} for a bang-bang torque; "
+                f"torque tv {s['torque_tv']:.3g} vs {s['bang_bang_torque_tv']:.3g} for a bang-bang torque; ripple "
+                f"{s['ripple_rms']:.2g} N m rms, {s['ripple_max']:.2g} max on a {s['torque_peak']:.3g} N m peak; "
                 f"voltage tv {s['control_tv']:.3g} V/s",
             )
         )
