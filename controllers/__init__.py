@@ -167,14 +167,22 @@ def make_controller(spec: str | type[Controller], gains: str | None = None, **pa
 
 
 def law_class(name: str, path: str | None = None) -> type[Controller] | None:
-    """The class of a run's law, from its result's settings (import path, then name), or
-    None where it cannot be found here (a result from a law not installed here)."""
-    for spec in (path, name):
-        if spec:
-            try:
-                return find(spec)
-            except (InputError, UnknownNameError):
-                continue
+    """The class of a run's law, from its result's settings, or None where it cannot be
+    found here. A file's settings never make smcpin import a module: the import path
+    ``module:Class`` resolves only when that module is already loaded (a law this session
+    imported or ran), else the law's registered name or installed entry point does."""
+    import sys
+
+    if path and ":" in path:
+        module, _, attr = path.partition(":")
+        cls = getattr(sys.modules.get(module), attr, None)
+        if isinstance(cls, type) and issubclass(cls, Controller):
+            return cls
+    if name and ":" not in name:
+        try:
+            return find(name)
+        except (InputError, UnknownNameError):
+            return None
     return None
 
 

@@ -144,9 +144,10 @@ class LeeSMC(Controller):
         self._phi_prev = np.zeros((n, B))
         self._v_prev = np.array(v0, dtype=float)  # so that qdd_hat(0) = 0
         self._tau_prev = np.zeros((n, B))  # tau(-h): nothing was applied before the start
-        # tau(t - h) of (19) is the torque the arm received: the command clipped at the
+        # tau(t - h) of (19) is the last command as the arm receives it: clipped at the
         # actuators' effort limits (the designer's data), or the estimate would wind up
-        # while the command saturates
+        # while the command saturates (an input delay, which the law does not know, is not
+        # modelled here)
         limit = nominal.effort_limit
         self._limit = limit if np.isfinite(limit).any() else None
         # the nominal friction enters the estimate (19) at the current speed: its change since

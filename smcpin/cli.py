@@ -93,7 +93,11 @@ def _writable(path: str | None, what: str) -> None:
     to be writable itself; a symlink is checked where it points."""
     from smcpin._io import output_target
 
-    if path is None or path == "-":  # nothing, or the standard output
+    if path is None:
+        return
+    if path == "-":  # the standard output: for the JSON alone (a table goes to standard error then)
+        if what != "--json":
+            raise InputError(f"{what} -: only --json writes to the standard output; give {what} a file name")
         return
     in_place, target, _ = output_target(path, f"{what} {path}")
     if in_place:
@@ -700,6 +704,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     # every input and output is checked before the runs, which take a while
     out = _writable_folder(Path(args.out or f"{args.experiment}-results"))
     _writable(args.json, "--json")
+    if args.html == "-":
+        raise InputError("--html -: only --json writes to the standard output; give --html a file name")
     html = None if args.html is None else Path(args.html or out / f"{args.experiment}.html")
     if html is not None and html.is_dir():
         raise InputError(f"--html {html} is a folder, expected an .html file name")
@@ -748,6 +754,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     for what, ok, detail in module.checks(rep):
         failed += not ok
         say(f"[{'ok' if ok else 'FAILS'}] {what}: {detail}")
+        if not ok and CONSOLE.quiet:  # why the status is 1, even when quiet
+            print(f"{CONSOLE.prefix}: [FAILS] {what}: {detail}", file=sys.stderr)
     say()
     say(f"{len(rep.runs)} runs in {elapsed:.2f} s")
     runs_dir = make_folder(make_folder(out) / "runs")
@@ -839,10 +847,7 @@ def _sweep(args: argparse.Namespace) -> int:
                 threads=args.threads,
             )
     except KeyboardInterrupt:
-        say(
-            f"\nsmcpin sweep: interrupted; the finished samples are in {out}: run the same command to resume",
-            file=sys.stderr,
-        )
+        CONSOLE.note(f"{CONSOLE.prefix}: interrupted; the finished samples are in {out}: the same command resumes")
         raise
     if result.skipped:
         say(f"resumed: {result.skipped} samples were already in {out}")

@@ -155,6 +155,16 @@ class ModelColumns:
         if B == 1:
             model, data = self.models[0], self.datas[0]
             return lambda q, v, x: single(model, data, q, v, x)[:, None]  # type: ignore[no-any-return]
+        if nv == 1:
+            # Pinocchio's pooled calls mishandle (1, B) arrays (only the first column is
+            # computed, or the heap is corrupted): one direct call per column
+            pairs = self._pairs
+
+            def per_column(q: FloatArray, v: FloatArray, x: FloatArray) -> FloatArray:
+                rows = [single(m, d, q[:, b], v[:, b], x[:, b]) for b, (m, d) in enumerate(pairs)]
+                return np.array(rows).T
+
+            return per_column
         calls: list[tuple[NDArray[np.intp], Any]] = []
         for g, cols in enumerate(self.groups):
             model = self.models[cols[0]]

@@ -406,19 +406,25 @@ def load_reference(path: str | os.PathLike[str], *, degree: int = 5, ends: str =
 
 def _csv_reference(p: Path) -> tuple[FloatArray, FloatArray]:
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark, as spreadsheets write it, is not data
     except UnicodeDecodeError:
         raise InputError(f"reference {p} is not UTF-8 text (a CSV file was expected)") from None
     except OSError as err:
         raise InputError(f"cannot read reference {p}: {err.strerror or err}") from None
     rows = [(k + 1, line) for k, line in enumerate(text.splitlines()) if line.strip() and not line.startswith("#")]
-    if rows and not _numeric(rows[0][1].split(",")[0]):
-        rows = rows[1:]  # a header of names
+    if rows and all("," not in line for _, line in rows):
+        raise InputError(
+            f"reference {p}: no line has a comma; expected the time and one column per output, separated by commas"
+        )
+    if rows and not any(_numeric(cell) for cell in rows[0][1].split(",")):
+        rows = rows[1:]  # a header of names (a row with a number in it is data, checked below)
     if len(rows) < 2:
         raise InputError(f"reference {p} has {len(rows)} data row(s), expected a time column and at least 2 rows")
     width = len(rows[0][1].split(","))
     if width < 2:
-        raise InputError(f"reference {p}: line {rows[0][0]} has 1 column, expected the time and one per output")
+        raise InputError(
+            f"reference {p}: line {rows[0][0]} has 1 column, expected the time and one per output, separated by commas"
+        )
     data = np.empty((len(rows), width))
     for i, (line_no, line) in enumerate(rows):
         cells = line.split(",")
@@ -449,6 +455,17 @@ def _numeric(cell: str) -> bool:
 def _npz_reference(p: Path) -> tuple[FloatArray, FloatArray]:
     import zipfile
 
+    from smcpin.result import array_headers
+
+    try:  # the headers first: a small file may claim a huge array
+        headers = array_headers(p)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError):
+        raise InputError(f"reference {p} is not a readable .npz of arrays time and position") from None
+    size = sum(int(np.prod(shape, dtype=float)) * dtype.itemsize for shape, dtype in headers.values())
+    if size > MAX_REFERENCE_BYTES:
+        raise InputError(
+            f"reference {p} holds {size / 2**20:.0f} MiB of arrays, above the {MAX_REFERENCE_BYTES >> 20} MiB read"
+        )
     try:
         with np.load(p, allow_pickle=False) as data:
             missing = [key for key in ("time", "position") if key not in data.files]

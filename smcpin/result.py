@@ -304,7 +304,7 @@ def load_result(path: str | os.PathLike[str]) -> Result:
         raise InputError(f"{p} is not a regular file, expected a result file (.npz)")
     not_ours = f"{p} is not an smcpin result file (a .npz written by Result.save or --save)"
     try:
-        headers = _array_headers(p)
+        headers = array_headers(p)
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as err:
         raise InputError(not_ours) from err
     _check_headers(headers, str(p))
@@ -345,7 +345,7 @@ _WIDTHS = {
 }
 
 
-def _array_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype[Any]]]:
+def array_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype[Any]]]:
     """Shape and dtype of every array of an ``.npz``, read from the headers alone (so that a
     small file that claims a huge array is refused before anything is decompressed)."""
     out = {}
@@ -368,8 +368,8 @@ def _check_headers(headers: dict[str, tuple[tuple[int, ...], np.dtype[Any]]], wh
                 raise InputError(f"{where}: its metadata is a {dtype} array of shape {shape}, expected one string")
         elif name not in _ARRAYS and not name.startswith("signal:"):
             raise InputError(f"{where} holds an array {name[:40]!r} that a result file does not have")
-        elif dtype.kind != "f":
-            raise InputError(f"{where}: array {name[:40]!r} has dtype {dtype}, expected floats (float64)")
+        elif dtype.kind != "f" or dtype.itemsize != 8:
+            raise InputError(f"{where}: array {name[:40]!r} has dtype {dtype}, expected float64")
     missing = [name for name in ("meta", *_ARRAYS) if name not in headers]
     if missing:
         raise InputError(f"{where} is not a complete result file: it lacks {', '.join(missing)}")
@@ -396,14 +396,14 @@ def check_result_file(
         raise InputError(f"{where}: {problem}")
 
     time = np.asarray(arrays["time"])
-    if time.ndim != 1:
-        bad(f"time has shape {time.shape}, expected (N,)")
+    if time.ndim != 1 or time.dtype != np.float64:
+        bad(f"time is a {time.dtype} array of shape {time.shape}, expected float64 of shape (N,)")
     N = len(time)
     sizes: dict[str, int] = {}
     for name, size in _WIDTHS.items():
         a = np.asarray(arrays[name])
-        if a.dtype.kind != "f" or a.ndim != 2 or a.shape[0] != N or a.shape[1] < 1:
-            bad(f"{name} is a {a.dtype} array of shape {a.shape}, expected floats of shape ({N}, {size})")
+        if a.dtype != np.float64 or a.ndim != 2 or a.shape[0] != N or a.shape[1] < 1:
+            bad(f"{name} is a {a.dtype} array of shape {a.shape}, expected float64 of shape ({N}, {size})")
         if sizes.setdefault(size, a.shape[1]) != a.shape[1]:
             bad(f"{name} has {a.shape[1]} columns where the other arrays have {size} = {sizes[size]}")
     for name in _ARRAYS:
@@ -413,8 +413,8 @@ def check_result_file(
         bad("its time is not increasing")
     for name, values in signals.items():
         a = np.asarray(values)
-        if a.dtype.kind != "f" or a.ndim != 2 or a.shape[0] != N:
-            bad(f"signal {name[:40]!r} is a {a.dtype} array of shape {a.shape}, expected floats of shape ({N}, k)")
+        if a.dtype != np.float64 or a.ndim != 2 or a.shape[0] != N or a.shape[1] < 1:
+            bad(f"signal {name[:40]!r} is a {a.dtype} array of shape {a.shape}, expected float64 of shape ({N}, k)")
     _check_meta(meta, N, sizes, bad)
 
 

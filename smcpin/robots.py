@@ -533,7 +533,29 @@ def load_robot(
             "robot must be a name, a URDF path, a pinocchio.Model, a pinocchio.RobotWrapper (as "
             f"example_robot_data.load() returns) or a smcpin.Robot, got {type(spec).__name__}"
         )
-    text = os.fspath(spec)
+    robot = _load_by_name(os.fspath(spec), lock_joints, package_dirs, mimic, gravity, chain)
+    return _with_end_effector(robot, end_effector)
+
+
+def _with_end_effector(robot: Robot, end_effector: str | None) -> Robot:
+    """``robot`` with the end effector asked for (checked, and kept in its spec so that a
+    saved run rebuilds it with the same one)."""
+    if end_effector and end_effector != robot.end_effector:
+        robot.frame_id(end_effector)
+        robot.end_effector = end_effector
+        robot.spec = {**robot.spec, "end_effector": end_effector}
+    return robot
+
+
+def _load_by_name(
+    text: str,
+    lock_joints: Sequence[str] | None,
+    package_dirs: Sequence[str | os.PathLike[str]],
+    mimic: bool | None,
+    gravity: float | None,
+    chain: tuple[str, str] | None,
+) -> Robot:
+    spec = text
     locks = tuple(lock_joints) if lock_joints is not None else None
     if "@" in text and not Path(text).exists():  # NAME@BASE:TIP: a sub-chain, by name alone
         text, _, frames = text.partition("@")
@@ -586,7 +608,7 @@ def load_robot(
             mimic=bool(mimic),
             gravity=9.81 if gravity is None else gravity,
             lock_joints=locks or (),
-            end_effector=ee or end_effector,
+            end_effector=ee,
         )
     choices = [*BUNDLED, "chain-N", "chain-N-spatial", *ERD_ARMS, "<path>.urdf"]
     raise UnknownNameError("robot", text, choices)
@@ -686,8 +708,17 @@ def make_chain(spec: _chain.ChainSpec | int, *, name: str | None = None, **param
 
 
 def robot_from_spec(spec: dict[str, Any]) -> Robot:
-    """Reload a robot from its :attr:`Robot.spec` (as stored in saved results); a spec
-    that is not one :attr:`Robot.spec` writes is one :class:`InputError`."""
+    """Reload a robot from its :attr:`Robot.spec` (as stored in saved results), with the
+    end effector it was loaded with; a spec that is not one :attr:`Robot.spec` writes is one
+    :class:`InputError`."""
+    robot = _robot_from_spec(spec)
+    ee = spec.get("end_effector")
+    if ee is not None and not isinstance(ee, str):
+        raise InputError(f"cannot rebuild a robot from the spec {str(spec)[:80]}: its end effector is not a name")
+    return _with_end_effector(robot, ee)
+
+
+def _robot_from_spec(spec: dict[str, Any]) -> Robot:
     kind = spec.get("kind") if isinstance(spec, dict) else None
     if kind == "model":  # a Pinocchio model of this session, if it is still alive
         robot = _IN_MEMORY.get(str(spec.get("id")))
@@ -700,6 +731,8 @@ def robot_from_spec(spec: dict[str, Any]) -> Robot:
     required = {"bundled": ("name", str), "erd": ("name", str), "chain": ("chain", dict), "urdf": ("path", str)}
     if kind not in required or not isinstance(spec.get(required[kind][0]), required[kind][1]):
         raise InputError(f"cannot rebuild a robot from the spec {str(spec)[:80]}: not a spec smcpin writes")
+    if (kind == "bundled" and spec["name"] not in BUNDLED) or (kind == "erd" and spec["name"] not in erd_names()):
+        raise InputError(f"cannot rebuild a robot from the spec {str(spec)[:80]}: no {kind} robot of that name")
     names = [spec.get("lock_joints"), spec.get("package_dirs"), spec.get("chain") if kind == "erd" else None]
     if not all(x is None or (isinstance(x, list | tuple) and all(isinstance(y, str) for y in x)) for x in names):
         raise InputError(f"cannot rebuild a robot from the spec {str(spec)[:80]}: a list of names holds other things")

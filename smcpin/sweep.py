@@ -658,14 +658,18 @@ def run(
     if folder is not None:
         out.folder = make_folder(Path(folder))
         lock = _lock(out.folder)
-        for row in _read_journal(out.folder, spec):  # rows of this sweep's grid only
-            done[row["id"]] = row
-        write_text_atomic(out.folder / SPEC_FILE, json.dumps(spec.to_dict(), sort_keys=True))
-        path = out.folder / JOURNAL
-        torn = path.exists() and path.stat().st_size > 0 and not path.read_bytes().endswith(b"\n")
-        journal = open(path, "a", encoding="utf-8")  # closed in the finally below
-        if torn:  # end the line a kill cut short, so that the next row starts on its own line
-            journal.write("\n")
+        try:  # a folder that cannot be taken up releases its lock at once
+            for row in _read_journal(out.folder, spec):  # rows of this sweep's grid only
+                done[row["id"]] = row
+            write_text_atomic(out.folder / SPEC_FILE, json.dumps(spec.to_dict(), sort_keys=True))
+            path = out.folder / JOURNAL
+            torn = path.exists() and path.stat().st_size > 0 and not path.read_bytes().endswith(b"\n")
+            journal = open(path, "a", encoding="utf-8")  # closed in the finally below
+            if torn:  # end the line a kill cut short, so that the next row starts on its own line
+                journal.write("\n")
+        except BaseException:
+            lock.close()
+            raise
     out.skipped = len(done)
     finished: dict[str, dict[str, Any]] = dict(done)
     total = len(ids)

@@ -357,7 +357,14 @@ def robots_of(results: Sequence[Result]) -> list[Robot]:
     for result in results:
         result.check_samples("show")
     cache: dict[str, Robot] = {}
-    return [_robot_of(r, cache) for r in results]
+    robots = [_robot_of(r, cache) for r in results]
+    for result, robot in zip(results, robots, strict=True):
+        if (result.q.shape[1], result.v.shape[1]) != (robot.nq, robot.nv):
+            raise ViewerError(
+                f"the run has {result.q.shape[1]} configuration and {result.v.shape[1]} velocity coordinates, "
+                f"{robot.name} as loaded now {robot.nq} and {robot.nv}: its robot has changed since the run"
+            )
+    return robots
 
 
 def _reference_configurations(robot: Robot, result: Result) -> FloatArray | None:

@@ -453,3 +453,17 @@ def test_the_command_line_passes_named_gains_through():
         "Kv": [1.0, 2.0],
         "J": "mean",
     }
+
+
+def test_one_joint_arms_step_many_rollouts_as_each_alone():
+    """On a one-joint arm Pinocchio's pooled calls mishandle (1, B) arrays (only the first
+    column computed, or a corrupted heap with B = 3): every rollout of a batch must be the
+    run it is alone, for equal models and for models that differ."""
+    import smcpin
+
+    alone = smcpin.simulate("chain-1", "ctm", duration=0.3)
+    for uncertainties in ([None] * 3, [None, smcpin.Uncertainty(payloads=(smcpin.Payload(0.5),)), None, None]):
+        runs = smcpin.simulate_many("chain-1", "ctm", uncertainties=uncertainties, duration=0.3)
+        for run, u in zip(runs, uncertainties, strict=True):
+            own = alone if u is None else smcpin.simulate("chain-1", "ctm", duration=0.3, uncertainty=u)
+            np.testing.assert_allclose(run.q, own.q, atol=1e-12)

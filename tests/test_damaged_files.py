@@ -62,10 +62,10 @@ def _damage(arrays, meta):
     yield "mismatched rows", {**arrays, "v": arrays["v"][:-1]}, m(meta), "v is"
     yield "mismatched widths", {**arrays, "torque": arrays["torque"][:, :1]}, m(meta), "torque has 1 columns"
     yield "integer dtype", q_int, m(meta), "int64"
-    yield "text dtype", q_text, m(meta), "expected floats"
+    yield "text dtype", q_text, m(meta), "expected float64"
     yield "NaN state", q_nan, m(meta), "not finite"
     yield "time backwards", backwards, m(meta), "not increasing"
-    yield "a flat time", {**arrays, "time": np.zeros((n, 1))}, m(meta), "time has shape"
+    yield "a flat time", {**arrays, "time": np.zeros((n, 1))}, m(meta), "time is a float64 array of shape"
     yield "all empty but completed", _cut(arrays, 0), m({**meta, "timing": {**meta["timing"], "steps": 0}}), "completed"
     yield "steps disagree", arrays, m({**meta, "timing": {**meta["timing"], "steps": n + 5}}), "timing steps"
     yield "deep metadata", arrays, "[" * 100000 + "]" * 100000, "nested too deeply"
@@ -275,3 +275,115 @@ def test_a_sweep_folder_whose_journal_is_a_fifo_is_refused(tmp_path, capsys):
     os.mkfifo(out / "samples.jsonl")
     assert main([*SWEEP, "--out", str(out)]) == 2
     _one_line_error(capsys, "not a regular file")
+
+
+# -- found in review ---------------------------------------------------------------------------
+def test_a_result_file_never_makes_smcpin_import_a_module(saved, tmp_path):
+    """A law's import path in a file resolves only against modules already loaded: opening
+    a crafted file does not import what it names."""
+    import sys
+
+    arrays, meta = saved
+    controller = {**meta["settings"]["controller"], "class": "smcpin_never_imported_module:Law", "name": "x:Y"}
+    path = _write(
+        tmp_path / "r.npz", arrays, json.dumps({**meta, "settings": {**meta["settings"], "controller": controller}})
+    )
+    result = smcpin.load_result(path)
+    assert "error_max" in result.metrics() and "smcpin_never_imported_module" not in sys.modules
+    assert "x" not in sys.modules or sys.modules["x"] is not None
+
+
+def test_only_float64_arrays_are_a_result_and_save_refuses_what_load_would(saved, tmp_path, capsys):
+    arrays, meta = saved
+    path = _write(tmp_path / "f32.npz", {**arrays, "q": arrays["q"].astype(np.float32)}, json.dumps(meta))
+    assert main(["plot", str(path), "--out", str(tmp_path / "p")]) == 2
+    _one_line_error(capsys, "float32", "float64")
+    result = smcpin.load_result(_write(tmp_path / "ok.npz", arrays, json.dumps(meta)))
+    result.time = np.arange(len(result.time))  # integers
+    with pytest.raises(InputError, match="expected float64"):
+        result.save(tmp_path / "int.npz")
+
+
+def test_a_run_whose_robot_changed_since_is_refused_in_one_line(saved, tmp_path):
+    import dataclasses
+
+    arrays, meta = saved
+    result = smcpin.load_result(_write(tmp_path / "ok.npz", arrays, json.dumps(meta)))
+    robot = dict(meta["settings"]["robot"], spec={"kind": "bundled", "name": "jezernik1994", "lock_joints": []})
+    moved = dataclasses.replace(result, settings={**result.settings, "robot": robot})
+    from smcpin.viewer import robots_of
+
+    robots_of([moved])  # the same sizes: fine
+    robot["spec"] = {"kind": "chain", "chain": {"n": 3}}
+    with pytest.raises(smcpin.SmcpinError, match="its robot has changed since the run"):
+        robots_of([dataclasses.replace(result, settings={**result.settings, "robot": robot})])
+    with pytest.raises(InputError, match="no bundled robot of that name"):
+        from smcpin.robots import robot_from_spec
+
+        robot_from_spec({"kind": "bundled", "name": "/etc/passwd"})
+
+
+def test_only_json_goes_to_the_standard_output(tmp_path, capsys):
+    for flag in ("--save", "--html"):
+        assert main(["simulate", "--duration", "0.02", flag, "-"]) == 2
+        _one_line_error(capsys, f"{flag} -: only --json writes to the standard output")
+    assert main(["reproduce", "lee1991", "--html", "-", "--out", str(tmp_path)]) == 2
+    _one_line_error(capsys, "only --json")
+
+
+def test_a_bom_and_a_numeric_first_row_keep_every_sample(tmp_path):
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes(b"\xef\xbb\xbf0,0,0\n1,0.5,-0.5\n2,1,-1\n")
+    assert smcpin.load_reference(bom).times.tolist() == [0.0, 1.0, 2.0]
+    typo = tmp_path / "typo.csv"
+    typo.write_text("O,0,0\n1,0.5,-0.5\n2,1,-1\n")  # a letter O where a 0 belongs: data, not a header
+    with pytest.raises(InputError, match="line 1 column 1: 'O' is not a number"):
+        smcpin.load_reference(typo)
+    tabs = tmp_path / "tabs.csv"
+    tabs.write_text("0\t0\n1\t1\n")
+    with pytest.raises(InputError, match="separated by commas"):
+        smcpin.load_reference(tabs)
+
+
+def test_a_small_npz_reference_claiming_huge_arrays_is_refused_from_its_headers(tmp_path):
+    path = tmp_path / "bomb.npz"
+    np.savez(path, time=np.arange(3.0), position=np.zeros((3, 2)))
+    header = io.BytesIO()
+    np.lib.format.write_array_header_2_0(header, {"descr": "<f8", "fortran_order": False, "shape": (10**9, 2)})
+    with zipfile.ZipFile(path, "a") as archive:
+        archive.writestr("extra.npy", header.getvalue())
+    with pytest.raises(InputError, match="MiB of arrays"):
+        smcpin.load_reference(path)
+
+
+def test_a_sweep_folder_that_cannot_be_taken_up_is_not_left_locked(tmp_path):
+    from smcpin import sweep
+
+    a = sweep.SweepSpec(robot="lee1991", controllers=("ctm",), payloads=(0.0,), duration=0.05)
+    b = sweep.SweepSpec(robot="lee1991", controllers=("ctm",), payloads=(1.0,), duration=0.05)
+    sweep.run(a, folder=tmp_path / "s")
+    with pytest.raises(InputError, match="holds a different sweep"):
+        sweep.run(b, folder=tmp_path / "s")
+    assert sweep.run(a, folder=tmp_path / "s").skipped == 1  # not "another sweep is writing"
+
+
+def test_an_interrupted_sweep_says_how_to_resume_in_one_line(tmp_path, capsys, monkeypatch):
+    from smcpin import sweep
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep, "run", interrupted)
+    assert main([*SWEEP, "--out", str(tmp_path / "s")]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [err[0], "smcpin sweep: interrupted"] and "the same command resumes" in err[0], err
+
+
+def test_quiet_still_says_why_a_reproduction_fails(monkeypatch, capsys):
+    from smcpin.experiments import jezernik1994
+
+    monkeypatch.setattr(jezernik1994, "checks", lambda rep: [("a check", False, "it failed")])
+    monkeypatch.setattr(jezernik1994, "CONTROLLERS", ("vsc-pi",))
+    code = main(["reproduce", "jezernik1994", "--no-figures", "-q", "--out", "/tmp/smcpin-quiet-test"])
+    out, err = capsys.readouterr()
+    assert code == 1 and out == "" and "[FAILS] a check: it failed" in err

@@ -16,12 +16,14 @@ PINS = Path(__file__).parent / "data" / "reproductions.npz"
 EVERY = 10
 TOLERANCE = 1e-9
 #: runs that a change at the level of rounding moves further than TOLERANCE: Ferrara &
-#: Magnani's smoothed law at the 1 ms period chatters in its boundary layer, so a 1e-15
-#: change of q0 (or another build of the math libraries) moves its command by tenths of a
-#: percent and its total variations by about 2e-4 (measured by the test below). They are
-#: pinned by their configurations and metrics, to this relative tolerance; their commands
-#: and signals are not compared sample by sample.
-SENSITIVE = {"ferrara2007/fosmc-smooth": 5e-3}
+#: Magnani's smoothed law switches like the sign in its reaching phase (the first 0.63 s
+#: at the reproduction's 0.5 ms), so a 1e-15 change of q0 (or another build of the math
+#: libraries) moves its command by a few percent and its configurations and metrics by
+#: about 1e-5 (measured by the test below). They are pinned by their configurations and
+#: metrics, to this relative tolerance; their commands and signals are not compared
+#: sample by sample.
+SENSITIVE = {"ferrara2007/fosmc-smooth": 5e-4}
+SENSITIVE_LAWS = {key.split("/")[1] for key in SENSITIVE}
 
 
 def _close(name: str, got: np.ndarray, pinned: np.ndarray, tolerance: float = TOLERANCE) -> None:
@@ -58,8 +60,9 @@ def test_reproduction_is_pinned(paper):
 @pytest.mark.slow
 def test_the_loosely_pinned_runs_are_the_rounding_sensitive_ones():
     """A run is pinned loosely only when a change at the level of rounding (1e-15 on q0)
-    really moves it beyond TOLERANCE, and its tolerance is ten times what that change does
-    to its configurations and metrics (so the pin is neither a formality nor flaky)."""
+    really moves it beyond TOLERANCE, and its tolerance is at least ten times what that
+    change does to its configurations and metrics (so the pin is not flaky) and not a
+    hundred times more (so it is not a formality)."""
     import smcpin
     from smcpin.controllers import make_controller
     from smcpin.controllers.ferrara import PAPER_M
@@ -90,6 +93,8 @@ def test_the_loosely_pinned_runs_are_the_rounding_sensitive_ones():
         a, b = run(law, 0.0), run(law, 1e-15)
         tolerance = SENSITIVE.get(f"ferrara2007/{law}", TOLERANCE)
         metrics = max(moved(np.array(v), np.array(b.metrics()[k])) for k, v in a.metrics().items())
-        if law in ("fosmc-smooth",):
+        if law in SENSITIVE_LAWS:
             assert moved(a.command, b.command) > 1e3 * TOLERANCE  # not pinnable sample by sample
         assert max(moved(a.q, b.q), metrics) <= tolerance / 10, (law, moved(a.q, b.q), metrics)
+        if law in SENSITIVE_LAWS:
+            assert max(moved(a.q, b.q), metrics) >= tolerance / 1000, (law, moved(a.q, b.q), metrics)

@@ -142,7 +142,7 @@ def test_a_recorded_trajectory_is_tracked_from_the_command_line(tmp_path, capsys
         ("t,a\n0,0\n1,nan\n", "not a finite number"),
         ("t,a\n0,0\n1,x\n", "'x' is not a number"),
         ("t,a\n0,0\n", "1 data row"),
-        ("0\n1\n", "1 column"),
+        ("0\n1\n", "separated by commas"),
     ],
 )
 def test_bad_trajectory_files_are_one_line(tmp_path, content, message):

@@ -182,3 +182,13 @@ def test_a_saved_run_on_a_pinocchio_model_says_it_cannot_rebuild_it(tmp_path):
     robots._IN_MEMORY.clear()
     with pytest.raises(smcpin.InputError, match="a result file does not hold"):
         smcpin.load_result(tmp_path / "run.npz").to_html(tmp_path / "run.html")
+
+
+def test_the_end_effector_asked_for_is_used_checked_and_rebuilt():
+    from smcpin.robots import robot_from_spec
+
+    panda = smcpin.load_robot("panda", end_effector="panda_link7")
+    assert panda.end_effector == "panda_link7" and robot_from_spec(panda.spec).end_effector == "panda_link7"
+    assert smcpin.simulate(panda, "ctm", duration=0.05).settings["robot"]["end_effector"] == "panda_link7"
+    with pytest.raises(smcpin.UnknownNameError, match="unknown frame 'nonexistent'"):
+        smcpin.load_robot("lee1991", end_effector="nonexistent")

@@ -139,15 +139,16 @@ def sliding_dynamics_deviation(run: Result, start: float = 1.5) -> tuple[float, 
     S = 0 prescribes with the paper's ``T = [I I I]``: ``int(e) + e + ed = 0``, i.e.
     ``w'' + w' + w = 0`` for ``w = int(e)`` (recovered as ``S - e - ed``), from the measured
     state at ``start``. Returns (max deviation, max |e| from ``start`` on) [rad]."""
-    from scipy.linalg import expm
-
     L1 = output().L
     e = -run.error  # Ferrara's e = Z - Z_r
     ed = run.v @ L1.T - run.reference_velocity
     w = run.signals["S"] - e - ed
     k = int(np.searchsorted(run.time, start))
     A = np.array([[0.0, 1.0], [-1.0, -1.0]])  # (w, w') on S = 0
-    flows = np.stack([expm(A * (t - run.time[k])) for t in run.time[k:]])  # (samples, 2, 2)
+    # exp(A t) = V exp(Lambda t) V^-1 at every sample at once (A's eigenvalues -1/2 +- i sqrt(3)/2)
+    lam, V = np.linalg.eig(A)
+    decay = np.exp(lam[None, :] * (run.time[k:] - run.time[k])[:, None])  # (samples, 2)
+    flows = ((V[None, :, :] * decay[:, None, :]) @ np.linalg.inv(V)).real  # (samples, 2, 2)
     predicted = np.einsum("kj,jc->kc", flows[:, 1, :], np.stack([w[k], e[k]]))
     return float(np.abs(predicted - e[k:]).max()), float(np.abs(e[k:]).max())
 
