@@ -247,8 +247,8 @@ def test_json_dash_is_the_standard_output_alone(capsys, tmp_path):
     assert main(["matrix", "--robot", "lee1991", "--controller", "ctm", "--json", "-"]) == 0
     out, _ = capsys.readouterr()
     assert json.loads(out)["cells"]
-    assert main(["simulate", "--duration", "0.05", "--json", "-", "--save", "-"]) == 2  # one standard output
-    assert "name the same file" in capsys.readouterr().err
+    assert main(["simulate", "--duration", "0.05", "--json", "-", "--save", "-"]) == 2  # the JSON alone
+    assert "--save -: only --json writes to the standard output" in capsys.readouterr().err
 
 
 def test_quiet_prints_nothing_but_errors(capsys, tmp_path):
