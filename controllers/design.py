@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from smcpin.errors import DesignWarning
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
+from smcpin.robots import effort_limits
 
 FloatArray = NDArray[np.float64]
 
@@ -270,8 +271,7 @@ def effort_check(
     needed = needed_torques(nominal, reference) if needed is None else needed
     if not needed:
         return {}
-    limit = np.array(nominal.model.effortLimit, dtype=float)
-    limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
+    limit = effort_limits(nominal.model)
     margins = np.full(nominal.nv, np.inf)
     needs = np.zeros(nominal.nv)
     for _, tau, friction in needed:

@@ -13,6 +13,18 @@ from smcpin.errors import GainError, InputError, ShapeError
 FloatArray = NDArray[np.float64]
 
 
+def is_number(value: Any, *, finite: bool = False) -> bool:
+    """``value`` is a number as JSON gives them (an int or a float, not a bool) that a float
+    can hold (a huge integer cannot), and finite if asked."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the floats
+        return False
+    return not finite or math.isfinite(x)
+
+
 def finite_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
     """Return ``value`` as a float, refusing non-numbers, non-finite and (optionally) signs."""
     if isinstance(value, bool):

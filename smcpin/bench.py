@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smcpin.robots import Robot, load_robot
+from smcpin.robots import Robot, effort_limits, load_robot
 
 ROBOTS = ("lee1991", "panda")
 HAND = "hand-written"
@@ -78,8 +78,7 @@ def hand_written_ctm(robot: Robot, duration: float, dt: float = 1e-3, Kp: float 
     q = np.array(P[0], dtype=float) if model.nq == model.nv else robot.q_start.copy()
     v = np.array(V[0], dtype=float)
     damping = np.array(model.damping, dtype=float)
-    limit = np.array(model.effortLimit, dtype=float)
-    limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
+    limit = effort_limits(model)
     lower = -limit
     Q = np.empty((n + 1, model.nq))
     rnea, aba, integrate = pin.rnea, pin.aba, pin.integrate

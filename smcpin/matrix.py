@@ -219,8 +219,9 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
     status = "completed"
     if any(r.status != "completed" for r in results):
         status = next(r.status for r in results if r.status != "completed")
-    limit = np.array(robot.model.effortLimit, dtype=float)
-    limit = np.where((limit > 0) & np.isfinite(limit), limit, np.inf)
+    from smcpin.robots import effort_limits
+
+    limit = effort_limits(robot.model)
     error, tail, use, tv, bounds, held = [], [], [], [], [], []
     for r in results:
         if len(r.time) < 2:

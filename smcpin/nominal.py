@@ -24,7 +24,15 @@ from smcpin.bounds import Bounds
 from smcpin.columns import ModelColumns, per_rollout, symmetric
 from smcpin.errors import InputError, ShapeError
 from smcpin.friction import friction_torque
-from smcpin.robots import attach_inertia, configuration, continuous_mask, dof_names, frame_id, joint_coordinates
+from smcpin.robots import (
+    attach_inertia,
+    configuration,
+    continuous_mask,
+    dof_names,
+    effort_limits,
+    frame_id,
+    joint_coordinates,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -90,8 +98,7 @@ class NominalModel:
         self.end_effector = end_effector
         self.q_start = pin.neutral(self.model) if q_start is None else np.array(q_start, dtype=float)
         self.motors: list[Any] | None = None
-        limits = np.array(self.model.effortLimit, dtype=float)
-        self.effort_limit = np.where((limits > 0) & np.isfinite(limits), limits, np.inf)[:, None]
+        self.effort_limit = effort_limits(self.model)[:, None]
         #: the uncertainty the designer declares (:class:`~smcpin.bounds.Bounds`, set by the
         #: simulator): design rules may choose gains from it, never correct the model with it
         self.bounds: Bounds | None = None

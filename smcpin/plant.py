@@ -24,6 +24,7 @@ from smcpin.actuators import Actuator, DCMotors, IdealTorque
 from smcpin.columns import ModelColumns, broadcast, integrator, matvec, on_columns, per_rollout
 from smcpin.errors import InputError
 from smcpin.friction import friction_torque
+from smcpin.robots import effort_limits
 
 FloatArray = NDArray[np.float64]
 
@@ -192,8 +193,7 @@ class Plant:
                 for m, o in zip(models, rollout_options, strict=True)
             ]
         )
-        limits = np.array(self.model.effortLimit, dtype=float)
-        self.effort_limit = np.where((limits > 0) & np.isfinite(limits), limits, np.inf)[:, None]
+        self.effort_limit = effort_limits(self.model)[:, None]
         self._saturate = bool(first.saturate and np.isfinite(self.effort_limit).any())
         self._lower = -self.effort_limit
         self.disturbance = disturbance

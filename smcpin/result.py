@@ -5,7 +5,6 @@ from __future__ import annotations
 import html
 import io
 import json
-import math
 import os
 import zipfile
 from dataclasses import dataclass, field
@@ -16,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smcpin._io import atomic_write, parse_json, write_text_atomic
+from smcpin._validate import is_number
 from smcpin.errors import InputError
 from smcpin.metrics import compute_metrics
 
@@ -434,15 +434,15 @@ def _check_meta(meta: dict[str, Any], N: int, sizes: dict[str, int], bad: Any) -
     steps = timing.get("steps")
     if isinstance(steps, bool) or not isinstance(steps, int) or steps != N:
         bad(f"timing steps {str(steps)[:20]}, expected the {N} samples it holds")
-    if not _is_number(timing.get("loop_s", 0.0), finite=True) or timing.get("loop_s", 0.0) < 0:
+    if not is_number(timing.get("loop_s", 0.0), finite=True) or timing.get("loop_s", 0.0) < 0:
         bad("timing loop_s is not a non-negative number")
     divergence = meta.get("divergence")
     if divergence is not None:
         if not isinstance(divergence, dict):
             bad(f"its divergence is {type(divergence).__name__}, expected an object or null")
-        if not _is_number(divergence.get("time"), finite=True) or not isinstance(divergence.get("joint"), str):
+        if not is_number(divergence.get("time"), finite=True) or not isinstance(divergence.get("joint"), str):
             bad("its divergence lacks a finite time or a joint name")
-        if not all(_is_number(divergence.get(k)) for k in ("value", "bound")):
+        if not all(is_number(divergence.get(k)) for k in ("value", "bound")):
             bad("its divergence lacks the diverging value or its bound")
     settings = meta["settings"]
     fields: dict[str, dict[str, type]] = {
@@ -473,15 +473,6 @@ def _check_meta(meta: dict[str, Any], N: int, sizes: dict[str, int], bad: Any) -
     controller_class = settings["controller"].get("class")
     if not isinstance(robot.get("spec", {}), dict) or not isinstance(controller_class, str | None):
         bad("settings robot.spec or controller.class has the wrong type")
-
-
-def _is_number(x: Any, *, finite: bool = False) -> bool:
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        return False
-    try:
-        return not finite or math.isfinite(x)
-    except OverflowError:  # an integer beyond the floats
-        return False
 
 
 def write_json(path: str | os.PathLike[str], runs: list[dict[str, Any]]) -> int:

@@ -183,6 +183,13 @@ class Robot:
         return Quintic(start=start, end=end, duration=max(duration / 2, 0.1))
 
 
+def effort_limits(model: pin.Model) -> FloatArray:
+    """Each joint's effort limit [N m] from the URDF, ``(nv,)``; inf where it gives none
+    (zero, negative or not finite)."""
+    limits = np.array(model.effortLimit, dtype=float)
+    return np.where((limits > 0) & np.isfinite(limits), limits, np.inf)  # type: ignore[no-any-return]
+
+
 def dof_names(model: pin.Model) -> list[str]:
     """Names of the joints that own velocity coordinates, one entry per velocity coordinate."""
     names: list[str] = []

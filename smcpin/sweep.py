@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from smcpin._io import make_folder, parse_json, read_json, write_text_atomic
-from smcpin._validate import check_seed, finite_float
+from smcpin._validate import check_seed, finite_float, is_number
 from smcpin.columns import check_threads
 from smcpin.errors import InputError, SmcpinError
 
@@ -601,22 +601,10 @@ def check_row(row: Any, jobs: dict[str, Job]) -> None:
     if row["status"] not in ("completed", "diverged", "failed"):
         raise InputError(f"journal row status {row['status'][:20]!r}")
     for key, value in row.items():
-        if isinstance(value, int | float) and not isinstance(value, bool) and _overflows(value):
+        if isinstance(value, int | float) and not isinstance(value, bool) and not is_number(value):
             raise InputError(f"journal row field {key[:40]!r} is beyond the floats")
-        if isinstance(value, list) and not all(_is_float(x) for x in value):
+        if isinstance(value, list) and not all(is_number(x) for x in value):
             raise InputError(f"journal row field {key[:40]!r} is not a list of numbers")
-
-
-def _is_float(x: Any) -> bool:
-    return not isinstance(x, bool) and isinstance(x, int | float) and not _overflows(x)
-
-
-def _overflows(x: int | float) -> bool:
-    try:
-        float(x)
-    except OverflowError:
-        return True
-    return False
 
 
 def _tasks(spec: SweepSpec, chunk: int | None = None) -> list[list[Job]]:
