@@ -83,7 +83,7 @@ def test_an_explicit_host_is_honoured_for_the_web_server_only():
 
 @pytest.mark.slow
 def test_a_dead_server_gives_an_error_not_a_hang():
-    server = MeshcatServer(timeout=1.0).start()
+    server = MeshcatServer().start()  # starting may take seconds on a loaded machine; the answer is what is timed
     vis = connect(server.zmq_url, timeout=1.0)
     vis["probe"].set_transform(np.eye(4))  # alive: answers
     psutil.Process(server.pid).kill()
