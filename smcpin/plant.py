@@ -268,12 +268,9 @@ class Plant:
         viscous, dry = bool(damping.any()), bool(coulomb.any())
         disturbance = None if self.disturbance is None else on_columns(self.disturbance, self.nv)
 
-        if self.B == 1 and not self.columns.mimic and not (dry or disturbance is not None):
-            # one rollout: Pinocchio's aba on the column itself, one call layer less (the hot path)
-            aba, model, data = pin.aba, self.model, self.columns.datas[0]
-            if not viscous:
-                return lambda t, q, v, tau: aba(model, data, q, v, tau)[:, None]  # type: ignore[no-any-return]
-            return lambda t, q, v, tau: aba(model, data, q, v, tau - damping * v)[:, None]  # type: ignore[no-any-return]
+        flat = self._flat_dynamics()
+        if flat is not None:  # one rollout: Pinocchio's aba on the column's vector
+            return lambda t, q, v, tau: flat(q[:, 0], v[:, 0], tau[:, 0])[:, None]  # type: ignore[no-any-return]
         if not (viscous or dry or disturbance is not None):
             return lambda t, q, v, tau: dynamics(q, v, tau)
         if viscous and not dry and disturbance is None:
@@ -286,6 +283,19 @@ class Plant:
             return dynamics(q, v, tau)
 
         return full
+
+    def _flat_dynamics(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray] | None:
+        """The forward dynamics of a lone rollout on plain vectors ``(nv,)``, Pinocchio's
+        ``aba`` with no layer around it (the hot path of a single run), where nothing but the
+        URDF's viscous damping is added: None with several rollouts, mimic joints, Coulomb
+        friction or disturbances."""
+        if self.B != 1 or self.columns.mimic or self.coulomb.any() or self.disturbance is not None:
+            return None
+        aba, model, data = pin.aba, self.model, self.columns.datas[0]
+        damping = self.damping[:, 0].copy()
+        if not damping.any():
+            return lambda q, v, tau: aba(model, data, q, v, tau)  # type: ignore[no-any-return]
+        return lambda q, v, tau: aba(model, data, q, v, tau - damping * v)  # type: ignore[no-any-return]
 
     def energy(self, q: FloatArray, v: FloatArray, rollout: int = 0) -> float:
         """Kinetic plus potential energy [J] of one rollout's arm (Pinocchio), at ``q (nq,)``,
@@ -328,23 +338,90 @@ class Plant:
     def _make_rk4(
         self, dt: float
     ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
-        """One step ``dt`` of classical RK4 in the tangent space at q, its names bound once
-        (it is the hot path); stage configurations by q (+) dq, which is q + dq where the
-        configuration is a vector (what pin.integrate computes there)."""
-        f, integrate, vector, h, s = self._acceleration, self._integrate, self._vector_space, 0.5 * dt, dt / 6.0
+        """One step ``dt`` of classical RK4 in the tangent space at q (it is the hot path).
 
-        def rk4(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
-            a1 = f(t, q, v, tau)
-            v2 = v + h * a1
-            a2 = f(t + h, q + v * h if vector else integrate(q, v * h), v2, tau)
-            v3 = v + h * a2
-            a3 = f(t + h, q + v2 * h if vector else integrate(q, v2 * h), v3, tau)
-            v4 = v + dt * a3
-            a4 = f(t + dt, q + v3 * dt if vector else integrate(q, v3 * dt), v4, tau)
-            dq = s * (v + 2.0 * (v2 + v3) + v4)
-            return q + dq if vector else integrate(q, dq), v + s * (a1 + 2.0 * (a2 + a3) + a4)
+        The four stages live in one preallocated table, a row each: ``[q_i, v_i, a_i]`` per
+        rollout column. Where the configuration is a vector a stage's state is then one
+        multiply-add of the previous row's derivative ``[v_i, a_i]``, and the step's
+        increment ``dt/6 (k1 + 2 k2 + 2 k3 + k4)`` one weighted sum over the table's rows;
+        elsewhere the stage configuration is ``q (+) c v_i`` (``pin.integrate``). Each
+        stage writes into its row, so a step makes a handful of NumPy calls besides the
+        four dynamics evaluations instead of two dozen temporaries."""
+        f, integrate, vector = self._acceleration, self._integrate, self._vector_space
+        nq, nv, B = self.nq, self.nv, self.B
+        width = nq + 2 * nv
+        table = np.zeros((4, width * B))
+        rows = table.reshape(4, width, B)
+        Q = [rows[i, :nq] for i in range(4)]
+        V = [rows[i, nq : nq + nv] for i in range(4)]
+        A = [rows[i, nq + nv :] for i in range(4)]
+        Y = [rows[i, : nq + nv] for i in range(4)]  # a stage's state (q_i, v_i); for vectors
+        K = [rows[i, nq:] for i in range(4)]  # a stage's derivative (v_i, a_i)
+        derivatives = table[:, nq * B :]  # (4, 2 nv B): every stage's (v_i, a_i), flat
+        weights = (np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0))[:, None]
+        weighted = np.empty_like(derivatives)
+        increment = np.empty(2 * nv * B)
+        dq, dv = increment[: nv * B].reshape(nv, B), increment[nv * B :].reshape(nv, B)
+        h = 0.5 * dt
+        multiply, add, total = np.multiply, np.add, np.add.reduce
+        (q1, q2, q3, q4), (v1, v2, v3, v4), (a1, a2, a3, a4), (y1, y2, y3, y4), (k1, k2, k3, _) = Q, V, A, Y, K
 
-        return rk4
+        flat = self._flat_dynamics()
+        if vector and flat is not None:  # one rollout: its stages' rows as plain vectors for aba
+            (p1, p2, p3, p4), (u1, u2, u3, u4) = ([x[:, 0] for x in X] for X in (Q, V))
+            (b1, b2, b3, b4) = (x[:, 0] for x in A)
+
+            def rk4_one(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+                q1[...] = q
+                v1[...] = v
+                torque = tau[:, 0]
+                b1[...] = flat(p1, u1, torque)
+                add(multiply(k1, h, out=y2), y1, out=y2)
+                b2[...] = flat(p2, u2, torque)
+                add(multiply(k2, h, out=y3), y1, out=y3)
+                b3[...] = flat(p3, u3, torque)
+                add(multiply(k3, dt, out=y4), y1, out=y4)
+                b4[...] = flat(p4, u4, torque)
+                total(multiply(derivatives, weights, out=weighted), axis=0, out=increment)
+                return q + dq, v + dv
+
+            return rk4_one
+
+        if vector:  # a stage's state is y1 + c k_i: one multiply-add on the table's rows
+
+            def rk4(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+                q1[...] = q
+                v1[...] = v
+                a1[...] = f(t, q1, v1, tau)
+                add(multiply(k1, h, out=y2), y1, out=y2)
+                a2[...] = f(t + h, q2, v2, tau)
+                add(multiply(k2, h, out=y3), y1, out=y3)
+                a3[...] = f(t + h, q3, v3, tau)
+                add(multiply(k3, dt, out=y4), y1, out=y4)
+                a4[...] = f(t + dt, q4, v4, tau)
+                total(multiply(derivatives, weights, out=weighted), axis=0, out=increment)
+                return q + dq, v + dv
+
+            return rk4
+
+        def rk4_manifold(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+            q1[...] = q
+            v1[...] = v
+            a1[...] = f(t, q1, v1, tau)
+            for (va, aa), (qb, vb, ab), c, tc in (
+                ((v1, a1), (q2, v2, a2), h, t + h),
+                ((v2, a2), (q3, v3, a3), h, t + h),
+                ((v3, a3), (q4, v4, a4), dt, t + dt),
+            ):
+                qb[...] = integrate(q1, va * c)
+                add(multiply(aa, c, out=vb), v1, out=vb)
+                ab[...] = f(tc, qb, vb, tau)
+            # the weighted sum row by row, each column alone (a BLAS product would round a
+            # column by where it falls in the table: a rollout would depend on its companions)
+            total(multiply(derivatives, weights, out=weighted), axis=0, out=increment)
+            return integrate(q, dq), v + dv
+
+        return rk4_manifold
 
     def _make_rosenbrock(
         self, dt: float
