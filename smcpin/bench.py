@@ -19,7 +19,12 @@ median and min-max over the rounds:
   share their models (:data:`BATCH_CASES`, one with Pinocchio's pool on two threads),
   against the same law's single run, beside the pooled Pinocchio calls' own cost;
 - the raw cost of the Pinocchio calls a step makes;
-- ``smcpin reproduce lee1991 --no-figures`` end to end, in a fresh interpreter.
+- ``smcpin reproduce lee1991 --no-figures`` end to end, in a fresh interpreter;
+- with ``peers``, in the same rounds, MuJoCo's computed-torque loop driven from Python on the
+  same URDF (:mod:`smcpin.peers`), with its RK4 and its semi-implicit Euler, beside ``ctm``
+  with the same two integrators: every law's ratio to MuJoCo's RK4 loop, single and batched
+  (MuJoCo steps one rollout at a time from Python), after checking that both engines
+  simulate the same model and end with the same tracking error.
 """
 
 from __future__ import annotations
@@ -38,10 +43,15 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from smcpin.peers import AGREEMENT
 from smcpin.robots import Robot, effort_limits, load_robot
 
 ROBOTS = ("lee1991", "panda")
 HAND = "hand-written"
+#: the peer loops of ``--peers``: MuJoCo's closed loop with its RK4 and its Euler, and smcpin's
+#: ``ctm`` with the semi-implicit Euler (``ctm`` itself is the RK4 one)
+MUJOCO_RK4, MUJOCO_EULER, CTM_EULER = "MuJoCo RK4", "MuJoCo Euler", "ctm, Euler"
+PEER_INTEGRATOR = {MUJOCO_RK4: "rk4", MUJOCO_EULER: "euler"}
 
 
 def machine() -> dict[str, Any]:
@@ -117,12 +127,14 @@ def hand_written_ctm(robot: Robot, duration: float, dt: float = 1e-3, Kp: float 
     return elapsed, n + 1, q, v
 
 
-def _simulate_loop(robot: Robot, name: str, duration: float) -> tuple[float, int, Any]:
+def _simulate_loop(robot: Robot, name: str, duration: float, integrator: str = "auto") -> tuple[float, int, Any]:
     from smcpin.controllers import make_controller
+    from smcpin.plant import PlantOptions
     from smcpin.simulate import simulate
 
     # a voltage law drives the robot's DC motors (simulate picks the actuator from the law)
-    result = simulate(robot, make_controller(name), duration=duration, control_dt=1e-3)
+    plant = PlantOptions(integrator=integrator)
+    result = simulate(robot, make_controller(name), duration=duration, control_dt=1e-3, plant=plant)
     return float(result.timing["loop_s"]), int(result.timing["steps"]), result
 
 
@@ -294,25 +306,67 @@ def _stats(values: list[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
-def run(quick: bool = False, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Every measurement; ``quick``: fewer rounds and shorter runs (a smoke run). The
-    designs' warnings (a short run's default reference asks more of the Panda than its
-    effort limits give) are not shown: the bench measures time, not tracking."""
+def run(quick: bool = False, progress: Callable[[str], None] | None = None, peers: bool = False) -> dict[str, Any]:
+    """Every measurement; ``quick``: fewer rounds and shorter runs (a smoke run); ``peers``:
+    MuJoCo's loops beside ours (where MuJoCo is not installed the report says how to get
+    it, under ``peers``, and the rest runs). The designs' warnings (a short run's default
+    reference asks more of the Panda than its effort limits give) are not shown: the bench
+    measures time, not tracking."""
     from smcpin.errors import DesignWarning
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DesignWarning)
-        return _run(quick, progress)
+        return _run(quick, progress, peers)
 
 
-def _run(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
+def _peer_models(robots: dict[str, Robot]) -> tuple[dict[tuple[str, str], Any], dict[str, Any]]:
+    """MuJoCo's model of every robot for each peer loop, and the report's ``peers`` entry
+    (MuJoCo's version, or why it is missing)."""
+    from smcpin import peers
+
+    try:
+        mujoco = peers.import_mujoco()
+    except peers.PeerUnavailable as err:
+        return {}, {"mujoco": {"missing": str(err)}}
+    models = {
+        (rname, loop): peers.mujoco_model(robot, integrator)
+        for rname, robot in robots.items()
+        for loop, integrator in PEER_INTEGRATOR.items()
+    }
+    return models, {"mujoco": {"version": mujoco.__version__, "robots": {}}}
+
+
+def _peer_checks(robots: dict[str, Robot], models: dict[tuple[str, str], Any], duration: float) -> dict[str, Any]:
+    """Per robot: how far MuJoCo's M(q) and bias are from Pinocchio's (:func:`smcpin.peers.model_agreement`),
+    and the tracking error of MuJoCo's loop and of ``ctm`` with each integrator."""
+    from smcpin import peers
+
+    out: dict[str, Any] = {}
+    for rname, robot in robots.items():
+        entry: dict[str, Any] = {"agreement": peers.model_agreement(robot, models[rname, MUJOCO_RK4])}
+        for loop in (MUJOCO_RK4, MUJOCO_EULER):
+            integrator = PEER_INTEGRATOR[loop]
+            _, _, Q = peers.mujoco_ctm(robot, models[rname, loop], duration)
+            result = _simulate_loop(robot, "ctm", duration, integrator)[2]
+            position = robot.default_reference(duration).evaluate(result.time).position
+            theirs, mine = peers.tracking_error(position, Q), peers.tracking_error(position, result.q)
+            same = all(peers.same_to_digits(theirs[k], mine[k]) for k in ("peak", "end"))
+            entry[integrator] = {"mujoco": theirs, "smcpin": mine, "same_to_3_digits": same}
+        out[rname] = entry
+    return out
+
+
+def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = False) -> dict[str, Any]:
     from smcpin.controllers import REGISTRY
+    from smcpin.peers import mujoco_ctm
 
     rounds, duration = (2, 0.3) if quick else (5, 2.0)
     example = _example_law()
     names = [HAND, *REGISTRY, *([example] if example else [])]
     robots = {name: load_robot(name) for name in ROBOTS}
-    steps: dict[tuple[str, str], list[float]] = {(r, n): [] for r in robots for n in names}
+    peer_models, peer_report = _peer_models(robots) if peers else ({}, {})
+    peer_loops = [MUJOCO_RK4, MUJOCO_EULER, CTM_EULER] if peer_models else []
+    steps: dict[tuple[str, str], list[float]] = {(r, n): [] for r in robots for n in [*names, *peer_loops]}
     batch_names = [n for n in names if n != HAND]
     batched: dict[tuple[str, str, str], list[float]] = {
         (BATCH_ROBOT, n, c): [] for n in batch_names for c in BATCH_CASES
@@ -322,9 +376,13 @@ def _run(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
         if progress is not None:
             progress(f"round {k + 1}/{rounds}")
         for rname, robot in robots.items():
-            for name in names:  # interleaved: every loop in every round
+            for name in [*names, *peer_loops]:  # interleaved: every loop in every round
                 if name == HAND:
                     elapsed, n, _, _ = hand_written_ctm(robot, duration)
+                elif name in PEER_INTEGRATOR:
+                    elapsed, n, _ = mujoco_ctm(robot, peer_models[rname, name], duration)
+                elif name == CTM_EULER:
+                    elapsed, n, _ = _simulate_loop(robot, "ctm", duration, "euler")
                 else:
                     elapsed, n, last[rname, name] = _simulate_loop(robot, name, duration)
                 steps[rname, name].append(elapsed / n * 1e6)
@@ -335,10 +393,17 @@ def _run(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
     for rname, robot in robots.items():
         hand = statistics.median(steps[rname, HAND])
         loops[rname] = {}
-        for name in names:
+        mujoco = statistics.median(steps[rname, MUJOCO_RK4]) if peer_loops else None
+        for name in [*names, *peer_loops]:
             entry: dict[str, Any] = {"us_per_step": _stats(steps[rname, name])}
             entry["ratio_to_hand"] = statistics.median(steps[rname, name]) / hand
-            if name != HAND:
+            if mujoco is not None:
+                entry["ratio_to_mujoco_rk4"] = statistics.median(steps[rname, name]) / mujoco
+            if name in PEER_INTEGRATOR:
+                entry["plant"] = PEER_INTEGRATOR[name]
+            elif name == CTM_EULER:
+                entry["plant"] = "euler"
+            elif name != HAND:
                 entry["law_us"] = law_cost(robot, name, last[rname, name], repeat=1 if quick else 3)[0]
                 entry["plant"] = str(last[rname, name].settings["actuator"]["kind"])
             loops[rname][name] = entry
@@ -352,6 +417,11 @@ def _run(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
                 "rollouts": BATCH_ROLLOUTS,
                 "us_per_rollout_step": _stats(values),
                 "ratio_to_single": statistics.median(values) / single,
+                **(
+                    {"ratio_to_mujoco_rk4": statistics.median(values) / statistics.median(steps[rname, MUJOCO_RK4])}
+                    if peer_loops
+                    else {}
+                ),
             }
         )
     for entries in batch_report.values():  # what pooling equal true models gains over a model each
@@ -363,6 +433,10 @@ def _run(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
     if progress is not None:
         progress("pinocchio calls")
     raw = {rname: pinocchio_calls(robot, 500 if quick else 2000) for rname, robot in robots.items()}
+    if peer_models:
+        if progress is not None:
+            progress("MuJoCo: the same model, the same tracking")
+        peer_report["mujoco"]["robots"] = _peer_checks(robots, peer_models, duration)
     if progress is not None:
         progress("reproduce lee1991")
     return {
@@ -374,20 +448,26 @@ def _run(quick: bool, progress: Callable[[str], None] | None) -> dict[str, Any]:
         "batch": batch_report,
         "pinocchio_us": raw,
         "reproduce_lee1991_s": reproduce_lee1991_seconds(),
+        **({"peers": peer_report} if peers else {}),
     }
 
 
 def table(report: dict[str, Any]) -> str:
     """The text ``smcpin bench`` prints for a ``report`` of :func:`run`: the machine; per robot
-    and loop the median microseconds per step, their range, the ratio to the hand loop and
-    the law's own time; the rollouts stepped together; the raw Pinocchio calls."""
+    and loop the median microseconds per step, their range, the ratio to the hand loop (and
+    to MuJoCo's RK4 loop, with peers) and the law's own time; the rollouts stepped together;
+    the raw Pinocchio calls; with peers, the model and tracking checks."""
     m = report["machine"]
+    mujoco = report.get("peers", {}).get("mujoco", {})
+    peers = "robots" in mujoco
     lines = [
         f"smcpin bench on {m['cpu']} ({m['cores']} cores), Python {m['python']}, Pinocchio {m['pinocchio']}, "
-        f"NumPy {m['numpy']}; {report['rounds']} rounds of {report['duration']:g} s at 1 kHz, RK4; "
-        "us per closed-loop step: median [min - max]",
+        f"NumPy {m['numpy']}" + (f", MuJoCo {mujoco['version']}" if peers else "") + f"; {report['rounds']} rounds "
+        f"of {report['duration']:g} s at 1 kHz, RK4 unless said; us per closed-loop step: median [min - max]",
         "",
-        f"{'robot':<9}{'loop':<20}{'plant':<10}{'us/step':>10}{'  [min - max]':<18}{'x hand':>8}{'law us':>9}",
+        f"{'robot':<9}{'loop':<26}{'plant':<10}{'us/step':>10}{'  [min - max]':<18}{'x hand':>8}"
+        + (f"{'x MuJoCo':>10}" if peers else "")
+        + f"{'law us':>9}",
     ]
     for rname, loops in report["loops"].items():
         for name, e in loops.items():
@@ -395,13 +475,16 @@ def table(report: dict[str, Any]) -> str:
             law = f"{e['law_us']:>9.1f}" if "law_us" in e and np.isfinite(e["law_us"]) else f"{'':>9}"
             label = "rnea+aba RK4" if name == HAND else e.get("plant", "")
             lines.append(
-                f"{rname:<9}{name:<20}{label:<10}{s['median']:>10.1f}  [{s['min']:.1f} - {s['max']:.1f}]".ljust(67)
-                + f"{e['ratio_to_hand']:>8.2f}{law}"
+                f"{rname:<9}{name:<26}{label:<10}{s['median']:>10.1f}  [{s['min']:.1f} - {s['max']:.1f}]".ljust(73)
+                + f"{e['ratio_to_hand']:>8.2f}"
+                + (f"{e['ratio_to_mujoco_rk4']:>10.2f}" if peers else "")
+                + law
             )
         lines.append("")
     lines.append(
         f"rollouts stepped together (smcpin.simulate_many, {BATCH_ROLLOUTS} rollouts, one thread unless "
         "said): us per rollout-step, and the ratio to the same law's single run above"
+        + (" and to MuJoCo's RK4 loop (one rollout at a time)" if peers else "")
     )
     calls = report["pinocchio_us"].get(BATCH_ROBOT, {})
     aba, rnea = (calls.get(f"{k}InParallel per column ({BATCH_ROLLOUTS})") for k in ("aba", "rnea"))
@@ -416,6 +499,7 @@ def table(report: dict[str, Any]) -> str:
             lines.append(
                 f"  {rname:<6} {e['controller']:<26} {e['case']:<31}{s['median']:>7.2f}  "
                 f"[{s['min']:.2f} - {s['max']:.2f}]{e['ratio_to_single']:>7.2f}"
+                + (f"{e['ratio_to_mujoco_rk4']:>7.2f}" if peers else "")
                 + (f"  ({gain:.2f}x faster than a true model each)" if gain else "")
             )
     lines.append("")
@@ -424,4 +508,26 @@ def table(report: dict[str, Any]) -> str:
         lines.append(f"  {rname:<8} " + ", ".join(f"{k} {v:.2f}" for k, v in calls.items()))
     seconds = report["reproduce_lee1991_s"]
     lines.append(f"smcpin reproduce lee1991 --no-figures, end to end (fresh interpreter): {seconds:.2f} s")
+    if "missing" in mujoco:
+        lines.append(f"MuJoCo not compared: {mujoco['missing']}")
+    if peers:
+        lines.append("")
+        lines.append(
+            "MuJoCo's loop from Python: mj_forward, mj_fullM, the law, mj_step (RK4); mj_step1, the law, mj_step2 "
+            "(Euler); on the robot's URDF read by MuJoCo"
+        )
+        for rname, e in mujoco["robots"].items():
+            a = e["agreement"]
+            within = "within" if max(a["mass_matrix"], a["bias"]) <= AGREEMENT else "OUTSIDE"
+            lines.append(
+                f"  {rname:<8} same model: M(q) {a['mass_matrix']:.1e}, bias {a['bias']:.1e} (largest relative "
+                f"difference at random states; {within} {AGREEMENT:g})"
+            )
+            for integrator in ("rk4", "euler"):
+                t = e[integrator]
+                lines.append(
+                    f"  {'':<8} ctm tracking error, {integrator}: MuJoCo peak {t['mujoco']['peak']:.4g}, end "
+                    f"{t['mujoco']['end']:.4g}; smcpin peak {t['smcpin']['peak']:.4g}, end {t['smcpin']['end']:.4g} "
+                    + ("(the same to 3 digits)" if t["same_to_3_digits"] else "(DIFFERENT)")
+                )
     return "\n".join(lines)

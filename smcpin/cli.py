@@ -419,6 +419,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="us per closed-loop step of every controller beside a hand-written loop")
     bench.add_argument("--json", default=None, metavar="PATH", help="write every measurement as JSON")
     bench.add_argument("--quick", action="store_true", help="2 short rounds (a smoke run; the ratios are noisier)")
+    bench.add_argument(
+        "--peers",
+        action="store_true",
+        help="time MuJoCo's closed loop from Python on the same URDFs beside ours, after checking both engines "
+        "simulate the same model (needs pip install 'smcpin[peers]')",
+    )
 
     mx = sub.add_parser("matrix", help="every law on every arm under a standard scenario: pass/fail table")
     mx.add_argument("--robot", action="append", default=None, metavar="R", help="an arm (repeat; default: 13 arms)")
@@ -865,8 +871,15 @@ def _bench(args: argparse.Namespace) -> int:
     from smcpin._io import write_text_atomic
 
     _writable(args.json, "--json")
+    if args.peers:
+        from smcpin.peers import PeerUnavailable, import_mujoco
+
+        try:
+            import_mujoco()
+        except PeerUnavailable as err:  # said up front: the rest of the bench takes minutes
+            CONSOLE.note(f"{CONSOLE.prefix}: warning: {err}; the rest of the bench runs")
     with CONSOLE.bar(None, "step", "bench") as bar:
-        report = bench.run(quick=args.quick, progress=bar.step)
+        report = bench.run(quick=args.quick, progress=bar.step, peers=args.peers)
     say(bench.table(report))
     if args.json:
         import json
