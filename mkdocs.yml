@@ -125,6 +125,7 @@ nav:
           - smcpin.sweep: api/sweep.md
           - smcpin.matrix: api/matrix.md
           - smcpin.bench: api/bench.md
+          - smcpin.peers: api/peers.md
           - smcpin.metrics: api/metrics.md
       - Seeing and files:
           - smcpin.viewer: api/viewer.md

@@ -629,7 +629,7 @@ class InverseDynamics(CompensatedInverseDynamics):
         self, t: float, x: tuple[FloatArray, FloatArray, FloatArray], L1: FloatArray, L2qd: FloatArray
     ) -> FloatArray:
         self.surface(x, self._T)  # logged for comparison with the sliding mode laws
-        return np.zeros_like(x[1])
+        return np.zeros(x[1].shape)
 
     def command(self, q: FloatArray, v: FloatArray, L1: FloatArray, L2qd: FloatArray, nu: FloatArray) -> FloatArray:
         if self._L1_pinv is not None:

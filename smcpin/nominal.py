@@ -93,6 +93,7 @@ class NominalModel:
         self.inverse_dynamics: Callable[[FloatArray, FloatArray, FloatArray], FloatArray] = (
             self._make_inverse_dynamics()
         )
+        self._zero_v: FloatArray | None = None
         self.joint_names = dof_names(self.model)
         self._continuous = continuous_mask(self.model)
         self.end_effector = end_effector
@@ -120,7 +121,11 @@ class NominalModel:
         """``h(q, v)`` per column ``(nv, B)``: Coriolis, centrifugal, gravity and the nominal
         friction (an RNEA pass at zero acceleration)."""
         qq, vv = self._q(q), self._v(v)
-        return self.inverse_dynamics(qq, vv, np.zeros_like(vv))
+        zero = self._zero_v
+        if zero is None or zero.shape != vv.shape:  # shared, never written: rnea only reads it
+            zero = self._zero_v = np.zeros(vv.shape)
+            zero.flags.writeable = False
+        return self.inverse_dynamics(qq, vv, zero)
 
     def gravity(self, q: ArrayLike) -> FloatArray:
         """Gravity torque ``g(q)`` per column ``(nv, B)``."""
