@@ -9,9 +9,8 @@ median and min-max over the rounds:
   ``lee1991`` and on the Panda (the voltage laws drive their DC motors, whose current is
   integrated too);
 - beside it, in the same rounds, a minimal hand-written Pinocchio loop doing the same
-  computed-torque math (one ``rnea`` for the law, ``aba`` + RK4 on ``pin.integrate``, the
-  URDF's damping and effort limits applied as the plant does): ``ctm / hand`` is the figure
-  that counts;
+  computed-torque math (one ``rnea`` for the law, ``aba`` + RK4, the URDF's damping and
+  effort limits applied as the plant does), and the plant's RK4 step alone;
 - each law's ``compute`` alone, replayed over the states of a run, so that a step's cost
   splits into law, plant and bookkeeping;
 - 64 rollouts stepped together by :func:`smcpin.simulate_many` on the Panda, per law (the
@@ -23,8 +22,9 @@ median and min-max over the rounds:
 - with ``peers``, in the same rounds, MuJoCo's computed-torque loop driven from Python on the
   same URDF (:mod:`smcpin.peers`), with its RK4 and its semi-implicit Euler, beside ``ctm``
   with the same two integrators: every law's ratio to MuJoCo's RK4 loop, single and batched
-  (MuJoCo steps one rollout at a time from Python), after checking that both engines
-  simulate the same model and end with the same tracking error.
+  (MuJoCo steps one rollout at a time from Python). Before any timing, it checks that both
+  engines simulate the same model and end with the same tracking error; a robot that fails
+  is reported and not timed against MuJoCo.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from smcpin.peers import AGREEMENT
+from smcpin.peers import AGREEMENT, agrees
 from smcpin.robots import Robot, effort_limits, load_robot
 
 ROBOTS = ("lee1991", "panda")
@@ -51,6 +51,8 @@ HAND = "hand-written"
 #: the peer loops of ``--peers``: MuJoCo's closed loop with its RK4 and its Euler, and smcpin's
 #: ``ctm`` with the semi-implicit Euler (``ctm`` itself is the RK4 one)
 MUJOCO_RK4, MUJOCO_EULER, CTM_EULER = "MuJoCo RK4", "MuJoCo Euler", "ctm, Euler"
+#: the plant's RK4 step alone (no law, no logging): what a step's law and loop come on top of
+PLANT = "plant step alone"
 PEER_INTEGRATOR = {MUJOCO_RK4: "rk4", MUJOCO_EULER: "euler"}
 
 
@@ -77,9 +79,10 @@ def machine() -> dict[str, Any]:
 
 def hand_written_ctm(robot: Robot, duration: float, dt: float = 1e-3, Kp: float = 400.0, Kv: float = 40.0) -> Any:
     """The minimal loop: the computed-torque law as one ``rnea`` on the (exact) model, the
-    plant as ``aba`` + classical RK4 on ``pin.integrate`` with the URDF's viscous damping and
-    the effort limits, the reference tabulated beforehand, ``q`` logged. Returns (loop
-    seconds, steps, final q, final v)."""
+    plant as ``aba`` + classical RK4 (``q + dq`` where the configuration is a vector,
+    ``pin.integrate`` elsewhere) with the URDF's viscous damping and the effort limits, the
+    reference tabulated beforehand, ``q`` logged. Returns (loop seconds, steps, final q,
+    final v)."""
     model = robot.model
     data, law_data = model.createData(), model.createData()
     n = int(duration / dt + 0.5)
@@ -94,6 +97,7 @@ def hand_written_ctm(robot: Robot, duration: float, dt: float = 1e-3, Kp: float 
     rnea, aba, integrate = pin.rnea, pin.aba, pin.integrate
     h, s = 0.5 * dt, dt / 6.0
     viscous, clip = bool(damping.any()), bool(np.isfinite(limit).any())
+    vector = model.nq == model.nv  # q (+) dq is q + dq (what pin.integrate computes there)
     # the plant's forward dynamics: damping only where the URDF has it (as smcpin's plant)
     if viscous:
 
@@ -117,12 +121,13 @@ def hand_written_ctm(robot: Robot, duration: float, dt: float = 1e-3, Kp: float 
             break
         a1 = f(q, v, tau)
         v2 = v + h * a1
-        a2 = f(integrate(model, q, v * h), v2, tau)
+        a2 = f(q + v * h if vector else integrate(model, q, v * h), v2, tau)
         v3 = v + h * a2
-        a3 = f(integrate(model, q, v2 * h), v3, tau)
+        a3 = f(q + v2 * h if vector else integrate(model, q, v2 * h), v3, tau)
         v4 = v + dt * a3
-        a4 = f(integrate(model, q, v3 * dt), v4, tau)
-        q, v = integrate(model, q, s * (v + 2.0 * (v2 + v3) + v4)), v + s * (a1 + 2.0 * (a2 + a3) + a4)
+        a4 = f(q + v3 * dt if vector else integrate(model, q, v3 * dt), v4, tau)
+        dq = s * (v + 2.0 * (v2 + v3) + v4)
+        q, v = (q + dq if vector else integrate(model, q, dq)), v + s * (a1 + 2.0 * (a2 + a3) + a4)
     elapsed = time.perf_counter() - start
     return elapsed, n + 1, q, v
 
@@ -319,41 +324,67 @@ def run(quick: bool = False, progress: Callable[[str], None] | None = None, peer
         return _run(quick, progress, peers)
 
 
-def _peer_models(robots: dict[str, Robot]) -> tuple[dict[tuple[str, str], Any], dict[str, Any]]:
-    """MuJoCo's model of every robot for each peer loop, and the report's ``peers`` entry
-    (MuJoCo's version, or why it is missing)."""
+def _peers(robots: dict[str, Robot], duration: float) -> tuple[dict[tuple[str, str], Any], dict[str, Any]]:
+    """Before any timing: MuJoCo's model of every robot for each peer loop, and the report's
+    ``peers`` entry. Per robot, the model check (:func:`smcpin.peers.model_agreement`) and
+    the tracking error of MuJoCo's loop beside ``ctm``'s with each integrator; a robot
+    MuJoCo cannot take, or whose checks fail, is reported (``failed``) and not timed
+    against MuJoCo. Without MuJoCo the entry says how to install it."""
     from smcpin import peers
 
     try:
         mujoco = peers.import_mujoco()
     except peers.PeerUnavailable as err:
         return {}, {"mujoco": {"missing": str(err)}}
-    models = {
-        (rname, loop): peers.mujoco_model(robot, integrator)
-        for rname, robot in robots.items()
-        for loop, integrator in PEER_INTEGRATOR.items()
-    }
-    return models, {"mujoco": {"version": mujoco.__version__, "robots": {}}}
-
-
-def _peer_checks(robots: dict[str, Robot], models: dict[tuple[str, str], Any], duration: float) -> dict[str, Any]:
-    """Per robot: how far MuJoCo's M(q) and bias are from Pinocchio's (:func:`smcpin.peers.model_agreement`),
-    and the tracking error of MuJoCo's loop and of ``ctm`` with each integrator."""
-    from smcpin import peers
-
-    out: dict[str, Any] = {}
+    models: dict[tuple[str, str], Any] = {}
+    checked: dict[str, Any] = {}
     for rname, robot in robots.items():
-        entry: dict[str, Any] = {"agreement": peers.model_agreement(robot, models[rname, MUJOCO_RK4])}
-        for loop in (MUJOCO_RK4, MUJOCO_EULER):
+        try:
+            mine = {loop: peers.mujoco_model(robot, integrator) for loop, integrator in PEER_INTEGRATOR.items()}
+        except peers.PeerUnavailable as err:
+            checked[rname] = {"failed": str(err)}
+            continue
+        entry: dict[str, Any] = {"agreement": peers.model_agreement(robot, mine[MUJOCO_RK4])}
+        for loop, mj in mine.items():
             integrator = PEER_INTEGRATOR[loop]
-            _, _, Q = peers.mujoco_ctm(robot, models[rname, loop], duration)
+            _, _, Q = peers.mujoco_ctm(robot, mj, duration)
             result = _simulate_loop(robot, "ctm", duration, integrator)[2]
             position = robot.default_reference(duration).evaluate(result.time).position
-            theirs, mine = peers.tracking_error(position, Q), peers.tracking_error(position, result.q)
-            same = all(peers.same_to_digits(theirs[k], mine[k]) for k in ("peak", "end"))
-            entry[integrator] = {"mujoco": theirs, "smcpin": mine, "same_to_3_digits": same}
-        out[rname] = entry
-    return out
+            theirs, ours = peers.tracking_error(position, Q), peers.tracking_error(position, result.q)
+            same = all(peers.same_to_digits(theirs[k], ours[k], floor=peers.ERROR_FLOOR) for k in ("peak", "end"))
+            entry[integrator] = {"mujoco": theirs, "smcpin": ours, "same_to_3_digits": same}
+        problems = [] if peers.agrees(entry["agreement"]) else ["the models differ"]
+        problems += [f"the {i} tracking errors differ" for i in ("rk4", "euler") if not entry[i]["same_to_3_digits"]]
+        if problems:
+            entry["failed"] = f"{rname}: {' and '.join(problems)}, so MuJoCo is not timed beside it"
+        else:
+            models.update({(rname, loop): mj for loop, mj in mine.items()})
+        checked[rname] = entry
+    return models, {"mujoco": {"version": mujoco.__version__, "robots": checked}}
+
+
+def peer_failures(report: dict[str, Any]) -> list[str]:
+    """What kept MuJoCo from being compared in a report of :func:`run` with peers, one line
+    each: a robot it cannot take or whose checks failed (empty when all passed, or when
+    MuJoCo is missing: that is said under ``missing``)."""
+    robots = report.get("peers", {}).get("mujoco", {}).get("robots", {})
+    return [str(e["failed"]) for e in robots.values() if "failed" in e]
+
+
+def plant_step(robot: Robot, duration: float) -> tuple[float, int]:
+    """The plant alone: seconds of :meth:`smcpin.plant.Plant.step` (RK4) over ``duration``
+    at 1 kHz under a constant torque, from the start configuration (the state handed back
+    as the simulator does), and the steps."""
+    from smcpin.plant import Plant, PlantOptions
+
+    plant = Plant(robot.model, 1e-3, PlantOptions(integrator="rk4"))
+    q, v = robot.q_start[:, None].copy(), np.zeros((robot.nv, 1))
+    tau = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), robot.q_start)[:, None]
+    n, step = int(duration / 1e-3 + 0.5), plant.step
+    start = time.perf_counter()
+    for k in range(n):
+        q, v = step(k * 1e-3, q, v, tau)
+    return time.perf_counter() - start, n
 
 
 def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = False) -> dict[str, Any]:
@@ -362,12 +393,17 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
 
     rounds, duration = (2, 0.3) if quick else (5, 2.0)
     example = _example_law()
-    names = [HAND, *REGISTRY, *([example] if example else [])]
+    names = [HAND, PLANT, *REGISTRY, *([example] if example else [])]
     robots = {name: load_robot(name) for name in ROBOTS}
-    peer_models, peer_report = _peer_models(robots) if peers else ({}, {})
-    peer_loops = [MUJOCO_RK4, MUJOCO_EULER, CTM_EULER] if peer_models else []
-    steps: dict[tuple[str, str], list[float]] = {(r, n): [] for r in robots for n in [*names, *peer_loops]}
-    batch_names = [n for n in names if n != HAND]
+    if peers and progress is not None:
+        progress("MuJoCo: the same model, the same tracking")
+    peer_models, peer_report = _peers(robots, duration) if peers else ({}, {})
+    timed = {
+        rname: [*names, *([MUJOCO_RK4, MUJOCO_EULER, CTM_EULER] if (rname, MUJOCO_RK4) in peer_models else [])]
+        for rname in robots
+    }
+    steps: dict[tuple[str, str], list[float]] = {(r, n): [] for r in robots for n in timed[r]}
+    batch_names = [n for n in names if n not in (HAND, PLANT)]
     batched: dict[tuple[str, str, str], list[float]] = {
         (BATCH_ROBOT, n, c): [] for n in batch_names for c in BATCH_CASES
     }
@@ -376,9 +412,11 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
         if progress is not None:
             progress(f"round {k + 1}/{rounds}")
         for rname, robot in robots.items():
-            for name in [*names, *peer_loops]:  # interleaved: every loop in every round
+            for name in timed[rname]:  # interleaved: every loop in every round
                 if name == HAND:
                     elapsed, n, _, _ = hand_written_ctm(robot, duration)
+                elif name == PLANT:
+                    elapsed, n = plant_step(robot, duration)
                 elif name in PEER_INTEGRATOR:
                     elapsed, n, _ = mujoco_ctm(robot, peer_models[rname, name], duration)
                 elif name == CTM_EULER:
@@ -393,8 +431,8 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
     for rname, robot in robots.items():
         hand = statistics.median(steps[rname, HAND])
         loops[rname] = {}
-        mujoco = statistics.median(steps[rname, MUJOCO_RK4]) if peer_loops else None
-        for name in [*names, *peer_loops]:
+        mujoco = statistics.median(steps[rname, MUJOCO_RK4]) if (rname, MUJOCO_RK4) in steps else None
+        for name in timed[rname]:
             entry: dict[str, Any] = {"us_per_step": _stats(steps[rname, name])}
             entry["ratio_to_hand"] = statistics.median(steps[rname, name]) / hand
             if mujoco is not None:
@@ -403,6 +441,8 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
                 entry["plant"] = PEER_INTEGRATOR[name]
             elif name == CTM_EULER:
                 entry["plant"] = "euler"
+            elif name == PLANT:
+                entry["plant"] = "rk4"
             elif name != HAND:
                 entry["law_us"] = law_cost(robot, name, last[rname, name], repeat=1 if quick else 3)[0]
                 entry["plant"] = str(last[rname, name].settings["actuator"]["kind"])
@@ -410,20 +450,16 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
     batch_report: dict[str, list[dict[str, Any]]] = {}
     for (rname, name, case), values in batched.items():
         single = statistics.median(steps[rname, name])
-        batch_report.setdefault(rname, []).append(
-            {
-                "controller": name,
-                "case": case,
-                "rollouts": BATCH_ROLLOUTS,
-                "us_per_rollout_step": _stats(values),
-                "ratio_to_single": statistics.median(values) / single,
-                **(
-                    {"ratio_to_mujoco_rk4": statistics.median(values) / statistics.median(steps[rname, MUJOCO_RK4])}
-                    if peer_loops
-                    else {}
-                ),
-            }
-        )
+        entry = {
+            "controller": name,
+            "case": case,
+            "rollouts": BATCH_ROLLOUTS,
+            "us_per_rollout_step": _stats(values),
+            "ratio_to_single": statistics.median(values) / single,
+        }
+        if (rname, MUJOCO_RK4) in steps:
+            entry["ratio_to_mujoco_rk4"] = statistics.median(values) / statistics.median(steps[rname, MUJOCO_RK4])
+        batch_report.setdefault(rname, []).append(entry)
     for entries in batch_report.values():  # what pooling equal true models gains over a model each
         per_rollout = {e["controller"]: e for e in entries if e["case"] == "payload per rollout"}
         for e in entries:
@@ -433,10 +469,6 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
     if progress is not None:
         progress("pinocchio calls")
     raw = {rname: pinocchio_calls(robot, 500 if quick else 2000) for rname, robot in robots.items()}
-    if peer_models:
-        if progress is not None:
-            progress("MuJoCo: the same model, the same tracking")
-        peer_report["mujoco"]["robots"] = _peer_checks(robots, peer_models, duration)
     if progress is not None:
         progress("reproduce lee1991")
     return {
@@ -459,13 +491,14 @@ def table(report: dict[str, Any]) -> str:
     the raw Pinocchio calls; with peers, the model and tracking checks."""
     m = report["machine"]
     mujoco = report.get("peers", {}).get("mujoco", {})
-    peers = "robots" in mujoco
+    peers = any("ratio_to_mujoco_rk4" in e for loops in report["loops"].values() for e in loops.values())
     lines = [
         f"smcpin bench on {m['cpu']} ({m['cores']} cores), Python {m['python']}, Pinocchio {m['pinocchio']}, "
-        f"NumPy {m['numpy']}" + (f", MuJoCo {mujoco['version']}" if peers else "") + f"; {report['rounds']} rounds "
-        f"of {report['duration']:g} s at 1 kHz, RK4 unless said; us per closed-loop step: median [min - max]",
+        f"NumPy {m['numpy']}" + (f", MuJoCo {mujoco['version']}" if "version" in mujoco else "") + f"; "
+        f"{report['rounds']} rounds of {report['duration']:g} s at 1 kHz, RK4 unless said; us per closed-loop "
+        "step: median [min - max]",
         "",
-        f"{'robot':<9}{'loop':<26}{'plant':<10}{'us/step':>10}{'  [min - max]':<18}{'x hand':>8}"
+        f"{'robot':<9}{'loop':<26}{'plant':<14}{'us/step':>8}{'  [min - max]':<18}{'x hand':>8}"
         + (f"{'x MuJoCo':>10}" if peers else "")
         + f"{'law us':>9}",
     ]
@@ -475,9 +508,9 @@ def table(report: dict[str, Any]) -> str:
             law = f"{e['law_us']:>9.1f}" if "law_us" in e and np.isfinite(e["law_us"]) else f"{'':>9}"
             label = "rnea+aba RK4" if name == HAND else e.get("plant", "")
             lines.append(
-                f"{rname:<9}{name:<26}{label:<10}{s['median']:>10.1f}  [{s['min']:.1f} - {s['max']:.1f}]".ljust(73)
+                f"{rname:<9}{name:<26}{label:<14}{s['median']:>8.1f}  [{s['min']:.1f} - {s['max']:.1f}]".ljust(75)
                 + f"{e['ratio_to_hand']:>8.2f}"
-                + (f"{e['ratio_to_mujoco_rk4']:>10.2f}" if peers else "")
+                + (f"{e['ratio_to_mujoco_rk4']:>10.2f}" if "ratio_to_mujoco_rk4" in e else (" " * 10 if peers else ""))
                 + law
             )
         lines.append("")
@@ -499,7 +532,7 @@ def table(report: dict[str, Any]) -> str:
             lines.append(
                 f"  {rname:<6} {e['controller']:<26} {e['case']:<31}{s['median']:>7.2f}  "
                 f"[{s['min']:.2f} - {s['max']:.2f}]{e['ratio_to_single']:>7.2f}"
-                + (f"{e['ratio_to_mujoco_rk4']:>7.2f}" if peers else "")
+                + (f"{e['ratio_to_mujoco_rk4']:>7.2f}" if "ratio_to_mujoco_rk4" in e else "")
                 + (f"  ({gain:.2f}x faster than a true model each)" if gain else "")
             )
     lines.append("")
@@ -510,18 +543,21 @@ def table(report: dict[str, Any]) -> str:
     lines.append(f"smcpin reproduce lee1991 --no-figures, end to end (fresh interpreter): {seconds:.2f} s")
     if "missing" in mujoco:
         lines.append(f"MuJoCo not compared: {mujoco['missing']}")
-    if peers:
+    if "robots" in mujoco:
         lines.append("")
         lines.append(
-            "MuJoCo's loop from Python: mj_forward, mj_fullM, the law, mj_step (RK4); mj_step1, the law, mj_step2 "
-            "(Euler); on the robot's URDF read by MuJoCo"
+            "MuJoCo's loop from Python, on the robot's URDF read by MuJoCo: mj_fwdPosition, mj_fwdVelocity, "
+            "mj_fullM, the law, the rest of the forward pass, mj_RungeKutta (RK4); mj_step1, the law, mj_step2 (Euler)"
         )
         for rname, e in mujoco["robots"].items():
+            if "agreement" not in e:
+                lines.append(f"  {rname:<8} not compared: {e['failed']}")
+                continue
             a = e["agreement"]
-            within = "within" if max(a["mass_matrix"], a["bias"]) <= AGREEMENT else "OUTSIDE"
             lines.append(
-                f"  {rname:<8} same model: M(q) {a['mass_matrix']:.1e}, bias {a['bias']:.1e} (largest relative "
-                f"difference at random states; {within} {AGREEMENT:g})"
+                f"  {rname:<8} same model: M(q) {a['mass_matrix']:.1e}, bias {a['bias']:.1e}, forward dynamics "
+                f"{a['forward_dynamics']:.1e}, damping {a['damping']:.1e} (largest relative differences at random "
+                f"states; {'all within' if agrees(a) else 'NOT all within'} {AGREEMENT:g})"
             )
             for integrator in ("rk4", "euler"):
                 t = e[integrator]
@@ -530,4 +566,6 @@ def table(report: dict[str, Any]) -> str:
                     f"{t['mujoco']['end']:.4g}; smcpin peak {t['smcpin']['peak']:.4g}, end {t['smcpin']['end']:.4g} "
                     + ("(the same to 3 digits)" if t["same_to_3_digits"] else "(DIFFERENT)")
                 )
+            if "failed" in e:
+                lines.append(f"  {'':<8} not timed: {e['failed']}")
     return "\n".join(lines)

@@ -886,7 +886,10 @@ def _bench(args: argparse.Namespace) -> int:
 
         size = write_text_atomic(args.json, json.dumps(report, indent=2))
         _wrote(args.json, size)
-    return 0
+    failures = bench.peer_failures(report)
+    for line in failures:  # the timing ran; the comparison with MuJoCo did not hold
+        print(f"{CONSOLE.prefix}: error: MuJoCo check failed: {line}", file=sys.stderr)
+    return 1 if failures else 0
 
 
 def _matrix(args: argparse.Namespace) -> int:

@@ -229,11 +229,14 @@ def on_columns(
 ) -> Callable[[float, FloatArray, FloatArray], FloatArray]:
     """A function of one rollout's ``(t, q (nq,), v (nv,)) -> (nv,)`` evaluated on columns
     ``(nq, B)``, ``(nv, B)`` -> ``(nv, B)``; a function with the attribute ``columns = True``
-    takes the columns itself (and may return ``(nv, 1)`` or ``(nv,)`` for all of them)."""
+    takes the columns itself (and may return ``(nv, 1)`` or ``(nv,)`` for all of them).
+    Either gets its own copies of ``q`` and ``v``."""
+    # the function gets copies: the plant hands out rows of its stage table, which later
+    # stages overwrite (a function may keep what it is given, or write into it)
     if getattr(fn, "columns", False):
 
         def as_columns(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
-            out = np.asarray(fn(t, q, v), dtype=float)
+            out = np.asarray(fn(t, q.copy(), v.copy()), dtype=float)
             return out[:, None] if out.ndim == 1 else out
 
         as_columns.columns = True  # type: ignore[attr-defined]
@@ -242,7 +245,7 @@ def on_columns(
     def per_column(t: float, q: FloatArray, v: FloatArray) -> FloatArray:
         out = np.empty((nv, q.shape[1]))
         for b in range(q.shape[1]):
-            value = np.asarray(fn(t, q[:, b], v[:, b]), dtype=float)
+            value = np.asarray(fn(t, q[:, b].copy(), v[:, b].copy()), dtype=float)
             if value.shape not in ((nv,), (1,), ()):
                 raise ShapeError(what, f"({nv},), one per joint, or a scalar", value.shape)
             out[:, b] = value

@@ -4,9 +4,12 @@ MuJoCo reads the robot's own URDF with its own parser (:func:`mujoco_urdf` only 
 what dynamics does not use: visuals, collisions and the joints the robot locks, which become
 fixed joints at their locked placement). :func:`model_agreement` then checks that both
 engines simulate the same rigid bodies: ``M(q)`` and the bias forces ``h(q, v)`` agree at
-random states. :func:`mujoco_ctm` is the computed-torque loop a MuJoCo user writes in
-Python: ``mj_forward`` (for ``M`` and the bias), ``mj_fullM``, the law, ``mj_step`` with
-MuJoCo's RK4; or, with its semi-implicit Euler, ``mj_step1``, the law, ``mj_step2``.
+random states, and so do the forward dynamics with the URDF's damping. :func:`mujoco_ctm` is
+the computed-torque loop a MuJoCo user writes in Python, in its leanest form: with MuJoCo's
+RK4, ``mj_fwdPosition`` and ``mj_fwdVelocity`` (for ``M`` and the bias), ``mj_fullM``, the
+law, the rest of the forward pass and ``mj_RungeKutta`` (what ``mj_forward`` then
+``mj_step`` compute, without the forward pass done twice); with its semi-implicit Euler,
+``mj_step1``, the law, ``mj_step2``.
 
 MuJoCo is optional (``pip install 'smcpin[peers]'``); nothing else in smcpin imports it.
 """
@@ -35,7 +38,11 @@ INTEGRATORS = ("rk4", "euler")
 MIN_INERTIA = 1e-12
 #: the largest relative difference of M(q) and h(q, v) between the engines taken as "the same model"
 AGREEMENT = 1e-9
-INSTALL_HINT = "pip install 'smcpin[peers]' (or pip install mujoco)"
+#: [rad or m] tracking errors both below this are rounding, the same whatever their digits
+ERROR_FLOOR = 1e-10
+#: the MuJoCo the loop is written for (``mj_fullM(m, d, dst)``)
+MUJOCO_VERSION = (4, 1)
+INSTALL_HINT = "pip install 'smcpin[peers]' (or pip install 'mujoco>=4.1')"
 
 
 class PeerUnavailable(InputError):
@@ -48,6 +55,13 @@ def import_mujoco() -> Any:
         import mujoco
     except ImportError as err:
         raise PeerUnavailable(f"MuJoCo is not installed ({err}): {INSTALL_HINT}") from None
+    version = str(getattr(mujoco, "__version__", "0"))
+    try:
+        found = tuple(int(part) for part in version.split(".")[:2])
+    except ValueError:
+        found = (0, 0)
+    if found < MUJOCO_VERSION:
+        raise PeerUnavailable(f"MuJoCo {version} is installed, the peer loop needs MuJoCo >= 4.1: {INSTALL_HINT}")
     return mujoco
 
 
@@ -61,7 +75,9 @@ def mujoco_urdf(robot: Robot) -> str:
     Raises:
         PeerUnavailable: the robot has no URDF file (it came from a Pinocchio model), has
             mimic joints or joints whose configuration is not an angle or a length
-            (continuous joints, nq != nv), which MuJoCo's URDF import represents otherwise.
+            (continuous joints, nq != nv), which MuJoCo's URDF import represents otherwise,
+            or Coulomb friction (MuJoCo's ``frictionloss`` is a constraint, not smcpin's
+            smoothed friction).
     """
     model = robot.model
     if robot.urdf_path is None or not robot.urdf_path.is_file():
@@ -73,6 +89,11 @@ def mujoco_urdf(robot: Robot) -> str:
         )
     if has_mimic(model):
         raise PeerUnavailable(f"robot {robot.name!r} has mimic joints, which MuJoCo's URDF import does not couple")
+    if np.any(model.friction):
+        raise PeerUnavailable(
+            f"robot {robot.name!r} has Coulomb friction (URDF <dynamics friction>), which MuJoCo solves as a "
+            "constraint (frictionloss) and smcpin smooths: compare on an arm without it"
+        )
     root = ET.parse(robot.urdf_path).getroot()
     for link in root.iter("link"):
         for tag in ("visual", "collision"):
@@ -129,8 +150,14 @@ def mujoco_model(robot: Robot, integrator: str = "rk4", dt: float = 1e-3) -> Any
         reason = " ".join(str(err).split())
         raise PeerUnavailable(f"MuJoCo cannot load {robot.name!r}: {reason}") from None
     names = [mujoco.mj_id2name(mj, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(mj.njnt)]
-    if names != list(robot.model.names[1:]) or mj.nv != robot.model.nv:
-        raise PeerUnavailable(f"MuJoCo's joints of {robot.name!r} are {names}, smcpin's {list(robot.model.names[1:])}")
+    ours = list(robot.model.names[1:])
+    if names != ours or mj.nv != robot.model.nv:
+        if sorted(names) == sorted(ours):
+            j = next(i for i, (a, b) in enumerate(zip(names, ours, strict=True)) if a != b)
+            why = f"in another order (joint {j + 1} is {names[j]!r} there, {ours[j]!r} here)"
+        else:
+            why = f"other joints ({len(names)} there, {len(ours)} here; e.g. {sorted(set(names) ^ set(ours))[:3]})"
+        raise PeerUnavailable(f"MuJoCo reads {robot.name!r} with {why}: the bench compares the same joints in order")
     mj.opt.gravity[:] = robot.model.gravity.linear
     mj.opt.timestep = dt
     mj.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4 if integrator == "rk4" else mujoco.mjtIntegrator.mjINT_EULER
@@ -140,29 +167,46 @@ def mujoco_model(robot: Robot, integrator: str = "rk4", dt: float = 1e-3) -> Any
 
 def model_agreement(robot: Robot, mj: Any, samples: int = 50, seed: int = 0) -> dict[str, float]:
     """The largest relative differences between Pinocchio (smcpin's plant) and MuJoCo at
-    ``samples`` random states: of ``M(q)`` (``crba`` / ``mj_fullM``) and of the bias forces
-    ``h(q, v)`` (``nonLinearEffects`` / ``qfrc_bias``), each over the largest entry of the
-    Pinocchio value; and of the joint damping (URDF ``<dynamics damping>``)."""
+    ``samples`` random states, each over the largest entry of smcpin's value: of ``M(q)``
+    (``crba`` / ``mj_fullM``), of the bias forces ``h(q, v)`` (``nonLinearEffects`` /
+    ``qfrc_bias``), of the forward dynamics under a random torque (the plant's
+    acceleration, the URDF damping included / MuJoCo's ``qacc``), and of the joint damping
+    (URDF ``<dynamics damping>``). :func:`agrees` tells whether they are the same model."""
+    from smcpin.plant import Plant
+
     mujoco = import_mujoco()
     model = robot.model
+    plant = Plant(model, 1e-3)
     data, md = model.createData(), mujoco.MjData(mj)
     rng = np.random.default_rng(seed)
     lower = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
     upper = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
     M = np.zeros((mj.nv, mj.nv))
-    worst = {"mass_matrix": 0.0, "bias": 0.0}
+    worst = {"mass_matrix": 0.0, "bias": 0.0, "forward_dynamics": 0.0}
+
+    def relative(theirs: FloatArray, ours: FloatArray) -> float:
+        return float(np.abs(theirs - ours).max() / max(np.abs(ours).max(), 1e-300))
+
     for _ in range(samples):
         q, v = rng.uniform(lower, upper), rng.normal(size=model.nv)
-        md.qpos[:], md.qvel[:] = q, v
+        tau = rng.normal(size=model.nv) * np.abs(pin.computeGeneralizedGravity(model, data, q)).max()
+        md.qpos[:], md.qvel[:], md.qfrc_applied[:] = q, v, tau
         mujoco.mj_forward(mj, md)
         mujoco.mj_fullM(mj, md, M)
         Mp = symmetric(pin.crba(model, data, q))
         h = pin.nonLinearEffects(model, data, q, v)
-        worst["mass_matrix"] = max(worst["mass_matrix"], float(np.abs(M - Mp).max() / np.abs(Mp).max()))
-        worst["bias"] = max(worst["bias"], float(np.abs(md.qfrc_bias - h).max() / max(np.abs(h).max(), 1e-300)))
+        a = plant.acceleration(0.0, q[:, None], v[:, None], tau[:, None])[:, 0]
+        worst["mass_matrix"] = max(worst["mass_matrix"], relative(M, Mp))
+        worst["bias"] = max(worst["bias"], relative(md.qfrc_bias, h))
+        worst["forward_dynamics"] = max(worst["forward_dynamics"], relative(md.qacc, a))
     damping = np.asarray(model.damping, dtype=float)
     worst["damping"] = float(np.abs(mj.dof_damping - damping).max() / max(np.abs(damping).max(), 1.0))
     return worst
+
+
+def agrees(agreement: dict[str, float]) -> bool:
+    """Every difference of :func:`model_agreement` within :data:`AGREEMENT`."""
+    return all(value <= AGREEMENT for value in agreement.values())
 
 
 def mujoco_ctm(
@@ -172,9 +216,11 @@ def mujoco_ctm(
     the robot's default reference tabulated beforehand, ``tau = M(q) (qdd_r + Kv ed + Kp e)
     + h(q, v) + D v`` (MuJoCo's own M and bias; D the URDF damping), clipped at the URDF
     effort limits and applied as ``qfrc_applied``, held for a step of ``mj.opt.timestep``;
-    ``q`` logged. RK4: ``mj_forward`` then ``mj_step`` each step; Euler: ``mj_step1`` and
-    ``mj_step2`` around the law (one forward pass a step). Returns (loop seconds, samples,
-    q log (samples, nv))."""
+    ``q`` logged. RK4: the forward pass's position and velocity stages before the law, the
+    rest after it, then ``mj_RungeKutta`` (``mj_forward`` and ``mj_step`` without the
+    forward pass twice; the same states); Euler: ``mj_step1`` and ``mj_step2`` around the
+    law. One forward pass a step either way. Returns (loop seconds, samples, q log
+    (samples, nv))."""
     mujoco = import_mujoco()
     dt = float(mj.opt.timestep)
     n = int(duration / dt + 0.5)
@@ -189,17 +235,34 @@ def mujoco_ctm(
     damping = mj.dof_damping.copy()
     qpos, qvel, bias, applied = md.qpos, md.qvel, md.qfrc_bias, md.qfrc_applied
     rk4 = mj.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    before, after = (mujoco.mj_forward, mujoco.mj_step) if rk4 else (mujoco.mj_step1, mujoco.mj_step2)
-    full_m = mujoco.mj_fullM
+    position, velocity = mujoco.mj_fwdPosition, mujoco.mj_fwdVelocity
+    actuation, acceleration, constraint, runge_kutta = (
+        mujoco.mj_fwdActuation,
+        mujoco.mj_fwdAcceleration,
+        mujoco.mj_fwdConstraint,
+        mujoco.mj_RungeKutta,
+    )
+    step1, step2, full_m = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_fullM
     start = time.perf_counter()
     for k in range(n + 1):
-        before(mj, md)
+        if rk4:
+            position(mj, md)
+            velocity(mj, md)
+        else:
+            step1(mj, md)
         Q[k] = qpos
         full_m(mj, md, M)
         a = A[k] + Kv * (V[k] - qvel) + Kp * (P[k] - qpos)
         applied[:] = np.minimum(np.maximum(M @ a + bias + damping * qvel, lower), limit)
-        if k < n:
-            after(mj, md)
+        if k == n:
+            break
+        if rk4:
+            actuation(mj, md)
+            acceleration(mj, md)
+            constraint(mj, md)
+            runge_kutta(mj, md, 4)
+        else:
+            step2(mj, md)
     return time.perf_counter() - start, n + 1, Q
 
 
@@ -209,11 +272,12 @@ def tracking_error(position: FloatArray, q: FloatArray) -> dict[str, float]:
     return {"peak": float(e.max()), "end": float(e[-1].max())}
 
 
-def same_to_digits(a: float, b: float, digits: int = 3) -> bool:
+def same_to_digits(a: float, b: float, digits: int = 3, floor: float = 0.0) -> bool:
     """``a`` and ``b`` agree to ``digits`` significant digits: they differ by at most half a
-    unit of the last of those digits (of the larger of the two)."""
+    unit of the last of those digits (of the larger of the two); both at most ``floor``
+    count as the same (rounding, whatever its digits)."""
     scale = max(abs(a), abs(b))
-    if scale == 0.0:
+    if scale <= floor or scale == 0.0:
         return True
     unit = 10.0 ** (math.floor(math.log10(scale)) - digits + 1)
     return abs(a - b) <= 0.5 * unit

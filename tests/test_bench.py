@@ -10,6 +10,7 @@ import pytest
 
 import smcpin
 from smcpin import bench
+from smcpin import peers as peers_module
 from smcpin.cli import main
 
 
@@ -43,23 +44,31 @@ def test_law_cost_replays_a_run_with_the_same_commands(name):
 def test_bench_quick_reports_every_controller_on_both_robots(tmp_path, capsys):
     import smcpin.controllers as controllers
 
-    pytest.importorskip("mujoco")  # the test extras install it (test_peers fails in CI without it)
+    try:  # with MuJoCo (the test extras install it; test_peers fails in CI without it) beside ours
+        import mujoco  # noqa: F401
+
+        peers = ["--peers"]
+    except ImportError:
+        peers = []
     report = tmp_path / "bench.json"
-    assert main(["bench", "--quick", "--peers", "--json", str(report)]) == 0
+    assert main(["bench", "--quick", *peers, "--json", str(report)]) == 0
     text = capsys.readouterr().out
-    assert "x hand" in text and "x MuJoCo" in text and "reproduce lee1991" in text
+    assert "x hand" in text and "reproduce lee1991" in text and ("x MuJoCo" in text) == bool(peers)
     doc = json.loads(report.read_text())
     assert set(doc["loops"]) == {"lee1991", "panda"}
     laws = {*controllers.REGISTRY, bench.EXAMPLE_LAW}  # the out-of-tree example law beside ours
+    theirs = {bench.MUJOCO_RK4, bench.MUJOCO_EULER, bench.CTM_EULER} if peers else set()
     for loops in doc["loops"].values():
-        assert set(loops) == {bench.HAND, *laws, bench.MUJOCO_RK4, bench.MUJOCO_EULER, bench.CTM_EULER}
-        assert loops[bench.MUJOCO_RK4]["ratio_to_mujoco_rk4"] == 1.0
+        assert set(loops) == {bench.HAND, bench.PLANT, *laws, *theirs}
         for entry in loops.values():
             s = entry["us_per_step"]
-            assert 0 < s["min"] <= s["median"] <= s["max"] and entry["ratio_to_mujoco_rk4"] > 0
-    for name, checks in doc["peers"]["mujoco"]["robots"].items():  # the same model, the same tracking
-        assert max(checks["agreement"]["mass_matrix"], checks["agreement"]["bias"]) <= 1e-9, name
-        assert checks["rk4"]["same_to_3_digits"] and checks["euler"]["same_to_3_digits"], name
+            assert 0 < s["min"] <= s["median"] <= s["max"] and ("ratio_to_mujoco_rk4" in entry) == bool(peers)
+        if peers:
+            assert loops[bench.MUJOCO_RK4]["ratio_to_mujoco_rk4"] == 1.0
+    if peers:
+        for name, checks in doc["peers"]["mujoco"]["robots"].items():  # the same model, the same tracking
+            assert "failed" not in checks and peers_module.agrees(checks["agreement"]), name
+            assert checks["rk4"]["same_to_3_digits"] and checks["euler"]["same_to_3_digits"], name
     assert doc["machine"]["cores"] >= 1 and doc["reproduce_lee1991_s"] > 0
     assert set(doc["pinocchio_us"]["panda"]) >= {"aba", "rnea", "crba", "integrate"}
     assert {(e["controller"], e["case"]) for e in doc["batch"]["panda"]} == {
@@ -67,4 +76,4 @@ def test_bench_quick_reports_every_controller_on_both_robots(tmp_path, capsys):
     }
     for e in doc["batch"]["panda"]:
         assert e["ratio_to_single"] > 0 and ("gain_over_payload_per_rollout" in e) == (e["case"] == "8 payloads x 8")
-        assert e["ratio_to_mujoco_rk4"] > 0
+        assert ("ratio_to_mujoco_rk4" in e) == bool(peers)

@@ -39,8 +39,20 @@ def test_mujoco_reads_the_same_rigid_bodies_from_the_urdf(name):
     fingers locked, a UR5, a generated spatial chain: M(q) and h(q, v) agree to 1e-9."""
     robot = smcpin.load_robot(name)
     agreement = peers.model_agreement(robot, peers.mujoco_model(robot), samples=20)
+    assert set(agreement) == {"mass_matrix", "bias", "forward_dynamics", "damping"}
+    assert peers.agrees(agreement), agreement
+
+
+@needs_mujoco
+def test_the_forward_dynamics_check_sees_missing_damping():
+    """The Panda's URDF damping (0.003 N m s/rad) is in both engines' forward dynamics: a
+    MuJoCo model without it is not the same arm, though M(q) and the bias still agree."""
+    robot = smcpin.load_robot("panda")
+    mj = peers.mujoco_model(robot)
+    mj.dof_damping[:] = 0.0
+    agreement = peers.model_agreement(robot, mj, samples=10)
     assert agreement["mass_matrix"] <= peers.AGREEMENT and agreement["bias"] <= peers.AGREEMENT
-    assert agreement["damping"] == 0.0
+    assert agreement["forward_dynamics"] > 1e-7 and not peers.agrees(agreement)
 
 
 @needs_mujoco
@@ -103,11 +115,14 @@ def test_same_to_digits_is_half_a_unit_of_the_third_digit():
     assert peers.same_to_digits(8.974e-5, 8.9744e-5) and peers.same_to_digits(0.0, 0.0)
     assert peers.same_to_digits(0.0999, 0.09994)  # 9.99e-2 and 9.994e-2
     assert not peers.same_to_digits(8.97e-5, 8.98e-5) and not peers.same_to_digits(1.0, 1.006)
+    # errors at rounding level (the Panda's final error, 1e-12 rad) are the same whatever their digits
+    assert not peers.same_to_digits(1.2e-12, 1.3e-12) and peers.same_to_digits(1.2e-12, 1.3e-12, floor=1e-10)
 
 
 @needs_mujoco
 @pytest.mark.parametrize(
-    ("name", "why"), [("kinova", "continuous or spherical joints"), ("ferrara2007", "mimic joints")]
+    ("name", "why"),
+    [("kinova", "continuous or spherical joints"), ("ferrara2007", "mimic joints"), ("z1", "Coulomb friction")],
 )
 def test_robots_mujoco_cannot_take_as_smcpin_does_are_refused_in_one_line(name, why):
     with pytest.raises(peers.PeerUnavailable, match=why) as err:
@@ -122,11 +137,40 @@ def test_a_robot_without_a_urdf_file_is_refused():
         peers.mujoco_urdf(dataclasses.replace(robot, urdf_path=None))
 
 
+@needs_mujoco
+def test_an_old_mujoco_is_refused_with_what_to_install(monkeypatch):
+    import mujoco
+
+    monkeypatch.setattr(mujoco, "__version__", "3.2.7")
+    with pytest.raises(peers.PeerUnavailable, match=r"MuJoCo 3.2.7 is installed.*>= 4.1"):
+        peers.import_mujoco()
+
+
+@needs_mujoco
+def test_a_robot_whose_check_fails_is_reported_and_not_timed_against_mujoco(monkeypatch):
+    """The checks run before any timing; a robot that fails them keeps its own loops but
+    gets no MuJoCo loop or ratio, and the failure is a line of the report (the command's
+    status is then 1)."""
+    robots = {"lee1991": smcpin.load_robot("lee1991"), "panda": smcpin.load_robot("panda")}
+    real = peers.model_agreement
+
+    def damaged(robot, mj, **kw):
+        out = real(robot, mj, **kw)
+        return {**out, "mass_matrix": 0.1} if robot.name == "panda" else out
+
+    monkeypatch.setattr(peers, "model_agreement", damaged)
+    models, report = bench._peers(robots, 0.2)
+    assert {r for r, _ in models} == {"lee1991"}
+    failures = bench.peer_failures({"peers": report})
+    assert len(failures) == 1 and "panda: the models differ" in failures[0]
+    assert "lee1991" in report["mujoco"]["robots"] and "failed" not in report["mujoco"]["robots"]["lee1991"]
+
+
 def test_without_mujoco_the_bench_says_how_to_get_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco now fails
     with pytest.raises(peers.PeerUnavailable, match=r"pip install 'smcpin\[peers\]'"):
         peers.import_mujoco()
-    models, report = bench._peer_models({"lee1991": smcpin.load_robot("lee1991")})
+    models, report = bench._peers({"lee1991": smcpin.load_robot("lee1991")}, 0.1)
     assert models == {} and "smcpin[peers]" in report["mujoco"]["missing"]
     text = bench.table(
         {

@@ -265,3 +265,20 @@ def test_ferrara_arm_tracks_under_ctm_without_saturating(ferrara):
     res = smcpin.simulate(ferrara, "ctm", duration=1.0)
     assert max(res.metrics()["error_max"]) < 1e-3
     np.testing.assert_array_equal(res.torque, res.command)  # the limits are far away
+
+
+def test_a_disturbance_that_keeps_its_arguments_sees_them_unchanged(lee):
+    """The plant evaluates its RK4 stages in a table it reuses; a disturbance gets copies, so
+    what it kept (or wrote into) is its own."""
+    kept: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def disturbance(t, q, v):
+        kept.append((q, q.copy()))
+        q += 1.0  # writing into its argument changes nothing for the plant
+        return np.zeros(2)
+
+    pushed = smcpin.simulate(lee, "ctm", duration=0.02, control_dt=1e-3, disturbance=disturbance)
+    quiet = smcpin.simulate(lee, "ctm", duration=0.02, control_dt=1e-3)
+    assert len(kept) >= 4 * 20
+    assert all(np.array_equal(q, before + 1.0) for q, before in kept)
+    np.testing.assert_array_equal(pushed.q, quiet.q)
