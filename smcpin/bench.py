@@ -391,7 +391,7 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
     from smcpin.controllers import REGISTRY
     from smcpin.peers import mujoco_ctm
 
-    rounds, duration = (2, 0.3) if quick else (5, 2.0)
+    rounds, duration = (1, 0.3) if quick else (5, 2.0)
     example = _example_law()
     names = [HAND, PLANT, *REGISTRY, *([example] if example else [])]
     robots = {name: load_robot(name) for name in ROBOTS}

@@ -418,7 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="us per closed-loop step of every controller beside a hand-written loop")
     bench.add_argument("--json", default=None, metavar="PATH", help="write every measurement as JSON")
-    bench.add_argument("--quick", action="store_true", help="2 short rounds (a smoke run; the ratios are noisier)")
+    bench.add_argument("--quick", action="store_true", help="one short round (a smoke run: no spread, noisier ratios)")
     bench.add_argument(
         "--peers",
         action="store_true",
