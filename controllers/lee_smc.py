@@ -149,7 +149,7 @@ class LeeSMC(Controller):
         # while the command saturates (an input delay, which the law does not know, is not
         # modelled here)
         limit = nominal.effort_limit
-        self._limit = limit if np.isfinite(limit).any() else None
+        self._limit = (-limit, limit) if np.isfinite(limit).any() else None
         # the nominal friction enters the estimate (19) at the current speed: its change since
         # the last sample is added (damping * dv where it is viscous only)
         self._friction = nominal.friction_torque if p.friction == "nominal" and nominal.has_friction else None
@@ -219,7 +219,7 @@ class LeeSMC(Controller):
         self._s_prev, self._phi_prev = s, phi
         self._v_prev = v
         limit = self._limit
-        self._tau_prev = tau if limit is None else np.minimum(np.maximum(tau, -limit), limit)
+        self._tau_prev = tau if limit is None else np.minimum(np.maximum(tau, limit[0]), limit[1])
         return tau
 
     def evaluation_signals(self, result: Any, rollout: int = 0) -> dict[str, tuple[FloatArray, str]]:

@@ -354,7 +354,9 @@ def _peers(robots: dict[str, Robot], duration: float) -> tuple[dict[tuple[str, s
             same = all(peers.same_to_digits(theirs[k], ours[k], floor=peers.ERROR_FLOOR) for k in ("peak", "end"))
             entry[integrator] = {"mujoco": theirs, "smcpin": ours, "same_to_3_digits": same}
         problems = [] if peers.agrees(entry["agreement"]) else ["the models differ"]
-        problems += [f"the {i} tracking errors differ" for i in ("rk4", "euler") if not entry[i]["same_to_3_digits"]]
+        problems += [
+            f"the {i} tracking errors differ" for i in PEER_INTEGRATOR.values() if not entry[i]["same_to_3_digits"]
+        ]
         if problems:
             entry["failed"] = f"{rname}: {' and '.join(problems)}, so MuJoCo is not timed beside it"
         else:
@@ -559,7 +561,7 @@ def table(report: dict[str, Any]) -> str:
                 f"{a['forward_dynamics']:.1e}, damping {a['damping']:.1e} (largest relative differences at random "
                 f"states; {'all within' if agrees(a) else 'NOT all within'} {AGREEMENT:g})"
             )
-            for integrator in ("rk4", "euler"):
+            for integrator in PEER_INTEGRATOR.values():
                 t = e[integrator]
                 lines.append(
                     f"  {'':<8} ctm tracking error, {integrator}: MuJoCo peak {t['mujoco']['peak']:.4g}, end "

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from smcpin.columns import has_mimic, symmetric
 from smcpin.errors import InputError
-from smcpin.robots import Robot, effort_limits, frame_id
+from smcpin.robots import Robot, effort_limits, frame_id, joint_coordinates_limits
 
 FloatArray = NDArray[np.float64]
 
@@ -179,8 +179,8 @@ def model_agreement(robot: Robot, mj: Any, samples: int = 50, seed: int = 0) -> 
     plant = Plant(model, 1e-3)
     data, md = model.createData(), mujoco.MjData(mj)
     rng = np.random.default_rng(seed)
-    lower = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
-    upper = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
+    lower, upper = joint_coordinates_limits(model)  # inf where the URDF gives none
+    lower, upper = np.where(np.isfinite(lower), lower, -np.pi), np.where(np.isfinite(upper), upper, np.pi)
     M = np.zeros((mj.nv, mj.nv))
     worst = {"mass_matrix": 0.0, "bias": 0.0, "forward_dynamics": 0.0}
 

@@ -201,6 +201,7 @@ class Plant:
         self.max_velocity = np.array([o.max_velocity for o in rollout_options])
         self._integrate = integrator(self.model, B)
         self._vector_space = self.nq == self.nv
+        self._flat = self._flat_dynamics()
         self._acceleration = self._make_acceleration()
         self._rngs = [np.random.default_rng(o.seed) for o in rollout_options]
         self._noise_q = np.array([o.noise_q for o in rollout_options])
@@ -268,9 +269,9 @@ class Plant:
         viscous, dry = bool(damping.any()), bool(coulomb.any())
         disturbance = None if self.disturbance is None else on_columns(self.disturbance, self.nv)
 
-        flat = self._flat_dynamics()
+        flat = self._flat
         if flat is not None:  # one rollout: Pinocchio's aba on the column's vector
-            return lambda t, q, v, tau: flat(q[:, 0], v[:, 0], tau[:, 0])[:, None]  # type: ignore[no-any-return]
+            return lambda t, q, v, tau: flat(t, q[:, 0], v[:, 0], tau[:, 0])[:, None]  # type: ignore[no-any-return]
         if not (viscous or dry or disturbance is not None):
             return lambda t, q, v, tau: dynamics(q, v, tau)
         if viscous and not dry and disturbance is None:
@@ -284,7 +285,7 @@ class Plant:
 
         return full
 
-    def _flat_dynamics(self) -> Callable[[FloatArray, FloatArray, FloatArray], FloatArray] | None:
+    def _flat_dynamics(self) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray] | None:
         """The forward dynamics of a lone rollout on plain vectors ``(nv,)``, Pinocchio's
         ``aba`` with no layer around it (the hot path of a single run), where nothing but the
         URDF's viscous damping is added: None with several rollouts, mimic joints, Coulomb
@@ -294,8 +295,8 @@ class Plant:
         aba, model, data = pin.aba, self.model, self.columns.datas[0]
         damping = self.damping[:, 0].copy()
         if not damping.any():
-            return lambda q, v, tau: aba(model, data, q, v, tau)  # type: ignore[no-any-return]
-        return lambda q, v, tau: aba(model, data, q, v, tau - damping * v)  # type: ignore[no-any-return]
+            return lambda t, q, v, tau: aba(model, data, q, v, tau)  # type: ignore[no-any-return]
+        return lambda t, q, v, tau: aba(model, data, q, v, tau - damping * v)  # type: ignore[no-any-return]
 
     def energy(self, q: FloatArray, v: FloatArray, rollout: int = 0) -> float:
         """Kinetic plus potential energy [J] of one rollout's arm (Pinocchio), at ``q (nq,)``,
@@ -363,42 +364,29 @@ class Plant:
         increment = np.empty(2 * nv * B)
         dq, dv = increment[: nv * B].reshape(nv, B), increment[nv * B :].reshape(nv, B)
         h = 0.5 * dt
+        # the weighted sum row by row, each column alone (a BLAS product would round a column
+        # by where it falls in the table: a rollout would depend on its companions)
         multiply, add, total = np.multiply, np.add, np.add.reduce
         (q1, q2, q3, q4), (v1, v2, v3, v4), (a1, a2, a3, a4), (y1, y2, y3, y4), (k1, k2, k3, _) = Q, V, A, Y, K
 
-        flat = self._flat_dynamics()
-        if vector and flat is not None:  # one rollout: its stages' rows as plain vectors for aba
-            (p1, p2, p3, p4), (u1, u2, u3, u4) = ([x[:, 0] for x in X] for X in (Q, V))
-            (b1, b2, b3, b4) = (x[:, 0] for x in A)
-
-            def rk4_one(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
-                q1[...] = q
-                v1[...] = v
-                torque = tau[:, 0]
-                b1[...] = flat(p1, u1, torque)
-                add(multiply(k1, h, out=y2), y1, out=y2)
-                b2[...] = flat(p2, u2, torque)
-                add(multiply(k2, h, out=y3), y1, out=y3)
-                b3[...] = flat(p3, u3, torque)
-                add(multiply(k3, dt, out=y4), y1, out=y4)
-                b4[...] = flat(p4, u4, torque)
-                total(multiply(derivatives, weights, out=weighted), axis=0, out=increment)
-                return q + dq, v + dv
-
-            return rk4_one
-
         if vector:  # a stage's state is y1 + c k_i: one multiply-add on the table's rows
+            lone = self._flat is not None  # one rollout: aba on its rows as plain vectors
+            g = self._flat or f
+            (p1, p2, p3, p4), (u1, u2, u3, u4), (b1, b2, b3, b4) = (
+                [x[:, 0] for x in X] if lone else X for X in (Q, V, A)
+            )
 
             def rk4(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
                 q1[...] = q
                 v1[...] = v
-                a1[...] = f(t, q1, v1, tau)
+                torque = tau[:, 0] if lone else tau
+                b1[...] = g(t, p1, u1, torque)
                 add(multiply(k1, h, out=y2), y1, out=y2)
-                a2[...] = f(t + h, q2, v2, tau)
+                b2[...] = g(t + h, p2, u2, torque)
                 add(multiply(k2, h, out=y3), y1, out=y3)
-                a3[...] = f(t + h, q3, v3, tau)
+                b3[...] = g(t + h, p3, u3, torque)
                 add(multiply(k3, dt, out=y4), y1, out=y4)
-                a4[...] = f(t + dt, q4, v4, tau)
+                b4[...] = g(t + dt, p4, u4, torque)
                 total(multiply(derivatives, weights, out=weighted), axis=0, out=increment)
                 return q + dq, v + dv
 
@@ -416,8 +404,6 @@ class Plant:
                 qb[...] = integrate(q1, va * c)
                 add(multiply(aa, c, out=vb), v1, out=vb)
                 ab[...] = f(tc, qb, vb, tau)
-            # the weighted sum row by row, each column alone (a BLAS product would round a
-            # column by where it falls in the table: a rollout would depend on its companions)
             total(multiply(derivatives, weights, out=weighted), axis=0, out=increment)
             return integrate(q, dq), v + dv
 
