@@ -215,8 +215,10 @@ class Plant:
         if self.integrator == "rosenbrock" and first.sim_dt is None and self.dt > STIFF_SIM_DT:
             self.substeps = math.ceil(self.control_dt / STIFF_SIM_DT - 1e-9)
             self.dt = self.control_dt / self.substeps
-        #: ``step(t, q, v, tau) -> (q, v)``: one control period from ``(q, v)`` at time ``t``
-        #: under the joint torque ``tau`` (held), built once for the integrator and its substeps
+        #: ``step(t, q, v, u) -> (q, v)``: one control period from ``(q, v)`` at time ``t``
+        #: under the command ``u`` held: the joint torque, or with DC motors their voltage
+        #: (the current is then integrated with the arm); built once for the integrator and
+        #: its substeps
         self.step: Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]] = (
             self._make_step(self.integrator)
         )
@@ -224,9 +226,6 @@ class Plant:
         # DC motors: the armature current is state; the plant measures it
         self.current = np.zeros((nv, B))
         self.sample_acceleration = np.zeros((nv, B))  # the true qdd at the last sample
-        if self.motors is not None:
-            # the motors' own RK4 (its substeps resolve the electrical time constants)
-            self._motor_advance = self._euler_motor if first.integrator == "euler" else self._rk4_motor
 
     def _substeps(self) -> int:
         sim_dt = self.options.sim_dt or self.control_dt
@@ -312,102 +311,153 @@ class Plant:
     def _make_step(
         self, integrator: str
     ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
-        dt, substeps = self.dt, self.substeps
+        """One control period under the held command: ``substeps`` steps of the integrator.
+        With DC motors the command is the armature voltage (clipped at the motors' limit),
+        the current is integrated with ``(q, v)`` and :attr:`sample_acceleration` is the
+        true acceleration at the period's start."""
+        dt, substeps, motors = self.dt, self.substeps, self.motors
         if integrator == "rk4":
             one = self._make_rk4(dt)
         elif integrator == "rosenbrock":
             one = self._make_rosenbrock(dt)
         else:
-            one = lambda t, q, v, tau: self._euler(t, q, v, tau, dt)  # noqa: E731
-        if substeps == 1:
+            one = self._make_euler(dt)
+        if motors is None and substeps == 1:
             return one
+        voltage = (lambda u: u) if motors is None else motors.voltage
+        first = self._first_acceleration if motors is not None else None
 
-        def repeated(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
-            for i in range(substeps):
-                q, v = one(t + i * dt, q, v, tau)
+        def repeated(t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
+            u = voltage(u)
+            q, v = one(t, q, v, u)
+            if first is not None:
+                self.sample_acceleration = first.copy()
+            for i in range(1, substeps):
+                q, v = one(t + i * dt, q, v, u)
             return q, v
 
         return repeated
 
-    def _euler(
-        self, t: float, q: FloatArray, v: FloatArray, tau: FloatArray, dt: float
-    ) -> tuple[FloatArray, FloatArray]:
-        # semi-implicit (symplectic) Euler: velocity first, then position with the new velocity
-        v = v + dt * self._acceleration(t, q, v, tau)
-        return self._integrate(q, v * dt), v
+    def _stage_torque(self) -> Callable[[FloatArray], FloatArray]:
+        """The joint torque of a stage: the held command, or ``N K_m i`` of the motors."""
+        return (lambda x: x) if self.motors is None else self.motors.torque
+
+    def _make_euler(
+        self, dt: float
+    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+        """Semi-implicit (symplectic) Euler: velocity first, then position with the new
+        velocity; the motors' current (where there are motors) by explicit Euler."""
+        f, integrate, motors = self._acceleration, self._integrate, self.motors
+        first = self._first_acceleration = np.zeros((self.nv, self.B))
+
+        def euler(t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
+            if motors is None:
+                a = f(t, q, v, u)
+            else:
+                i = self.current
+                a = first[...] = f(t, q, v, motors.torque(i))
+                self.current = i + dt * motors.current_rate(i, u, v)
+            v = v + dt * a
+            return integrate(q, v * dt), v
+
+        return euler
 
     def _make_rk4(
         self, dt: float
     ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
-        """One step ``dt`` of classical RK4 in the tangent space at q (it is the hot path).
+        """One step ``dt`` of classical RK4 in the tangent space at q (it is the hot path),
+        for the arm alone (the command a held torque) or the arm with DC motors (the command
+        their voltage, their current ``i`` state too).
 
-        The four stages live in one preallocated table, a row each: ``[q_i, v_i, a_i]`` per
-        rollout column. Where the configuration is a vector a stage's state is then one
-        multiply-add of the previous row's derivative ``[v_i, a_i]``, and the step's
-        increment ``dt/6 (k1 + 2 k2 + 2 k3 + k4)`` one weighted sum over the table's rows;
-        elsewhere the stage configuration is ``q (+) c v_i`` (``pin.integrate``). Each
-        stage writes into its row, so a step makes a handful of NumPy calls besides the
-        four dynamics evaluations instead of two dozen temporaries."""
-        f, integrate, vector = self._acceleration, self._integrate, self._vector_space
+        The four stages live in one preallocated table, a row each: ``[q_i, v_i, a_i, i_i,
+        di_i]`` per rollout column (``i`` only with motors). Where the configuration is a
+        vector a stage's state is then one multiply-add of the previous row's derivative
+        ``[v_i, a_i]``, and the step's increment ``dt/6 (k1 + 2 k2 + 2 k3 + k4)`` one
+        weighted sum over the table's rows; elsewhere the stage configuration is ``q (+) c
+        v_i`` (``pin.integrate``). Each stage writes into its row, so a step makes a handful
+        of NumPy calls besides the four dynamics evaluations instead of two dozen
+        temporaries."""
+        f, integrate, vector, motors = self._acceleration, self._integrate, self._vector_space, self.motors
         nq, nv, B = self.nq, self.nv, self.B
-        width = nq + 2 * nv
+        nx = 0 if motors is None else nv  # the motors' currents
+        width = nq + 2 * nv + 2 * nx
         table = np.zeros((4, width * B))
         rows = table.reshape(4, width, B)
         Q = [rows[i, :nq] for i in range(4)]
         V = [rows[i, nq : nq + nv] for i in range(4)]
-        A = [rows[i, nq + nv :] for i in range(4)]
+        A = [rows[i, nq + nv : nq + 2 * nv] for i in range(4)]
+        X = [rows[i, nq + 2 * nv : nq + 2 * nv + nx] for i in range(4)]
+        XD = [rows[i, nq + 2 * nv + nx :] for i in range(4)]
         Y = [rows[i, : nq + nv] for i in range(4)]  # a stage's state (q_i, v_i); for vectors
-        K = [rows[i, nq:] for i in range(4)]  # a stage's derivative (v_i, a_i)
-        derivatives = table[:, nq * B :]  # (4, 2 nv B): every stage's (v_i, a_i), flat
+        K = [rows[i, nq : nq + 2 * nv] for i in range(4)]  # a stage's derivative (v_i, a_i)
+        derivatives = table[:, nq * B :]  # (4, (2 nv + 2 nx) B): every stage's derivatives, flat
         weights = (np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0))[:, None]
         weighted = np.empty_like(derivatives)
-        increment = np.empty(2 * nv * B)
-        dq, dv = increment[: nv * B].reshape(nv, B), increment[nv * B :].reshape(nv, B)
+        increment = np.empty((width - nq) * B)
+        dq, dv = increment[: nv * B].reshape(nv, B), increment[nv * B : 2 * nv * B].reshape(nv, B)
+        di = increment[(2 * nv + nx) * B :].reshape(nx, B)
+        self._first_acceleration = A[0]
         h = 0.5 * dt
         # the weighted sum row by row, each column alone (a BLAS product would round a column
         # by where it falls in the table: a rollout would depend on its companions)
         multiply, add, total = np.multiply, np.add, np.add.reduce
-        (q1, q2, q3, q4), (v1, v2, v3, v4), (a1, a2, a3, a4), (y1, y2, y3, y4), (k1, k2, k3, _) = Q, V, A, Y, K
+        (q1, q2, q3, q4), (v1, v2, v3, v4), (a1, a2, a3, _), (y1, y2, y3, y4), (k1, k2, k3, _) = Q, V, A, Y, K
+        x1 = X[0]
+        flat = self._flat if motors is None else None
+        g = f if flat is None else flat
+        lone = flat is not None  # one rollout: aba on its rows as plain vectors
+        (p1, p2, p3, p4), (u1, u2, u3, u4), (b1, b2, b3, b4) = ([x[:, 0] for x in Z] if lone else Z for Z in (Q, V, A))
+        if motors is None:
+            g1 = g2 = g3 = g4 = g
+        else:  # a stage's current i_1 + c di_(i-1) and its rate, beside its acceleration
+            torque, rate = motors.torque, motors.current_rate
 
-        if vector:  # a stage's state is y1 + c k_i: one multiply-add on the table's rows
-            lone = self._flat is not None  # one rollout: aba on its rows as plain vectors
-            g = self._flat or f
-            (p1, p2, p3, p4), (u1, u2, u3, u4), (b1, b2, b3, b4) = (
-                [x[:, 0] for x in X] if lone else X for X in (Q, V, A)
-            )
+            def motor_stage(i: int, c: float) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]:
+                x, xd, previous = X[i], XD[i], XD[i - 1]
 
-            def rk4(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
-                q1[...] = q
-                v1[...] = v
-                torque = tau[:, 0] if lone else tau
-                b1[...] = g(t, p1, u1, torque)
-                add(multiply(k1, h, out=y2), y1, out=y2)
-                b2[...] = g(t + h, p2, u2, torque)
-                add(multiply(k2, h, out=y3), y1, out=y3)
-                b3[...] = g(t + h, p3, u3, torque)
-                add(multiply(k3, dt, out=y4), y1, out=y4)
-                b4[...] = g(t + dt, p4, u4, torque)
-                total(multiply(derivatives, weights, out=weighted), axis=0, out=increment)
-                return q + dq, v + dv
+                def stage(t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
+                    if i:
+                        add(multiply(previous, c, out=x), x1, out=x)
+                    else:
+                        x[...] = self.current
+                    xd[...] = rate(x, u, v)
+                    return f(t, q, v, torque(x))  # type: ignore[no-any-return]
 
-            return rk4
+                return stage
 
-        def rk4_manifold(t: float, q: FloatArray, v: FloatArray, tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+            g1, g2, g3, g4 = motor_stage(0, 0.0), motor_stage(1, h), motor_stage(2, h), motor_stage(3, dt)
+
+        def rk4(t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
             q1[...] = q
             v1[...] = v
-            a1[...] = f(t, q1, v1, tau)
-            for (va, aa), (qb, vb, ab), c, tc in (
-                ((v1, a1), (q2, v2, a2), h, t + h),
-                ((v2, a2), (q3, v3, a3), h, t + h),
-                ((v3, a3), (q4, v4, a4), dt, t + dt),
-            ):
-                qb[...] = integrate(q1, va * c)
-                add(multiply(aa, c, out=vb), v1, out=vb)
-                ab[...] = f(tc, qb, vb, tau)
+            held = u[:, 0] if lone else u
+            b1[...] = g1(t, p1, u1, held)
+            # a stage's state: y1 + c k_i, one multiply-add on the table's rows, where the
+            # configuration is a vector; else q1 (+) c v_i and v1 + c a_i
+            if vector:
+                add(multiply(k1, h, out=y2), y1, out=y2)
+            else:
+                q2[...] = integrate(q1, v1 * h)
+                add(multiply(a1, h, out=v2), v1, out=v2)
+            b2[...] = g2(t + h, p2, u2, held)
+            if vector:
+                add(multiply(k2, h, out=y3), y1, out=y3)
+            else:
+                q3[...] = integrate(q1, v2 * h)
+                add(multiply(a2, h, out=v3), v1, out=v3)
+            b3[...] = g3(t + h, p3, u3, held)
+            if vector:
+                add(multiply(k3, dt, out=y4), y1, out=y4)
+            else:
+                q4[...] = integrate(q1, v3 * dt)
+                add(multiply(a3, dt, out=v4), v1, out=v4)
+            b4[...] = g4(t + dt, p4, u4, held)
             total(multiply(derivatives, weights, out=weighted), axis=0, out=increment)
-            return integrate(q, dq), v + dv
+            if motors is not None:
+                self.current = x1 + di
+            return (q + dq if vector else integrate(q, dq)), v + dv
 
-        return rk4_manifold
+        return rk4
 
     def _make_rosenbrock(
         self, dt: float
@@ -448,7 +498,7 @@ class Plant:
 
     def _resolve(self, integrator: str) -> str:
         """``auto``: RK4 unless the fastest friction mode is too fast for it at the step."""
-        if self.motors is not None:  # the motors' RK4, its step resolving the electrical time constants
+        if self.motors is not None:  # RK4 with the current as state, its step resolving the electrical time constants
             if integrator == "rosenbrock":
                 raise InputError("the rosenbrock integrator does not drive DC motors: use rk4 or euler with them")
             return "euler" if integrator == "euler" else "rk4"
@@ -516,53 +566,16 @@ class Plant:
 
     # -- DC motors: (q, v, i) integrated together -----------------------------------------
     def step_motor(self, t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Advance one control period under the armature voltage ``u`` (held), updating
-        :attr:`current`; :attr:`sample_acceleration` gets the true acceleration at ``t``."""
-        advance, dt = self._motor_advance, self.dt
-        voltage = self.motors.voltage(u)  # type: ignore[union-attr]
-        i = self.current
-        for k in range(self.substeps):
-            q, v, i = advance(t + k * dt, q, v, i, voltage, dt, k == 0)
-        self.current = i
-        return q, v
+        """Advance one control period under the armature voltage ``u`` (held, clipped at the
+        motors' limit), updating :attr:`current`; :attr:`sample_acceleration` gets the true
+        acceleration at ``t``. It is :attr:`step` of a plant with DC motors."""
+        if self.motors is None:
+            raise InputError("step_motor drives DC motors; this plant's actuator is the ideal torque (use step)")
+        return self.step(t, q, v, u)
 
     def motor_torque(self) -> FloatArray:
         """Joint torque the motors give at the present current [N m]."""
         return self.motors.torque(self.current)  # type: ignore[union-attr]
-
-    def _rk4_motor(
-        self, t: float, q: FloatArray, v: FloatArray, i: FloatArray, u: FloatArray, dt: float, first: bool
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        f, integrate, h, m = self._acceleration, self._integrate, 0.5 * dt, self.motors
-        assert m is not None
-        a1 = f(t, q, v, m.torque(i))
-        if first:
-            self.sample_acceleration = a1
-        d1 = m.current_rate(i, u, v)
-        v2, i2 = v + h * a1, i + h * d1
-        a2 = f(t + h, integrate(q, v * h), v2, m.torque(i2))
-        d2 = m.current_rate(i2, u, v2)
-        v3, i3 = v + h * a2, i + h * d2
-        a3 = f(t + h, integrate(q, v2 * h), v3, m.torque(i3))
-        d3 = m.current_rate(i3, u, v3)
-        v4, i4 = v + dt * a3, i + dt * d3
-        a4 = f(t + dt, integrate(q, v3 * dt), v4, m.torque(i4))
-        d4 = m.current_rate(i4, u, v4)
-        s = dt / 6.0
-        dq = s * (v + 2.0 * (v2 + v3) + v4)
-        return integrate(q, dq), v + s * (a1 + 2.0 * (a2 + a3) + a4), i + s * (d1 + 2.0 * (d2 + d3) + d4)
-
-    def _euler_motor(
-        self, t: float, q: FloatArray, v: FloatArray, i: FloatArray, u: FloatArray, dt: float, first: bool
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        m = self.motors
-        assert m is not None
-        a = self._acceleration(t, q, v, m.torque(i))
-        if first:
-            self.sample_acceleration = a
-        i = i + dt * m.current_rate(i, u, v)
-        v = v + dt * a
-        return self._integrate(q, v * dt), v, i
 
     # -- sensing --------------------------------------------------------------------------
     def measure(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:

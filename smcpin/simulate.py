@@ -482,8 +482,8 @@ class _Outcome:
 def _advance(run: _Run) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
     """One control period of the plant under a command: a torque, or motor voltages."""
     plant = run.plant
-    if plant.motors is not None:
-        return plant.step_motor
+    if plant.motors is not None:  # the command is the motors' voltage
+        return plant.step
     step, torque_of = plant.step, plant.joint_torque
     return lambda t, q, v, u: step(t, q, v, torque_of(u))
 

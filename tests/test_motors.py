@@ -86,6 +86,39 @@ def test_free_running_motor_reaches_the_no_load_speed():
 
 
 # -- integration of the electrical state --------------------------------------------------
+def test_the_current_and_the_motion_are_one_fourth_order_rk4_state():
+    """A free 1-joint arm on a motor is linear in ``x = (q, qd, i)``: ``qd' = N K_m i / J``,
+    ``L i' = u - R i - K_e N qd``; its exact state at T is ``expm`` of the augmented
+    system. The plant integrates the current with the arm in one RK4: its error at T falls
+    16-fold when the step halves (fourth order in the coupled state, not only in q, qd)."""
+    from scipy.linalg import expm
+
+    arm = smcpin.make_chain(1, masses=1.0, lengths=0.3, axes=VERTICAL)
+    J, m, u, T, control_dt = _inertia(arm), MOTOR, 12.0, 0.2, 4e-3
+    A = np.zeros((4, 4))  # d/dt (q, qd, i, 1)
+    A[0, 1] = 1.0
+    A[1, 2] = m.gear * m.torque_constant / J
+    A[2, 1:] = -m.back_emf * m.gear / m.inductance, -m.resistance / m.inductance, u / m.inductance
+    exact = expm(A * T) @ np.array([0.0, 0.0, 0.0, 1.0])
+    errors = []
+    for sim_dt in (2e-3, 1e-3):
+        plant = smcpin.Plant(arm.model, control_dt, smcpin.PlantOptions(sim_dt=sim_dt), actuator=smcpin.DCMotors([m]))
+        q, v = np.zeros((1, 1)), np.zeros((1, 1))
+        for k in range(round(T / control_dt)):
+            q, v = plant.step_motor(k * control_dt, q, v, np.array([[u]]))
+        state = np.array([q[0, 0], v[0, 0], plant.current[0, 0]])
+        errors.append(np.abs(state - exact[:3]) / np.abs(exact[:3]))
+    assert errors[0].max() > 1e-9  # the error is the method's, far above rounding
+    np.testing.assert_array_less(12.0, errors[0] / errors[1])
+    np.testing.assert_array_less(errors[0] / errors[1], 20.0)
+
+
+def test_step_motor_on_a_torque_plant_is_refused_in_one_line():
+    arm = smcpin.make_chain(1)
+    with pytest.raises(smcpin.InputError, match="step_motor drives DC motors"):
+        smcpin.Plant(arm.model, 1e-3).step_motor(0.0, np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)))
+
+
 def _bang_bang(robot, motors, sim_dt, seed=20261214, periods=1000, control_dt=5e-4):
     """Drive the plant open loop with a seeded random +-U voltage per control period."""
     actuator = smcpin.DCMotors(motors)
