@@ -7,6 +7,7 @@ tabulate it before the loop and the loop pays nothing for it.
 
 from __future__ import annotations
 
+import csv
 import math
 import os
 import shlex
@@ -326,8 +327,9 @@ class Tabulated(Reference):
                 f"the times{where} must increase: sample {k + 2} ({t[k + 1]:g} s) does not come after sample {k + 1} "
                 f"({t[k]:g} s)"
             )
-        if self.degree not in (3, 5):
+        if isinstance(self.degree, bool | str) or self.degree not in (3, 5):
             raise InputError(f"degree must be 3 or 5 (an odd spline degree), got {self.degree!r}")
+        object.__setattr__(self, "degree", int(self.degree))  # 5.0 or numpy's 5 is the degree 5
         if self.ends not in ("rest", "free"):
             raise InputError(f"ends must be 'rest' or 'free', got {self.ends!r}")
         if self.ends == "free" and len(t) <= self.degree:
@@ -367,8 +369,12 @@ def waypoints(points: ArrayLike, durations: ArrayLike, *, degree: int = 5, ends:
     """A smooth reference through ``points`` (K, m), reaching point ``k + 1``
     ``durations[k]`` seconds after point ``k`` (K - 1 positive durations), from rest to
     rest by default (:class:`Tabulated`)."""
-    p = np.atleast_2d(np.asarray(points, dtype=float))
-    d = np.atleast_1d(np.asarray(durations, dtype=float))
+    try:
+        p = np.asarray(points, dtype=float)
+        d = np.atleast_1d(np.asarray(durations, dtype=float))
+    except (TypeError, ValueError):
+        raise InputError("waypoints and their durations must be numbers: points (K, m), durations (K - 1,)") from None
+    p = p[:, None] if p.ndim == 1 else p  # a list of numbers: the waypoints of one output, as Tabulated reads it
     if d.ndim != 1 or len(d) != len(p) - 1:
         raise InputError(f"{len(p)} waypoints need {len(p) - 1} durations, got {d.size}")
     if not (np.isfinite(d).all() and (d > 0).all()):
@@ -416,18 +422,19 @@ def _csv_reference(p: Path) -> tuple[FloatArray, FloatArray]:
         raise InputError(
             f"reference {p}: no line has a comma; expected the time and one column per output, separated by commas"
         )
-    if rows and not any(_numeric(cell) for cell in rows[0][1].split(",")):
-        rows = rows[1:]  # a header of names (a row with a number in it is data, checked below)
-    if len(rows) < 2:
-        raise InputError(f"reference {p} has {len(rows)} data row(s), expected a time column and at least 2 rows")
-    width = len(rows[0][1].split(","))
+    # RFC 4180 cells: a quoted number or a header name with a comma in it is one cell
+    table = [(line_no, next(csv.reader([line]))) for line_no, line in rows]
+    if table and not any(_numeric(cell) for cell in table[0][1]):
+        table = table[1:]  # a header of names (a row with a number in it is data, checked below)
+    if len(table) < 2:
+        raise InputError(f"reference {p} has {len(table)} data row(s), expected a time column and at least 2 rows")
+    width = len(table[0][1])
     if width < 2:
         raise InputError(
-            f"reference {p}: line {rows[0][0]} has 1 column, expected the time and one per output, separated by commas"
+            f"reference {p}: line {table[0][0]} has 1 column, expected the time and one per output, separated by commas"
         )
-    data = np.empty((len(rows), width))
-    for i, (line_no, line) in enumerate(rows):
-        cells = line.split(",")
+    data = np.empty((len(table), width))
+    for i, (line_no, cells) in enumerate(table):
         if len(cells) != width:
             raise InputError(f"reference {p}: line {line_no} has {len(cells)} columns, the first row {width}")
         for j, cell in enumerate(cells):

@@ -168,6 +168,42 @@ def test_waypoints_from_text_and_their_errors():
             parse_reference(text)
 
 
+def test_a_csv_with_quoted_cells_reads_as_the_plain_one(tmp_path):
+    """RFC 4180 quoting, as spreadsheets may write it: a quoted number is that number and a
+    header name may hold a comma."""
+    plain, quoted = tmp_path / "plain.csv", tmp_path / "quoted.csv"
+    plain.write_text("t,q1,q2\n0,0,0.1\n0.5,0.2,0.3\n1,0.5,0.2\n")
+    quoted.write_text('"t [s]","q1, rad","q2"\n"0","0",0.1\n0.5,"0.2",0.3\n"1",0.5,"2e-1"\n')
+    a, b = smcpin.load_reference(plain), smcpin.load_reference(quoted)
+    np.testing.assert_array_equal(a.times, b.times)
+    np.testing.assert_array_equal(a.values, b.values)
+    bad = tmp_path / "bad.csv"
+    bad.write_text('t,q1\n0,0\n1,"0.5 rad"\n')
+    with pytest.raises(smcpin.InputError, match=r"line 3 column 2: '0.5 rad' is not a number"):
+        smcpin.load_reference(bad)
+
+
+def test_waypoints_in_python_read_as_tabulated_values_do_and_bad_ones_are_one_line_errors():
+    """A flat list is the waypoints of one output (as Tabulated reads flat values); an
+    integral degree given as a float is that degree; what is not a number is refused."""
+    one = smcpin.waypoints([0.0, 1.0, 0.5], [1.0, 2.0])
+    assert one.dim == 1
+    np.testing.assert_allclose(one.evaluate([0.0, 1.0, 3.0]).position[:, 0], [0.0, 1.0, 0.5], atol=1e-12)
+    as_float = smcpin.waypoints([[0.0], [1.0]], [1.0], degree=5.0)
+    assert as_float.degree == 5 and isinstance(as_float.degree, int)
+    same = smcpin.waypoints([[0.0], [1.0]], [1.0])
+    t = np.linspace(0.0, 1.0, 7)
+    np.testing.assert_array_equal(as_float.evaluate(t).position, same.evaluate(t).position)
+    for kwargs, message in [
+        ({"points": [["a"], [1.0]], "durations": [1.0]}, "must be numbers"),
+        ({"points": [[0.0], [1.0]], "durations": ["x"]}, "must be numbers"),
+        ({"points": [[0.0], [1.0]], "durations": [1.0], "degree": 4.0}, "3 or 5"),
+        ({"points": [[0.0], [1.0]], "durations": [1.0], "degree": 5.5}, "3 or 5"),
+    ]:
+        with pytest.raises(smcpin.InputError, match=message):
+            smcpin.waypoints(**kwargs)
+
+
 def test_a_reference_of_the_wrong_size_is_refused_naming_both(tmp_path):
     csv = tmp_path / "two.csv"
     csv.write_text("t,a,b\n0,0,0\n1,0.1,0.1\n")
