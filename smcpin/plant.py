@@ -390,7 +390,9 @@ class Plant:
         XD = [rows[i, nq + 2 * nv + nx :] for i in range(4)]
         Y = [rows[i, : nq + nv] for i in range(4)]  # a stage's state (q_i, v_i); for vectors
         K = [rows[i, nq : nq + 2 * nv] for i in range(4)]  # a stage's derivative (v_i, a_i)
-        derivatives = table[:, nq * B :]  # (4, (2 nv + 2 nx) B): every stage's derivatives, flat
+        # (4, (2 nv + 2 nx) B), flat: every stage's (v_i, a_i) and, with motors, (i_i, di_i);
+        # the weighted sum of i_i is not used (only di's is), a few multiply-adds of waste
+        derivatives = table[:, nq * B :]
         weights = (np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0))[:, None]
         weighted = np.empty_like(derivatives)
         increment = np.empty((width - nq) * B)

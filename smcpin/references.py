@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 import os
 import shlex
 from abc import ABC, abstractmethod
@@ -327,7 +328,7 @@ class Tabulated(Reference):
                 f"the times{where} must increase: sample {k + 2} ({t[k + 1]:g} s) does not come after sample {k + 1} "
                 f"({t[k]:g} s)"
             )
-        if isinstance(self.degree, bool | str) or self.degree not in (3, 5):
+        if not isinstance(self.degree, numbers.Real) or isinstance(self.degree, bool) or self.degree not in (3, 5):
             raise InputError(f"degree must be 3 or 5 (an odd spline degree), got {self.degree!r}")
         object.__setattr__(self, "degree", int(self.degree))  # 5.0 or numpy's 5 is the degree 5
         if self.ends not in ("rest", "free"):
@@ -375,6 +376,8 @@ def waypoints(points: ArrayLike, durations: ArrayLike, *, degree: int = 5, ends:
     except (TypeError, ValueError):
         raise InputError("waypoints and their durations must be numbers: points (K, m), durations (K - 1,)") from None
     p = p[:, None] if p.ndim == 1 else p  # a list of numbers: the waypoints of one output, as Tabulated reads it
+    if p.ndim != 2 or len(p) < 2:
+        raise InputError(f"waypoints must be at least 2 points (K, m), got shape {p.shape}")
     if d.ndim != 1 or len(d) != len(p) - 1:
         raise InputError(f"{len(p)} waypoints need {len(p) - 1} durations, got {d.size}")
     if not (np.isfinite(d).all() and (d > 0).all()):
@@ -423,7 +426,12 @@ def _csv_reference(p: Path) -> tuple[FloatArray, FloatArray]:
             f"reference {p}: no line has a comma; expected the time and one column per output, separated by commas"
         )
     # RFC 4180 cells: a quoted number or a header name with a comma in it is one cell
-    table = [(line_no, next(csv.reader([line]))) for line_no, line in rows]
+    table = []
+    for line_no, line in rows:
+        try:
+            table.append((line_no, next(csv.reader([line], skipinitialspace=True, strict=True))))
+        except csv.Error as err:
+            raise InputError(f"reference {p}: line {line_no}: {err} (a quote opened and not closed?)") from None
     if table and not any(_numeric(cell) for cell in table[0][1]):
         table = table[1:]  # a header of names (a row with a number in it is data, checked below)
     if len(table) < 2:

@@ -17,6 +17,7 @@ import pinocchio as pin
 import pytest
 
 import smcpin
+from smcpin.actuators import dc_motors
 from smcpin.controllers import make_controller
 from smcpin.nominal import NominalModel
 
@@ -111,6 +112,30 @@ def test_the_current_and_the_motion_are_one_fourth_order_rk4_state():
     assert errors[0].max() > 1e-9  # the error is the method's, far above rounding
     np.testing.assert_array_less(12.0, errors[0] / errors[1])
     np.testing.assert_array_less(errors[0] / errors[1], 20.0)
+
+
+def test_motors_on_continuous_joints_with_substeps_sample_the_periods_first_acceleration():
+    """On an arm whose configuration is not a vector (kinova: continuous joints, nq != nv),
+    with 4 substeps a period: the acceleration the plant reports for a period is the true
+    one at its start, under the motors' torque there; the current moves with the voltage."""
+    arm = smcpin.load_robot("kinova")
+    actuator = dc_motors(arm.model)
+    plant = smcpin.Plant(arm.model, 1e-3, smcpin.PlantOptions(sim_dt=2.5e-4), actuator=actuator)
+    assert plant.substeps == 4 and arm.model.nq != arm.model.nv
+    q, v = arm.q_start[:, None].copy(), np.zeros((arm.nv, 1))
+    volts = np.random.default_rng(7).uniform(-1.0, 1.0, (5, arm.nv, 1)) * actuator.U[:, None]
+    for k, u in enumerate(volts):
+        expected = plant.acceleration(k * 1e-3, q, v, plant.motor_torque())
+        before = plant.current.copy()
+        q, v = plant.step_motor(k * 1e-3, q, v, u)
+        np.testing.assert_allclose(plant.sample_acceleration, expected, rtol=1e-12, atol=1e-12)
+        assert np.all(np.isfinite(q)) and not np.array_equal(plant.current, before)
+    # the unit quaternions of the continuous joints stay unit (the stages integrate on the manifold)
+    cs = q[: arm.model.nq, 0]
+    for j in range(1, arm.model.njoints):
+        joint = arm.model.joints[j]
+        if joint.nq == 2:
+            np.testing.assert_allclose(np.hypot(*cs[joint.idx_q : joint.idx_q + 2]), 1.0, rtol=1e-12)
 
 
 def test_step_motor_on_a_torque_plant_is_refused_in_one_line():

@@ -181,6 +181,9 @@ def test_a_csv_with_quoted_cells_reads_as_the_plain_one(tmp_path):
     bad.write_text('t,q1\n0,0\n1,"0.5 rad"\n')
     with pytest.raises(smcpin.InputError, match=r"line 3 column 2: '0.5 rad' is not a number"):
         smcpin.load_reference(bad)
+    bad.write_text('t,q1\n0,"0\n1,0.5\n')  # a quote opened and not closed
+    with pytest.raises(smcpin.InputError, match=r"line 2: .*quote"):
+        smcpin.load_reference(bad)
 
 
 def test_waypoints_in_python_read_as_tabulated_values_do_and_bad_ones_are_one_line_errors():
@@ -199,6 +202,9 @@ def test_waypoints_in_python_read_as_tabulated_values_do_and_bad_ones_are_one_li
         ({"points": [[0.0], [1.0]], "durations": ["x"]}, "must be numbers"),
         ({"points": [[0.0], [1.0]], "durations": [1.0], "degree": 4.0}, "3 or 5"),
         ({"points": [[0.0], [1.0]], "durations": [1.0], "degree": 5.5}, "3 or 5"),
+        ({"points": [[0.0], [1.0]], "durations": [1.0], "degree": 5 + 0j}, "3 or 5"),
+        ({"points": 1.0, "durations": []}, "at least 2 points"),
+        ({"points": [], "durations": []}, "at least 2 points"),
     ]:
         with pytest.raises(smcpin.InputError, match=message):
             smcpin.waypoints(**kwargs)
