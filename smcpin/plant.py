@@ -403,56 +403,65 @@ class Plant:
         # the weighted sum row by row, each column alone (a BLAS product would round a column
         # by where it falls in the table: a rollout would depend on its companions)
         multiply, add, total = np.multiply, np.add, np.add.reduce
-        (q1, q2, q3, q4), (v1, v2, v3, v4), (a1, a2, a3, _), (y1, y2, y3, y4), (k1, k2, k3, _) = Q, V, A, Y, K
-        x1 = X[0]
+        q1, v1, y1, x1 = Q[0], V[0], Y[0], X[0]
         flat = self._flat if motors is None else None
         g = f if flat is None else flat
         lone = flat is not None  # one rollout: aba on its rows as plain vectors
         (p1, p2, p3, p4), (u1, u2, u3, u4), (b1, b2, b3, b4) = ([x[:, 0] for x in Z] if lone else Z for Z in (Q, V, A))
         if motors is None:
             g1 = g2 = g3 = g4 = g
-        else:  # a stage's current i_1 + c di_(i-1) and its rate, beside its acceleration
+        else:  # a stage's current rate beside its acceleration, under the torque of its current
             torque, rate = motors.torque, motors.current_rate
 
-            def motor_stage(i: int, c: float) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]:
-                x, xd, previous = X[i], XD[i], XD[i - 1]
+            def motor_stage(i: int) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]:
+                x, xd = X[i], XD[i]
 
                 def stage(t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
-                    if i:
-                        add(multiply(previous, c, out=x), x1, out=x)
-                    else:
-                        x[...] = self.current
                     xd[...] = rate(x, u, v)
                     return f(t, q, v, torque(x))  # type: ignore[no-any-return]
 
                 return stage
 
-            g1, g2, g3, g4 = motor_stage(0, 0.0), motor_stage(1, h), motor_stage(2, h), motor_stage(3, dt)
+            g1, g2, g3, g4 = (motor_stage(i) for i in range(4))
+
+        def next_state(i: int, c: float) -> Callable[[], object]:
+            """Stage ``i + 1``'s state from stage ``i``'s derivative: ``y1 + c k_i``, one
+            multiply-add on the table's rows, where the configuration is a vector; else
+            ``q1 (+) c v_i`` and ``v1 + c a_i``; with motors also the current ``i_1 + c di_i``."""
+            k, y, v, a, q_next, v_next = K[i], Y[i + 1], V[i], A[i], Q[i + 1], V[i + 1]
+
+            def on_vector() -> None:
+                add(multiply(k, c, out=y), y1, out=y)
+
+            def on_manifold() -> None:
+                q_next[...] = integrate(q1, v * c)
+                add(multiply(a, c, out=v_next), v1, out=v_next)
+
+            form = on_vector if vector else on_manifold
+            if motors is None:
+                return form
+            xd, x_next = XD[i], X[i + 1]
+
+            def with_current() -> None:
+                form()
+                add(multiply(xd, c, out=x_next), x1, out=x_next)
+
+            return with_current
+
+        state2, state3, state4 = next_state(0, h), next_state(1, h), next_state(2, dt)
 
         def rk4(t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
             q1[...] = q
             v1[...] = v
+            if motors is not None:
+                x1[...] = self.current
             held = u[:, 0] if lone else u
             b1[...] = g1(t, p1, u1, held)
-            # a stage's state: y1 + c k_i, one multiply-add on the table's rows, where the
-            # configuration is a vector; else q1 (+) c v_i and v1 + c a_i
-            if vector:
-                add(multiply(k1, h, out=y2), y1, out=y2)
-            else:
-                q2[...] = integrate(q1, v1 * h)
-                add(multiply(a1, h, out=v2), v1, out=v2)
+            state2()
             b2[...] = g2(t + h, p2, u2, held)
-            if vector:
-                add(multiply(k2, h, out=y3), y1, out=y3)
-            else:
-                q3[...] = integrate(q1, v2 * h)
-                add(multiply(a2, h, out=v3), v1, out=v3)
+            state3()
             b3[...] = g3(t + h, p3, u3, held)
-            if vector:
-                add(multiply(k3, dt, out=y4), y1, out=y4)
-            else:
-                q4[...] = integrate(q1, v3 * dt)
-                add(multiply(a3, dt, out=v4), v1, out=v4)
+            state4()
             b4[...] = g4(t + dt, p4, u4, held)
             total(multiply(derivatives, weights, out=weighted), axis=0, out=increment)
             if motors is not None:
