@@ -430,10 +430,12 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
                 if key[0] == rname:
                     batched[key].append(batch_step_us(robot, key[1], key[2], duration))
     loops: dict[str, dict[str, Any]] = {}
+    # the yardstick of the ratios, per robot that MuJoCo was timed on
+    mujoco_rk4 = {r: statistics.median(steps[r, MUJOCO_RK4]) for r in robots if (r, MUJOCO_RK4) in steps}
     for rname, robot in robots.items():
         hand = statistics.median(steps[rname, HAND])
         loops[rname] = {}
-        mujoco = statistics.median(steps[rname, MUJOCO_RK4]) if (rname, MUJOCO_RK4) in steps else None
+        mujoco = mujoco_rk4.get(rname)
         for name in timed[rname]:
             entry: dict[str, Any] = {"us_per_step": _stats(steps[rname, name])}
             entry["ratio_to_hand"] = statistics.median(steps[rname, name]) / hand
@@ -459,8 +461,8 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
             "us_per_rollout_step": _stats(values),
             "ratio_to_single": statistics.median(values) / single,
         }
-        if (rname, MUJOCO_RK4) in steps:
-            entry["ratio_to_mujoco_rk4"] = statistics.median(values) / statistics.median(steps[rname, MUJOCO_RK4])
+        if rname in mujoco_rk4:
+            entry["ratio_to_mujoco_rk4"] = statistics.median(values) / mujoco_rk4[rname]
         batch_report.setdefault(rname, []).append(entry)
     for entries in batch_report.values():  # what pooling equal true models gains over a model each
         per_rollout = {e["controller"]: e for e in entries if e["case"] == "payload per rollout"}
