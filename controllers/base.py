@@ -20,6 +20,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from smcpin._value import ByValue
 from smcpin.errors import InputError, ShapeError, SmcpinError
 from smcpin.nominal import NominalModel
 from smcpin.outputs import JointOutput, Output
@@ -28,8 +29,8 @@ from smcpin.references import ReferenceSamples
 FloatArray = NDArray[np.float64]
 
 
-@dataclasses.dataclass(frozen=True)
-class ControllerParams:
+@dataclasses.dataclass(frozen=True, eq=False)
+class ControllerParams(ByValue):
     """Base of every controller's parameter dataclass (frozen, validated in ``__post_init__``)."""
 
     def to_dict(self) -> dict[str, Any]:

@@ -24,7 +24,7 @@ from smcpin.references import ReferenceSamples
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ComputedTorqueParams(ControllerParams):
     """Gains of computed torque (scalar, per-joint vector or matrix).
 

@@ -409,7 +409,7 @@ def _design_sliding(
     return values, record
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FerraraParams(ControllerParams):
     """Parameters shared by Ferrara & Magnani's laws. A gain left None is designed for the
     arm, the reference, the control period and the declared bounds (:func:`design_gains`);
@@ -646,7 +646,7 @@ class InverseDynamics(CompensatedInverseDynamics):
         return self.nominal.inverse_dynamics(q, v, a)  # type: ignore[union-attr]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SurfaceParams(FerraraParams):
     """The sliding manifold ``S = T x = T1 int(e) + T2 e + T3 ed`` (15) (the paper's
     ``T = [I I I]``; None: designed, ``S = (d/dt + lambda)^2 int(e)`` at the PID's pole), each
@@ -676,7 +676,7 @@ class SurfaceParams(FerraraParams):
         object.__setattr__(self, "tolerance", positive_gain("tolerance", self.tolerance))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FOSMCParams(SurfaceParams):
     """First order sliding mode, eq. (16) (gains: None = designed, condition (17))."""
 
@@ -735,7 +735,7 @@ class FirstOrderSMC(CompensatedInverseDynamics):
         return -matvec(L1, matvec(self._B0_inv, M)) - L2qd - reaching  # type: ignore[no-any-return]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SmoothFOSMCParams(FOSMCParams):
     """Eq. (23): ``sign(y)`` replaced by ``y / (|y| + alpha exp(-beta t))``."""
 
@@ -761,7 +761,7 @@ class SmoothFirstOrderSMC(FirstOrderSMC):
         return y / (np.abs(y) + self.params.alpha * float(np.exp(-self.params.beta * t)))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SOSMCParams(SurfaceParams):
     """The sub-optimal second order algorithm, eqs. (18)-(21).
 

@@ -125,7 +125,7 @@ def motor_check(
     return record
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VSCParams(ControllerParams):
     """Gains of the decentralized law (scalars or one value per joint).
 
@@ -159,7 +159,7 @@ class VSCParams(ControllerParams):
                 check_gain(name, getattr(self, name))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PIParams(VSCParams):
     """The PI disturbance estimator; None: ``l_P = 2 l``, ``l_I = l^2``."""
 

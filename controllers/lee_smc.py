@@ -50,7 +50,7 @@ INERTIA_CHOICES = ("designed", "start", "diagonal", "mean")
 PAPER_GAINS: dict[str, Any] = {"Kp": 400.0, "Kv": 40.0, "kx1": 50.0, "kx2": 10.0, "delta": 0.05, "inertia": "start"}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LeeSMCParams(ControllerParams):
     """Gains of Lee's sliding mode controllers: None (the default) is designed for the arm,
     the reference, the control period and the declared bounds (:func:`design_gains`);

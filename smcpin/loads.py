@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin._validate import finite_float
+from smcpin._value import ByValue
 from smcpin.errors import InputError
 
 FloatArray = NDArray[np.float64]
@@ -38,8 +39,8 @@ def _values(value: ArrayLike) -> FloatArray:
     return x
 
 
-@dataclass(frozen=True)
-class StepLoad:
+@dataclass(frozen=True, eq=False)
+class StepLoad(ByValue):
     """``value`` [N m per joint] from ``start`` [s] on."""
 
     value: Any
@@ -57,8 +58,8 @@ class StepLoad:
         return {"kind": "step", "value": self.value.tolist(), "start": self.start}
 
 
-@dataclass(frozen=True)
-class RampLoad:
+@dataclass(frozen=True, eq=False)
+class RampLoad(ByValue):
     """From 0 at ``start`` [s] to ``value`` [N m per joint] at ``start + rise``, then held."""
 
     value: Any

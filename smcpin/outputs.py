@@ -21,13 +21,14 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from smcpin._value import ByValue
 from smcpin.errors import InputError, ShapeError
 from smcpin.robots import continuous_mask, dof_names, frame_id, joint_coordinates
 
 FloatArray = NDArray[np.float64]
 
 
-class Output(ABC):
+class Output(ByValue, ABC):
     """Base of output maps."""
 
     kind: str = ""

@@ -20,6 +20,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from smcpin._validate import check_seed, finite_float, vector
+from smcpin._value import ByValue
 from smcpin.actuators import Actuator, DCMotors, IdealTorque
 from smcpin.columns import ModelColumns, broadcast, integrator, matvec, on_columns, per_rollout
 from smcpin.errors import InputError
@@ -65,8 +66,8 @@ class MixedIntegrators(InputError):
         super().__init__(f"integrator auto resolves to {kinds}: one plant steps rollouts of one integrator")
 
 
-@dataclass(frozen=True)
-class PlantOptions:
+@dataclass(frozen=True, eq=False)
+class PlantOptions(ByValue):
     """How the true plant is simulated.
 
     Attributes:

@@ -21,12 +21,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin._validate import finite_float, vector
+from smcpin._value import ByValue
 from smcpin.errors import InputError, ShapeError, UnknownNameError
 
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ReferenceSamples:
     """A reference tabulated on a time grid; each array has shape ``(len(time), dim)``."""
 
@@ -37,7 +38,7 @@ class ReferenceSamples:
     jerk: FloatArray
 
 
-class Reference(ABC):
+class Reference(ByValue, ABC):
     """Base of all references. Subclasses are frozen dataclasses with a ``kind`` name."""
 
     kind: ClassVar[str]
@@ -83,7 +84,7 @@ def _vectors(names: tuple[str, ...], values: tuple[Any, ...]) -> list[FloatArray
     return [vector(name, a if a.shape[0] != 1 else a[0], n) for name, a in zip(names, arrays, strict=True)]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Cycloidal(Reference):
     """Lee (1991) eq. (47): rest-to-rest cycloid from ``start`` to ``end`` in ``duration``.
 
@@ -121,7 +122,7 @@ class Cycloidal(Reference):
         return p, v, a, j
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CriticallyDampedExponential(Reference):
     """Ferrara & Magnani (2007) eq. (22): the step response of a critically damped pair.
 
@@ -157,7 +158,7 @@ class CriticallyDampedExponential(Reference):
         return p, v, a, j
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CosineRiseHold(Reference):
     """Jezernik, Curk & Harnik (1994) eqs. (29)-(31): half a cosine, then held.
 
@@ -193,7 +194,7 @@ class CosineRiseHold(Reference):
         return p, v, a, j
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Quintic(Reference):
     """Rest-to-rest quintic polynomial (zero velocity and acceleration at both ends)."""
 
@@ -224,7 +225,7 @@ class Quintic(Reference):
         return p, v, a, j
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Sinusoid(Reference):
     """``offset + amplitude * sin(2 pi frequency t + phase)`` per channel."""
 
@@ -257,7 +258,7 @@ class Sinusoid(Reference):
         return self.offset + A * s, A * w * c, -A * w**2 * s, -A * w**3 * c
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Constant(Reference):
     """Hold ``value`` (a set-point regulation task)."""
 
@@ -278,7 +279,7 @@ class Constant(Reference):
         return self.value + z, z, z, z
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Tabulated(Reference):
     """A trajectory from data: ``values`` (N, m) at the increasing ``times`` (N,) [s],
     interpolated by an interpolating B-spline of odd ``degree`` (scipy's

@@ -7,7 +7,7 @@ import io
 import json
 import os
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, overload
 
@@ -28,7 +28,7 @@ FORMAT_VERSION = 1
 _ARRAYS = ("time", "q", "v", "reference", "reference_velocity", "reference_acceleration", "output", "command", "torque")
 
 
-@dataclass
+@dataclass(eq=False)
 class Result:
     """One simulated run, sampled at the control period.
 
@@ -45,7 +45,8 @@ class Result:
         signals: name -> (N, k) internal signals the controller logged.
         signal_units: name -> unit.
         settings: how the run was made (robot, controller, gains, uncertainty, plant...).
-        timing: ``steps`` and ``loop_s``, the wall time of the simulation loop alone.
+        timing: ``steps`` and ``loop_s``, the wall time of the simulation loop alone (not
+            compared by ``==``, which compares what was simulated).
         status: ``"completed"``, ``"diverged"`` or ``"failed"``.
         divergence: for a diverged run, where: ``time`` [s], ``joint``, ``quantity``
             (``"q"``, ``"v"`` or ``"command"``), ``value`` and ``bound``; else None.
@@ -63,12 +64,22 @@ class Result:
     signals: dict[str, FloatArray] = field(default_factory=dict)
     signal_units: dict[str, str] = field(default_factory=dict)
     settings: dict[str, Any] = field(default_factory=dict)
-    timing: dict[str, float] = field(default_factory=dict)
+    timing: dict[str, float] = field(default_factory=dict, compare=False)
     status: str = "completed"
     divergence: dict[str, Any] | None = None
     #: the law's class, for its own metrics (not stored in files: a loaded result finds it by
     #: its import path, then its registered name)
     law: Any = field(default=None, repr=False, compare=False)
+
+    def __eq__(self, other: object) -> bool:
+        """The same samples, signals, settings, status and divergence (NaN equals NaN, so a
+        diverged run equals its saved copy); the wall time and the law's class are not
+        compared."""
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in fields(self) if f.compare)
+
+    __hash__ = None  # type: ignore[assignment]  # a result is mutable
 
     @property
     def error(self) -> FloatArray:
@@ -285,6 +296,24 @@ class Result:
 def _short(name: str, limit: int = 40) -> str:
     """A name for a one-line summary: quoted, escaped, cut to ``limit`` characters."""
     return repr(name if len(name) <= limit else name[: limit - 3] + "...")
+
+
+def _same(a: Any, b: Any) -> bool:
+    """``a`` and ``b`` hold the same values: arrays element by element (NaN equal to NaN),
+    dictionaries key by key, sequences item by item."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        x, y = np.asarray(a), np.asarray(b)
+        if x.shape != y.shape:
+            return False
+        numeric = x.dtype.kind in "fc" and y.dtype.kind in "fc"
+        return bool(np.array_equal(x, y, equal_nan=numeric))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, float) and a != a and b != b:
+        return True
+    return bool(a == b)
 
 
 def _number(x: Any) -> str:

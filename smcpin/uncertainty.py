@@ -16,14 +16,15 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin._validate import check_seed, finite_float, vector
+from smcpin._value import ByValue
 from smcpin.errors import InputError, ShapeError
 from smcpin.robots import attach_inertia, link_joints
 
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class Payload:
+@dataclass(frozen=True, eq=False)
+class Payload(ByValue):
     """A rigid payload attached to a frame of the true arm.
 
     Attributes:
@@ -67,8 +68,8 @@ class Payload:
         }
 
 
-@dataclass(frozen=True)
-class ModelError:
+@dataclass(frozen=True, eq=False)
+class ModelError(ByValue):
     """Relative errors of the nominal model: ``nominal = (1 - error) * true``.
 
     A positive error means the controller underestimates (Lee 1991's 10 % case with the
@@ -138,8 +139,8 @@ class ModelError:
         return {"mass": np.asarray(self.mass).tolist(), "length": np.asarray(self.length).tolist()}
 
 
-@dataclass(frozen=True)
-class Uncertainty:
+@dataclass(frozen=True, eq=False)
+class Uncertainty(ByValue):
     """What separates the true plant from the controller's nominal model."""
 
     payloads: tuple[Payload, ...] = ()

@@ -1,0 +1,144 @@
+"""Records compare and hash by value; results compare by what was simulated."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import smcpin
+import smcpin.controllers as controllers
+from smcpin.outputs import FrameOutput, JointOutput
+from smcpin.references import Cycloidal, Quintic, Sinusoid, Tabulated
+
+# (the record from lists, the same record from arrays, a record that differs in one number)
+RECORDS = {
+    "payload": (
+        lambda: smcpin.Payload(mass=1.0, offset=[0, 0, 0.1], inertia=[[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.02]]),
+        lambda: smcpin.Payload(mass=1.0, offset=np.array([0, 0, 0.1]), inertia=np.diag([0.01, 0.01, 0.02])),
+        lambda: smcpin.Payload(mass=1.0, offset=[0, 0, 0.2]),
+    ),
+    "model error": (
+        lambda: smcpin.ModelError(mass=[0.1, 0.2], length=0.05),
+        lambda: smcpin.ModelError(mass=np.array([0.1, 0.2]), length=np.float64(0.05)),
+        lambda: smcpin.ModelError(mass=[0.1, 0.3], length=0.05),
+    ),
+    "uncertainty": (
+        lambda: smcpin.Uncertainty(
+            payloads=(smcpin.Payload(mass=2.0),), model_error=smcpin.ModelError(mass=[0.1, 0.2])
+        ),
+        lambda: smcpin.Uncertainty(
+            payloads=(smcpin.Payload(mass=np.float64(2.0)),), model_error=smcpin.ModelError(mass=np.array([0.1, 0.2]))
+        ),
+        lambda: smcpin.Uncertainty(
+            payloads=(smcpin.Payload(mass=2.5),), model_error=smcpin.ModelError(mass=[0.1, 0.2])
+        ),
+    ),
+    "step load": (
+        lambda: smcpin.StepLoad(value=[1.0, 2.0], start=0.1),
+        lambda: smcpin.StepLoad(value=np.array([1.0, 2.0]), start=0.1),
+        lambda: smcpin.StepLoad(value=[1.0, 2.0], start=0.2),
+    ),
+    "ramp load": (
+        lambda: smcpin.RampLoad(value=[1.0, 2.0], rise=0.5),
+        lambda: smcpin.RampLoad(value=np.array([1.0, 2.0]), rise=0.5),
+        lambda: smcpin.RampLoad(value=[1.0, -2.0], rise=0.5),
+    ),
+    "plant options": (
+        lambda: smcpin.PlantOptions(damping=[0.1, 0.2], coulomb=0.5),
+        lambda: smcpin.PlantOptions(damping=np.array([0.1, 0.2]), coulomb=np.float64(0.5)),
+        lambda: smcpin.PlantOptions(damping=[0.1, 0.2], coulomb=0.5, seed=1),
+    ),
+    "cycloid": (
+        lambda: Cycloidal(start=[0, 1], end=[1, 2], duration=2.0),
+        lambda: Cycloidal(start=np.array([0.0, 1.0]), end=np.array([1.0, 2.0]), duration=2.0),
+        lambda: Cycloidal(start=[0, 1], end=[1, 2], duration=3.0),
+    ),
+    "tabulated": (
+        lambda: Tabulated(times=[0, 1, 2], values=[[0, 1], [1, 2], [0, 1]]),
+        lambda: Tabulated(times=np.arange(3.0), values=np.array([[0, 1], [1, 2], [0, 1]])),
+        lambda: Tabulated(times=[0, 1, 2], values=[[0, 1], [1, 2], [0, 1]], degree=3),
+    ),
+    "frame output": (
+        lambda: FrameOutput("ee", [0, 1]),
+        lambda: FrameOutput("ee", np.array([0, 1])),
+        lambda: FrameOutput("ee", [0, 2]),
+    ),
+    "lee gains": (
+        lambda: controllers.find("smc-thm2").Params(Kp=[100.0, 50.0], inertia="mean"),
+        lambda: controllers.find("smc-thm2").Params(Kp=np.array([100.0, 50.0]), inertia="mean"),
+        lambda: controllers.find("smc-thm2").Params(Kp=[100.0, 51.0], inertia="mean"),
+    ),
+    "ferrara gains": (
+        lambda: controllers.find("sosmc").Params(Kp=[100.0, 50.0], output=FrameOutput("ee", [0, 1])),
+        lambda: controllers.find("sosmc").Params(Kp=np.array([100.0, 50.0]), output=FrameOutput("ee", (0, 1))),
+        lambda: controllers.find("sosmc").Params(Kp=[100.0, 50.0], output=FrameOutput("ee", [0, 2])),
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", RECORDS)
+def test_records_compare_and_hash_by_value(kind):
+    """A record holding arrays compares and hashes like a value (a dataclass's own ``==``
+    raises on arrays): lists and arrays of the same numbers are the same record, one
+    number changed is another, and records serve as set members and dictionary keys."""
+    make, same, other = RECORDS[kind]
+    a, b, c = make(), same(), other()
+    assert a == b and not a != b
+    assert hash(a) == hash(b)
+    assert a != c and not a == c
+    assert len({a, b, c}) == 2
+    assert {a: "first"}[b] == "first"
+    assert a != a.to_dict() and a != None  # noqa: E711 - another type is never equal
+
+
+def test_every_registered_laws_gains_compare_and_hash():
+    """The default gains of every registered law equal a second copy and hash alike."""
+    for name in controllers.available():
+        cls = controllers.find(name)
+        first, second = cls.Params(), cls.Params()
+        assert first == second and hash(first) == hash(second), name
+
+
+def test_references_of_different_kinds_are_different():
+    """Two references that happen to share parameter values but not their kind differ."""
+    q = Quintic(start=[0.0], end=[1.0], duration=1.0)
+    s = Sinusoid(amplitude=[1.0], frequency=1.0)
+    assert q != s and JointOutput() == JointOutput()
+
+
+@pytest.fixture(scope="module")
+def run():
+    return smcpin.simulate("lee1991", "smc-thm2", duration=0.05)
+
+
+def test_a_result_equals_a_rerun_and_its_saved_copy(run, tmp_path):
+    """A deterministic run equals its repetition (the wall time is not compared) and the
+    copy read back from its file; a longer run, or one sample changed, is another result.
+    Results are mutable, so they are not hashable."""
+    again = smcpin.simulate("lee1991", "smc-thm2", duration=0.05)
+    assert again == run
+    slower = dataclasses.replace(run, timing={**run.timing, "loop_s": run.timing["loop_s"] + 1.0})
+    assert slower == run
+    path = run.save(tmp_path / "run.npz")
+    assert smcpin.load_result(path) == run
+    assert smcpin.simulate("lee1991", "smc-thm2", duration=0.06) != run
+    changed = dataclasses.replace(run, q=run.q.copy())
+    changed.q[-1, 0] += 1e-12
+    assert changed != run
+    renamed = dataclasses.replace(run, signals={**run.signals, "extra": run.q})
+    assert renamed != run
+    with pytest.raises(TypeError):
+        hash(run)
+
+
+def test_results_holding_nan_equal_their_copies(run):
+    """NaN equals NaN in a result (a diverged run keeps NaN where it stopped), so a copy
+    of such a result is equal to it."""
+    signals = {k: v.copy() for k, v in run.signals.items()}
+    name = next(iter(signals))
+    signals[name][-1] = np.nan
+    with_nan = dataclasses.replace(run, signals=signals)
+    copy = dataclasses.replace(with_nan, signals={k: v.copy() for k, v in signals.items()})
+    assert copy == with_nan and with_nan != run
