@@ -221,7 +221,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--q0", type=_numbers, default=None, metavar="Q", help="initial configuration (default: the reference's)"
     )
-    sim.add_argument("--duration", type=float, default=2.0, metavar="S", help="simulated time [s] (default 2)")
+    sim.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated time [s] (default 2, or the reference's whole motion when it lasts longer)",
+    )
     sim.add_argument(
         "--control-dt",
         type=float,
@@ -554,7 +560,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from smcpin.plant import PlantOptions
     from smcpin.result import write_json
     from smcpin.robots import link_joints, load_robot
-    from smcpin.simulate import reference_from_text, simulate
+    from smcpin.simulate import DEFAULT_DURATION, default_duration, reference_from_text, simulate
     from smcpin.uncertainty import ModelError, Uncertainty, parse_payload
 
     locks = None
@@ -606,9 +612,10 @@ def _simulate(args: argparse.Namespace) -> int:
         check_host(args.host)  # before the run, not after it
     reference = None
     if args.reference is not None:
-        reference = reference_from_text(args.reference, robot, controller.output, args.duration)
+        reference = reference_from_text(args.reference, robot, controller.output, args.duration or DEFAULT_DURATION)
     period = args.control_dt if args.control_dt is not None else controller.default_control_dt
-    n_steps = args.duration / period if period > 0 else 0
+    duration = args.duration if args.duration is not None else default_duration(reference, period)
+    n_steps = duration / period if period > 0 else 0
     load = None
     if args.load is not None:
         from smcpin.loads import parse_load

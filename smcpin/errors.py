@@ -79,6 +79,11 @@ class DesignWarning(UserWarning):
     what the rule chose, recorded in the run's settings under ``design``."""
 
 
+class ReferenceWarning(UserWarning):
+    """A run ends before its reference's motion does: the rest of the motion is not
+    simulated (a longer ``duration`` simulates it)."""
+
+
 class SimulationError(SmcpinError, RuntimeError):
     """A simulation could not be carried out.
 

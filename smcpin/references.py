@@ -69,6 +69,12 @@ class Reference(ByValue, ABC):
             np.broadcast_to(j, shape).copy(),
         )
 
+    @property
+    def stops_at(self) -> float | None:
+        """The time [s] at which the motion ends and the reference holds still; None for a
+        reference that never does (a sinusoid, an exponential approach, a constant)."""
+        return None
+
     def to_dict(self) -> dict[str, Any]:
         """Parameters as plain JSON-ready values, with ``kind``."""
         out: dict[str, Any] = {"kind": self.kind}
@@ -108,6 +114,10 @@ class Cycloidal(Reference):
     @property
     def dim(self) -> int:
         return int(self.start.shape[0])
+
+    @property
+    def stops_at(self) -> float:
+        return self.duration
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         T = self.duration
@@ -183,6 +193,10 @@ class CosineRiseHold(Reference):
     def dim(self) -> int:
         return int(self.delta.shape[0])
 
+    @property
+    def stops_at(self) -> float:
+        return math.pi / self.omega
+
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         W, half = self.omega, 0.5 * self.delta
         rising = (t >= 0.0) & (t < math.pi / W)
@@ -213,6 +227,10 @@ class Quintic(Reference):
     @property
     def dim(self) -> int:
         return int(self.start.shape[0])
+
+    @property
+    def stops_at(self) -> float:
+        return self.duration
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         T, d = self.duration, self.end - self.start
@@ -348,6 +366,10 @@ class Tabulated(Reference):
     @property
     def dim(self) -> int:
         return int(self.values.shape[1])
+
+    @property
+    def stops_at(self) -> float:
+        return float(self.times[-1])
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         tt = t[:, 0]

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import sys
 import time as _time
+import warnings
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -33,7 +34,7 @@ from smcpin._validate import finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, make_actuator
 from smcpin.bounds import Bounds
 from smcpin.columns import broadcast, on_columns
-from smcpin.errors import InputError, ShapeError, SimulationDiverged, SimulationError
+from smcpin.errors import InputError, ReferenceWarning, ShapeError, SimulationDiverged, SimulationError
 from smcpin.loads import LoadTorque
 from smcpin.loads import describe as describe_load
 from smcpin.nominal import NominalModel
@@ -49,6 +50,8 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 
+#: the duration of a run [s] when neither it nor its reference's motion says otherwise
+DEFAULT_DURATION = 2.0
 #: the divergence check runs on the logs every this many samples (and at the end)
 CHECK_EVERY = 256
 
@@ -100,7 +103,7 @@ def simulate_many(
     reference: Reference | None = None,
     *,
     uncertainties: Sequence[Uncertainty | None] = (None,),
-    duration: float = 2.0,
+    duration: float | None = None,
     control_dt: float | None = None,
     plant: PlantOptions | Sequence[PlantOptions] | None = None,
     delay: float = 0.0,
@@ -129,7 +132,10 @@ def simulate_many(
             gains). One instance steps every rollout (its state has a column per rollout).
         reference: in the controller's output space; None: the robot's default.
         uncertainties: one per rollout: payloads on the true arm, errors of the nominal model.
-        duration: [s], a multiple of ``control_dt``.
+        duration: [s], a multiple of ``control_dt``. None: ``DEFAULT_DURATION`` (2 s), or the
+            reference's whole motion (:attr:`~smcpin.references.Reference.stops_at`, up to
+            the next control period) when it lasts longer. A duration that ends the run
+            before the motion warns (:class:`~smcpin.errors.ReferenceWarning`).
         control_dt: control period [s]; the command is held over it. None: the law's
             ``default_control_dt`` (1 ms; Jezernik's voltage laws 0.5 ms, the paper's).
         plant: integrator, integration step, friction, saturation, noise: one for every
@@ -282,7 +288,7 @@ def _build(
     uncertainties: list[Uncertainty | None],
     plants: list[PlantOptions],
     *,
-    duration: float,
+    duration: float | None,
     control_dt: float | None,
     delay: float,
     q0: ArrayLike | None,
@@ -308,6 +314,7 @@ def _build(
     if control_dt is None:
         control_dt = controller.default_control_dt
     control_dt = finite_float("control_dt", control_dt, positive=True)
+    duration = default_duration(reference, control_dt) if duration is None else duration
     duration = finite_float("duration", duration, positive=True)
     n_steps = _multiple("duration", duration, control_dt)
     n_delay = _multiple("delay", finite_float("delay", delay, nonnegative=True), control_dt) if delay else 0
@@ -320,6 +327,7 @@ def _build(
         raise InputError(f"delay = {delay:g} s must be shorter than the run ({duration:g} s)")
     size = {"N": n_steps + 1, "B": B, "nq": robot.nq, "nv": robot.nv, "m": controller.output.dim(robot.model)}
     _check_memory({**size, "nu": robot.nv, "channels": 0}, duration, control_dt)  # before the reference is tabulated
+    given = reference is not None  # the robot's default motion may be cut short: it is not the user's
     if reference is None:
         reference = _default_reference(robot, controller.output, duration, q0)
     if not isinstance(reference, Reference):
@@ -332,7 +340,8 @@ def _build(
             f"{size['m']} ({controller.output.kind} of {robot.name})"
         )
         raise ShapeError("reference", f"{size['m']} channels", reference.dim, message)
-
+    if given:
+        _warn_if_cut(reference, duration)
     if actuator is None and controller.command_kind == "voltage":
         actuator = "dc-motor"  # a voltage law drives motors
     if actuator == "dc-motor" and motors is None:
@@ -928,6 +937,28 @@ def _external_torque(
 
     total.columns = True  # type: ignore[attr-defined]
     return total
+
+
+def default_duration(reference: Reference | None, control_dt: float) -> float:
+    """The duration of a run that does not give one [s]: ``DEFAULT_DURATION``, or the
+    reference's whole motion (:attr:`~smcpin.references.Reference.stops_at`, up to the next
+    control period) when it lasts longer."""
+    stops_at = reference.stops_at if isinstance(reference, Reference) else None
+    if stops_at is None or stops_at <= DEFAULT_DURATION or not control_dt > 0:  # a bad period is refused later
+        return DEFAULT_DURATION
+    return math.ceil(stops_at / control_dt - 1e-9) * control_dt
+
+
+def _warn_if_cut(reference: Reference, duration: float) -> None:
+    """Warn when ``duration`` ends the run before the reference's motion does."""
+    stops_at = reference.stops_at
+    if stops_at is not None and duration < stops_at - 1e-9 * stops_at:
+        warnings.warn(
+            f"the reference moves until {stops_at:g} s but the run lasts {duration:g} s: the last "
+            f"{stops_at - duration:g} s of its motion are not simulated",
+            ReferenceWarning,
+            stacklevel=4,
+        )
 
 
 def _multiple(name: str, value: float, period: float) -> int:

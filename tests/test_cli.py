@@ -13,6 +13,7 @@ import pytest
 
 import smcpin
 from smcpin.cli import main
+from smcpin.errors import ReferenceWarning
 
 
 def test_robots_and_controllers_list(capsys):
@@ -194,6 +195,19 @@ def test_reference_defaults_start_at_the_robot(capsys, tmp_path):
     result = smcpin.load_result(npz)
     np.testing.assert_allclose(result.reference[0], [0.0, 0.0])
     np.testing.assert_allclose(result.reference[-1], [0.5, -0.5])
+
+
+def test_a_reference_file_is_simulated_whole_unless_a_duration_cuts_it(capsys, tmp_path):
+    """Without --duration the run covers the file's whole motion (to the next control
+    period); a --duration that ends it earlier says so in one warning line."""
+    csv, npz = tmp_path / "move.csv", tmp_path / "r.npz"
+    csv.write_text("t,q1,q2\n0,0,0\n1.5,0.5,-0.5\n3.2004,1.0,0.2\n")
+    assert main(["simulate", "--robot", "lee1991", "--reference", str(csv), "--save", str(npz), "-q"]) == 0
+    whole = smcpin.load_result(npz)
+    assert whole.duration == pytest.approx(3.201, abs=1e-12)
+    np.testing.assert_allclose(whole.reference[-1], [1.0, 0.2], atol=1e-12)
+    with pytest.warns(ReferenceWarning, match=r"moves until 3.2004 s but the run lasts 2 s: the last 1.2004 s"):
+        assert main(["simulate", "--robot", "lee1991", "--reference", str(csv), "--duration", "2", "-q"]) == 0
 
 
 def test_junk_result_file_is_refused(tmp_path):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import smcpin
+from smcpin.errors import ReferenceWarning
 from smcpin.references import parse_reference
 
 ALL = [
@@ -217,3 +218,40 @@ def test_a_reference_of_the_wrong_size_is_refused_naming_both(tmp_path):
         smcpin.InputError, match=r"the reference \(two.csv\) has 2 channel\(s\); controller 'ctm' tracks 7"
     ):
         smcpin.simulate("panda", "ctm", smcpin.load_reference(csv), duration=0.1)
+
+
+def test_each_reference_says_when_its_motion_stops():
+    """``stops_at`` is the end of a rest-to-rest motion (after which the reference holds
+    still, at zero velocity); None for a reference that never stops."""
+    stopping = {
+        parse_reference("cycloidal start=0,0 end=1,1 duration=2.5"): 2.5,
+        parse_reference("quintic start=0 end=1 duration=1.25"): 1.25,
+        parse_reference("cosine delta=1 omega=2"): math.pi / 2,
+        smcpin.waypoints([[0.0], [1.0], [0.5]], [1.0, 2.5]): 3.5,
+    }
+    for reference, stops_at in stopping.items():
+        assert reference.stops_at == pytest.approx(stops_at, rel=1e-12), reference.kind
+        after = reference.evaluate([stops_at, stops_at + 0.1, stops_at + 10.0])
+        np.testing.assert_allclose(after.velocity, 0.0, atol=1e-9)
+        np.testing.assert_allclose(after.position, after.position[[0, 0, 0]], atol=1e-9)
+    for text in ("sinusoid amplitude=0.1 frequency=1", "exponential amplitude=1 rate=8", "constant value=0.5"):
+        assert parse_reference(text).stops_at is None, text
+
+
+def test_a_run_lasts_its_references_motion_unless_told_and_warns_when_told_to_cut_it(recwarn):
+    """Without a duration a run lasts 2 s, or the reference's whole motion (up to the next
+    control period) when it is longer; a duration that ends the run before the motion is
+    a one-line ReferenceWarning; one that covers it is silent."""
+    long = smcpin.waypoints([[0.0, 0.0], [0.3, -0.2]], [2.5004])
+    run = smcpin.simulate("lee1991", "ctm", long)
+    assert run.duration == pytest.approx(2.501, abs=1e-12) and run.settings["duration"] == pytest.approx(2.501)
+    np.testing.assert_allclose(run.reference[-1], [0.3, -0.2], atol=1e-12)
+    short = smcpin.waypoints([[0.0, 0.0], [0.3, -0.2]], [0.5])
+    assert smcpin.simulate("lee1991", "ctm", short).duration == pytest.approx(2.0)
+    assert smcpin.simulate("lee1991", "ctm", long, control_dt=2e-3).duration == pytest.approx(2.502)
+    assert not [w for w in recwarn if issubclass(w.category, ReferenceWarning)]
+    smcpin.simulate("lee1991", "ctm", long, duration=2.6)
+    assert not [w for w in recwarn if issubclass(w.category, ReferenceWarning)]
+    with pytest.warns(ReferenceWarning, match=r"moves until 2.5004 s but the run lasts 1 s: the last 1.5004 s"):
+        cut = smcpin.simulate("lee1991", "ctm", long, duration=1.0)
+    assert cut.duration == pytest.approx(1.0)

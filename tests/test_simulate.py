@@ -27,6 +27,7 @@ def _designed_error(e0, ed0, t, Kp=400.0, Kv=40.0):
     return (e0 + (ed0 + w * e0) * t[:, None]) * np.exp(-w * t[:, None])
 
 
+@pytest.mark.filterwarnings("ignore::smcpin.errors.ReferenceWarning")  # half the motion is enough
 def test_computed_torque_on_exact_model_gives_the_designed_error_dynamics(lee):
     ref = smcpin.Cycloidal(start=[0.0, 0.0], end=[1.0, -1.0], duration=1.0)
     r0 = ref.evaluate(0.0)
