@@ -416,10 +416,11 @@ def check_result_file(
 ) -> None:
     """Check a result's parts as :meth:`Result.save` writes them and :func:`load_result`
     reads them: every array of floats with one row per sample (N rows, the state, output
-    and command arrays finite and the time increasing), the widths consistent with each
-    other and with the settings, the metadata's keys and types (format, status, timing,
-    divergence, units, the settings' robot, controller and output). Raises
-    :class:`InputError` naming the first problem."""
+    and command arrays finite), the widths consistent with each other and with the
+    settings, the metadata's keys and types (format, status, timing, divergence, units, the
+    settings' robot, controller and output), and the time grid: sample ``k`` at ``k``
+    control periods, as many samples as the duration holds for a completed run (no more for
+    one that stopped). Raises :class:`InputError` naming the first problem."""
 
     def bad(problem: str) -> None:
         raise InputError(f"{where}: {problem}")
@@ -445,6 +446,26 @@ def check_result_file(
         if a.dtype != np.float64 or a.ndim != 2 or a.shape[0] != N or a.shape[1] < 1:
             bad(f"signal {name[:40]!r} is a {a.dtype} array of shape {a.shape}, expected float64 of shape ({N}, k)")
     _check_meta(meta, N, sizes, bad)
+    _check_grid(time, meta["settings"], meta["status"], bad)
+
+
+def _check_grid(time: FloatArray, settings: dict[str, Any], status: str, bad: Any) -> None:
+    """The samples lie on the run's control grid: ``time[k] = k control_dt``, one more
+    sample than control periods in the duration for a completed run, no more otherwise."""
+    for key in ("control_dt", "duration"):
+        value: Any = settings.get(key)
+        if not is_number(value, finite=True) or value <= 0:
+            bad(f"settings {key} is {str(value)[:20]}, expected a positive number of seconds")
+    dt, duration = float(settings["control_dt"]), float(settings["duration"])
+    expected = round(duration / dt) + 1
+    N = len(time)
+    if N > expected or (status == "completed" and N != expected):
+        want = f"{expected}" if status == "completed" else f"at most {expected}"
+        bad(f"it holds {N} samples where {duration:g} s every {dt:g} s make {want}")
+    off = np.abs(time - np.arange(N) * dt) > 1e-9 * max(duration, dt)
+    if off.any():
+        k = int(np.argmax(off))
+        bad(f"its sample {k + 1} is at {time[k]:g} s, off the control grid (expected {k * dt:g} s every {dt:g} s)")
 
 
 def _check_meta(meta: dict[str, Any], N: int, sizes: dict[str, int], bad: Any) -> None:

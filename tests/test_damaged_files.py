@@ -81,6 +81,23 @@ def _damage(arrays, meta):
     yield "units not text", arrays, m({**meta, "signal_units": {"s": 3}}), "signal units"
     yield "divergence not an object", arrays, m({**meta, "divergence": "soon"}), "divergence"
     yield "a foreign array", {**arrays, "extra": np.zeros(3)}, m(meta), "does not have"
+    shifted = {**arrays, "time": arrays["time"] + 0.5 * meta["settings"]["control_dt"]}
+    yield "time off the grid", shifted, m(meta), "off the control grid"
+    stretched = {**arrays, "time": arrays["time"] * 2.0}
+    yield "time on another grid", stretched, m(meta), "sample 2 is at"
+    yield (
+        "a completed run cut short",
+        _cut(arrays, n - 1),
+        m({**meta, "timing": {**meta["timing"], "steps": n - 1}}),
+        (f"holds {n - 1} samples"),
+    )
+    settings = meta["settings"]
+    short = {**settings, "duration": settings["duration"] / 2}
+    divergence = {"time": 0.0, "joint": "joint1", "quantity": "v", "value": 2e3, "bound": 1e3}
+    stopped = {**meta, "settings": short, "status": "diverged", "divergence": divergence}
+    yield "a stopped run longer than its duration", arrays, m(stopped), "make at most"
+    yield "no control period", arrays, m({**meta, "settings": {**settings, "control_dt": "fast"}}), "control_dt"
+    yield "no duration", arrays, m({**meta, "settings": {**settings, "duration": -1}}), "settings duration"
     yield "a signal's rows", {**arrays, "signal:s": arrays["signal:s"][:2]}, m(meta), "signal 's'"
 
 
