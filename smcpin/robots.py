@@ -18,7 +18,7 @@ import tempfile
 import uuid
 import warnings
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -508,7 +508,8 @@ def load_robot(
         spec: ``"lee1991"``, ``"ferrara2007"``, ``"chain-7"`` / ``"chain-7-spatial"``, an
             example-robot-data arm (``"panda"``, ``"ur5"``, ``"kinova"``, ...), a path to a
             ``.urdf`` file, a ``pinocchio.Model``, or a ``pinocchio.RobotWrapper`` (what
-            ``example_robot_data.load()`` returns). A :class:`Robot` is returned as it is.
+            ``example_robot_data.load()`` returns). A :class:`Robot` is returned as it is
+            (another ``end_effector`` on a copy; the loading options are refused for it).
         end_effector: the frame traced and loaded by default (default: the robot's own, for
             a Pinocchio model its last frame).
         lock_joints: joints to fix; None uses the robot's default (grippers and fingers,
@@ -525,15 +526,21 @@ def load_robot(
         UnknownNameError: ``spec`` is neither a known name nor an existing file.
         URDFError: the URDF is malformed or unsupported.
     """
-    if isinstance(spec, Robot):
-        return spec
-    if isinstance(spec, pin.Model) or _is_robot_wrapper(spec):
-        extra = [name for name, value in (("lock_joints", lock_joints), ("chain", chain), ("mimic", mimic)) if value]
-        if extra or package_dirs or gravity is not None:
+    if isinstance(spec, Robot) or isinstance(spec, pin.Model) or _is_robot_wrapper(spec):
+        given = {"lock_joints": lock_joints, "chain": chain, "mimic": mimic, "package_dirs": package_dirs or None}
+        extra = [name for name, value in {**given, "gravity": gravity}.items() if value is not None]
+        if extra and isinstance(spec, Robot):
             raise InputError(
-                f"{', '.join(extra) or 'package_dirs or gravity'}: apply to robots loaded from a file; a Pinocchio "
+                f"{', '.join(extra)}: apply when a robot is loaded from its name or file "
+                f"(load_robot({spec.name!r}, {extra[0]}=...)); a smcpin.Robot is taken as it is"
+            )
+        if extra:
+            raise InputError(
+                f"{', '.join(extra)}: apply to robots loaded from a file; a Pinocchio "
                 "model is taken as it is (reduce it with pinocchio.buildReducedModel first)"
             )
+        if isinstance(spec, Robot):  # another end effector on a copy: the caller's robot is left as it is
+            return spec if not end_effector else _with_end_effector(replace(spec), end_effector)
         return robot_from_model(spec, end_effector=end_effector)
     if not isinstance(spec, str | os.PathLike):
         raise InputError(

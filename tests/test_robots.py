@@ -155,6 +155,24 @@ def test_pinocchio_objects_are_robots(tmp_path):
     assert wrapper.model.gravity.linear[2] == pytest.approx(-9.81)  # the user's model is not changed
 
 
+def test_a_loaded_robot_is_taken_as_it_is_and_options_it_cannot_honour_are_refused():
+    """A smcpin.Robot passed to load_robot comes back as it is; another end effector comes
+    on a copy (the caller's robot keeps its own), and loading options, which apply only
+    when a robot is read from its name or file, are refused in one line, not ignored."""
+    panda = smcpin.load_robot("panda")
+    assert smcpin.load_robot(panda) is panda
+    wrist = smcpin.load_robot(panda, end_effector="panda_link7")
+    assert wrist.end_effector == "panda_link7" and wrist.spec["end_effector"] == "panda_link7"
+    assert panda.end_effector == "panda_hand" and "end_effector" not in panda.spec and wrist.model is panda.model
+    for option in ({"lock_joints": ["panda_joint7"]}, {"lock_joints": []}, {"gravity": 3.7}, {"mimic": False}):
+        (name,) = option
+        with pytest.raises(smcpin.InputError, match=rf"^{name}: apply when a robot is loaded .*'panda', {name}=") as e:
+            smcpin.load_robot(panda, **option)
+        assert "\n" not in str(e.value)
+    with pytest.raises(smcpin.UnknownNameError, match="unknown frame 'hand'"):
+        smcpin.load_robot(panda, end_effector="hand")
+
+
 def test_pinocchio_objects_that_cannot_be_robots_say_why():
     import pinocchio as pin
 
