@@ -91,15 +91,10 @@ def _vectors(names: tuple[str, ...], values: tuple[Any, ...]) -> list[FloatArray
 
 
 @dataclass(frozen=True, eq=False)
-class Cycloidal(Reference):
-    """Lee (1991) eq. (47): rest-to-rest cycloid from ``start`` to ``end`` in ``duration``.
+class _RestToRest(Reference):
+    """A motion from rest at ``start`` (t = 0) to rest at ``end`` (t = ``duration``), held
+    there afterwards."""
 
-    .. math:: q_r(t) = q_i + (q_f - q_i)\\left(\\frac{t}{T} - \\frac{1}{2\\pi}\\sin\\frac{2\\pi t}{T}\\right)
-
-    Held at ``end`` after ``duration``.
-    """
-
-    kind: ClassVar[str] = "cycloidal"
     required: ClassVar[tuple[str, ...]] = ("end", "duration")
     start: Any = 0.0  # [rad] or output units
     end: Any = 1.0  # [rad]
@@ -118,6 +113,18 @@ class Cycloidal(Reference):
     @property
     def stops_at(self) -> float:
         return self.duration
+
+
+@dataclass(frozen=True, eq=False)
+class Cycloidal(_RestToRest):
+    """Lee (1991) eq. (47): rest-to-rest cycloid from ``start`` to ``end`` in ``duration``.
+
+    .. math:: q_r(t) = q_i + (q_f - q_i)\\left(\\frac{t}{T} - \\frac{1}{2\\pi}\\sin\\frac{2\\pi t}{T}\\right)
+
+    Held at ``end`` after ``duration``.
+    """
+
+    kind: ClassVar[str] = "cycloidal"
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         T = self.duration
@@ -209,28 +216,10 @@ class CosineRiseHold(Reference):
 
 
 @dataclass(frozen=True, eq=False)
-class Quintic(Reference):
+class Quintic(_RestToRest):
     """Rest-to-rest quintic polynomial (zero velocity and acceleration at both ends)."""
 
     kind: ClassVar[str] = "quintic"
-    required: ClassVar[tuple[str, ...]] = ("end", "duration")
-    start: Any = 0.0
-    end: Any = 1.0
-    duration: float = 2.0  # [s]
-
-    def __post_init__(self) -> None:
-        a, b = _vectors(("start", "end"), (self.start, self.end))
-        object.__setattr__(self, "start", a)
-        object.__setattr__(self, "end", b)
-        object.__setattr__(self, "duration", finite_float("duration", self.duration, positive=True))
-
-    @property
-    def dim(self) -> int:
-        return int(self.start.shape[0])
-
-    @property
-    def stops_at(self) -> float:
-        return self.duration
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         T, d = self.duration, self.end - self.start
