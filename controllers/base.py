@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from smcpin._value import ByValue
 from smcpin.errors import InputError, ShapeError, SmcpinError
+from smcpin.metrics import reserved_signal
 from smcpin.nominal import NominalModel
 from smcpin.outputs import JointOutput, Output
 from smcpin.references import ReferenceSamples
@@ -215,6 +216,9 @@ class Controller(ABC):
         buffer (one column per rollout)."""
         if not isinstance(name, str) or not name or ":" in name:
             raise InputError(f"a signal name must be a non-empty string without ':', got {name!r}")
+        taken = reserved_signal(name)
+        if taken:
+            raise InputError(f"signal name {name!r} is taken by {taken}; choose another")
         buf = np.zeros((int(size), self.size))
         self.signals[name] = buf
         self.signal_units[name] = unit

@@ -18,6 +18,20 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 TAIL_FRACTION = 0.1
+#: names a law's signal cannot take: the run's own arrays, figures and metrics use them
+#: (``error_max`` is the tracking error's: a signal "error" would overwrite it)
+RESERVED_SIGNALS = ("time", "q", "v", "output", "reference", "command", "torque", "error", "control")
+
+
+def reserved_signal(name: str) -> str:
+    """What already uses ``name`` among a run's quantities and metrics ("" when nothing
+    does): a signal ``X`` gives the metrics ``X_max``, ``X_rms``, ``X_tv`` and ``X_tail_max``,
+    so a name ending in ``_tail`` would share them with another signal's."""
+    if name in RESERVED_SIGNALS:
+        return f"the run's own quantities and metrics ({', '.join(RESERVED_SIGNALS)})"
+    if name.endswith("_tail"):
+        return f"the tail metric of signal {name[:-5]!r} ({name}_max)"
+    return ""
 
 
 def channel_stats(x: FloatArray, duration: float) -> dict[str, list[float]]:

@@ -129,6 +129,18 @@ def _file_name(name: str) -> str:
     return re.sub(r"[^0-9A-Za-z_.\-]+", "_", name)[:60]
 
 
+def _unique(stem: str, taken: set[str]) -> str:
+    """``stem.png``, or ``stem_2.png``, ``stem_3.png``... when an earlier figure of the run
+    took that name (signals ``s/x`` and ``s_x`` make the same safe name); case-insensitive,
+    as file systems can be."""
+    name, k = f"{stem}.png", 1
+    while name.lower() in taken:
+        k += 1
+        name = f"{stem}_{k}.png"
+    taken.add(name.lower())
+    return name
+
+
 def plot_result(result: Result, out_dir: str | os.PathLike[str] | None = None, *, show: bool = False) -> list[Path]:
     """The standard figures of a run: tracking error, command, and each logged signal.
 
@@ -142,12 +154,13 @@ def plot_result(result: Result, out_dir: str | os.PathLike[str] | None = None, *
     names = ["error", "command", *result.signals]
     prefix = _file_name(result.controller or "run")
     written = []
+    taken: set[str] = set()
     plt = _pyplot()
     for name in names:
         title = "".join(c for c in f"{name} - {result.controller} on {result.robot}" if c.isprintable())[:100]
         fig = plot_quantity(result, name, title=title)
         if folder is not None:
-            written.append(save_figure(fig, folder / f"{prefix}_{_file_name(name)}.png"))
+            written.append(save_figure(fig, folder / _unique(f"{prefix}_{_file_name(name)}", taken)))
         elif not show:
             plt.close(fig)
     if show:

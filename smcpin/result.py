@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from smcpin._io import atomic_write, parse_json, write_text_atomic
 from smcpin._validate import is_number
 from smcpin.errors import InputError
-from smcpin.metrics import compute_metrics
+from smcpin.metrics import compute_metrics, reserved_signal
 
 if TYPE_CHECKING:
     from smcpin.viewer import Player, Recording
@@ -442,6 +442,8 @@ def check_result_file(
     if N > 1 and not (np.diff(time) > 0).all():
         bad("its time is not increasing")
     for name, values in signals.items():
+        if reserved_signal(name):
+            bad(f"signal {name[:40]!r} has a name smcpin never gives a signal: {reserved_signal(name)} use it")
         a = np.asarray(values)
         if a.dtype != np.float64 or a.ndim != 2 or a.shape[0] != N or a.shape[1] < 1:
             bad(f"signal {name[:40]!r} is a {a.dtype} array of shape {a.shape}, expected float64 of shape ({N}, k)")

@@ -356,6 +356,8 @@ class _Broken:
                     raise ValueError("needs a 3-joint arm")
                 super().setup(nominal, q0, v0, reference)
                 self.add_signal("x", 1, "1")
+                if kind in ("error", "s_tail"):  # names the run's own figures and metrics take
+                    self.add_signal(kind, 1, "1")
 
             def compute(self, t, q, v, r, rd, rdd):
                 u = super().compute(t, q, v, r, rd, rdd)
@@ -379,6 +381,11 @@ def test_laws_that_break_the_interface_are_named_in_one_line():
         smcpin.simulate_many(robot, _Broken.make("vector"), uncertainties=[None, None], duration=0.05)
     with pytest.raises(smcpin.SimulationError, match="replaced its signals dictionary"):
         smcpin.simulate(robot, _Broken.make("dict"), duration=0.05)
+    for name in ("error", "s_tail"):  # error_max, or s's s_tail_max, would be overwritten
+        with pytest.raises(
+            smcpin.InputError, match=f"signal name '{name}' is taken by the (run's own|tail metric of signal 's')"
+        ):
+            smcpin.simulate(robot, _Broken.make(name), duration=0.05)
     with pytest.raises(smcpin.SimulationDiverged, match="command of joint1 = inf is not finite") as err:
         smcpin.simulate(robot, _Broken.make("inf"), duration=0.2)
     assert err.value.time == pytest.approx(0.05) and len(err.value.result.time) == 50

@@ -98,6 +98,7 @@ def _damage(arrays, meta):
     yield "a stopped run longer than its duration", arrays, m(stopped), "make at most"
     yield "no control period", arrays, m({**meta, "settings": {**settings, "control_dt": "fast"}}), "control_dt"
     yield "no duration", arrays, m({**meta, "settings": {**settings, "duration": -1}}), "settings duration"
+    yield "a reserved signal name", {**arrays, "signal:error": arrays["signal:s"]}, m(meta), "never gives a signal"
     yield "a signal's rows", {**arrays, "signal:s": arrays["signal:s"][:2]}, m(meta), "signal 's'"
 
 

@@ -204,6 +204,28 @@ def test_plot_writes_error_command_and_signals_with_units(lee_run, tmp_path):
     assert len(fig2.axes[0].lines) == 2
 
 
+def test_signals_with_the_same_safe_name_get_a_figure_each(lee_run, tmp_path):
+    """Signal names that differ only in characters a file name cannot hold ("s/x", "s_x")
+    or in case ("S_X", and "ERROR" beside the tracking error's figure), each get their own
+    figure file: none overwrites another."""
+    import dataclasses
+
+    n = len(lee_run.time)
+    signals = {name: np.full((n, 1), float(k)) for k, name in enumerate(["s/x", "s_x", "S_X", "ERROR"])}
+    run = dataclasses.replace(lee_run, signals=signals, signal_units=dict.fromkeys(signals, "rad"))
+    files = run.plot(tmp_path)
+    names = [p.name for p in files]
+    assert names == [
+        "ctm_error.png",
+        "ctm_command.png",
+        "ctm_s_x.png",
+        "ctm_s_x_2.png",
+        "ctm_S_X_3.png",
+        "ctm_ERROR_2.png",
+    ]
+    assert len({p.read_bytes() for p in files}) == len(files)
+
+
 def test_plot_command_line(lee_run, tmp_path, capsys):
     npz = tmp_path / "run.npz"
     lee_run.save(npz)
