@@ -14,6 +14,7 @@ must depend on column ``b`` of the inputs alone (the rollouts do not interact).
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
@@ -22,6 +23,7 @@ from numpy.typing import NDArray
 
 from smcpin._value import ByValue
 from smcpin.errors import InputError, ShapeError, SmcpinError
+from smcpin.limits import limit
 from smcpin.metrics import reserved_signal
 from smcpin.nominal import NominalModel
 from smcpin.outputs import JointOutput, Output
@@ -219,6 +221,14 @@ class Controller(ABC):
         taken = reserved_signal(name)
         if taken:
             raise InputError(f"signal name {name!r} is taken by {taken}; choose another")
+        if isinstance(size, bool) or not isinstance(size, numbers.Integral) or size < 1:
+            raise InputError(f"signal {name!r}: its size must be a positive whole number of channels, got {size!r}")
+        top = limit("log_gib")
+        if int(size) * self.size * 8 > top * 2**30:  # its logs hold a row of this per sample
+            raise InputError(
+                f"signal {name!r} of {int(size):.4g} channels x {self.size} rollout(s) alone is above the limit of "
+                f"{top} GiB of logs; set SMCPIN_MAX_LOG_GIB to raise it"
+            )
         buf = np.zeros((int(size), self.size))
         self.signals[name] = buf
         self.signal_units[name] = unit

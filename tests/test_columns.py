@@ -345,7 +345,7 @@ class _Broken:
     """Laws that break the interface in the ways a user's law can."""
 
     @staticmethod
-    def make(kind):
+    def make(kind, size=None):
         from smcpin.controllers import ComputedTorque
 
         class Law(ComputedTorque):
@@ -358,6 +358,8 @@ class _Broken:
                 self.add_signal("x", 1, "1")
                 if kind in ("error", "s_tail"):  # names the run's own figures and metrics take
                     self.add_signal(kind, 1, "1")
+                if kind == "size":  # a size that is no number of channels, or too many
+                    self.add_signal("wide", size, "1")
 
             def compute(self, t, q, v, r, rd, rdd):
                 u = super().compute(t, q, v, r, rd, rdd)
@@ -386,6 +388,12 @@ def test_laws_that_break_the_interface_are_named_in_one_line():
             smcpin.InputError, match=f"signal name '{name}' is taken by the (run's own|tail metric of signal 's')"
         ):
             smcpin.simulate(robot, _Broken.make(name), duration=0.05)
+    for size in (0, -1, 2.5, True, "3"):
+        with pytest.raises(smcpin.InputError, match=r"signal 'wide': its size must be a positive whole number"):
+            smcpin.simulate(robot, _Broken.make("size", size), duration=0.05)
+    with pytest.raises(smcpin.InputError, match=r"signal 'wide' of 1e\+12 channels x 1 rollout\(s\) alone is above"):
+        smcpin.simulate(robot, _Broken.make("size", 10**12), duration=0.05)  # refused before allocating 8 TB
+    assert smcpin.simulate(robot, _Broken.make("size", np.int64(3)), duration=0.01).signals["wide"].shape == (11, 3)
     with pytest.raises(smcpin.SimulationDiverged, match="command of joint1 = inf is not finite") as err:
         smcpin.simulate(robot, _Broken.make("inf"), duration=0.2)
     assert err.value.time == pytest.approx(0.05) and len(err.value.result.time) == 50
