@@ -351,11 +351,46 @@ def law_paths(spec: SweepSpec, elsewhere: bool) -> dict[str, str]:
 
 def run_chunk(
     spec_dict: dict[str, Any], jobs: list[dict[str, Any]], paths: dict[str, str] | None = None, threads: int = 1
-) -> list[dict[str, Any]]:
+) -> tuple[list[dict[str, Any]], list[tuple[str, str]]]:
     """A task: samples of one controller in one process (the unit of work for processes and
     Dask), stepped together (or one by one with ``batch=False``). ``paths``: the import path
     of each controller, for a worker process where a law registered by name in the parent
-    is not known; ``threads``: Pinocchio threads of each batch's pooled calls."""
+    is not known; ``threads``: Pinocchio threads of each batch's pooled calls. Returns the
+    rows and the distinct warnings of the task (its category's import path and its text),
+    which the sweep says once, in its own process, in its own format."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rows = _run_task(spec_dict, jobs, paths, threads)
+    said = (
+        (f"{w.category.__module__}:{w.category.__qualname__}", str(w.message))
+        for w in caught
+        if issubclass(w.category, Warning)
+    )
+    return rows, list(dict.fromkeys(said))
+
+
+def _say_once(said: list[tuple[str, str]], seen: set[tuple[str, str]]) -> None:
+    """Warn, in this process, each warning of a task not said before in this sweep, in its
+    own category where it can be imported (else as a UserWarning)."""
+    import importlib
+
+    for path, message in said:
+        if (path, message) in seen:
+            continue
+        seen.add((path, message))
+        module, _, name = path.partition(":")
+        try:
+            category = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError):
+            category = UserWarning
+        if not (isinstance(category, type) and issubclass(category, Warning)):
+            category = UserWarning
+        warnings.warn(message, category, stacklevel=3)
+
+
+def _run_task(
+    spec_dict: dict[str, Any], jobs: list[dict[str, Any]], paths: dict[str, str] | None, threads: int
+) -> list[dict[str, Any]]:
     if paths:
         from smcpin.controllers import REGISTRY, available, find, register
 
@@ -662,7 +697,11 @@ def run(
     finished: dict[str, dict[str, Any]] = dict(done)
     total = len(ids)
 
-    def record(rows: list[dict[str, Any]]) -> None:
+    seen: set[tuple[str, str]] = set()
+
+    def record(task: tuple[list[dict[str, Any]], list[tuple[str, str]]]) -> None:
+        rows, said = task
+        _say_once(said, seen)
         rows = [r for r in rows if r["id"] not in finished]  # a task re-run for its missing samples
         for row in rows:
             finished[row["id"]] = row

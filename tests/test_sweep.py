@@ -5,6 +5,7 @@ and diverging samples recorded rather than fatal."""
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ import pytest
 import smcpin
 from smcpin import sweep
 from smcpin.cli import main
+from smcpin.errors import ReferenceWarning
 
 
 def _spec(**kw):
@@ -71,10 +73,24 @@ def test_draws_are_seeded_by_payload_and_sample_only():
 
 @pytest.mark.slow
 def test_in_process_processes_and_local_dask_give_identical_samples(tmp_path):
-    spec = _spec()
-    here = sweep.run(spec)
-    pooled = sweep.run(spec, workers=2)
-    dask = sweep.run(spec, workers=2, scheduler="local", folder=tmp_path / "d")
+    """The same rows wherever the samples run; a warning of the runs (here: the reference
+    moves past the duration) is said once per sweep in the sweep's own process, in its own
+    category, wherever the samples ran."""
+    spec = _spec(reference="quintic end=0.2,-0.2 duration=0.5")
+    runs = []
+    for where in ({}, {"workers": 2}, {"workers": 2, "scheduler": "local", "folder": tmp_path / "d"}):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            runs.append(sweep.run(spec, **where))
+        said = [(w.category, str(w.message)) for w in caught if w.category is not ResourceWarning]
+        assert said == [
+            (
+                ReferenceWarning,
+                "the reference moves until 0.5 s but the run lasts 0.3 s: the last 0.2 s "
+                "of its motion are not simulated",
+            )
+        ], where
+    here, pooled, dask = runs
     assert len(here.rows) == 12 and all(r["status"] == "completed" for r in here.rows)
     assert _rows(here) == _rows(pooled) == _rows(dask)
     assert (tmp_path / "d" / sweep.JOURNAL).read_text().count("\n") == 12
