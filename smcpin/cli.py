@@ -510,8 +510,8 @@ def _main(argv: Sequence[str] | None) -> int:
         return status
     except BrokenPipeError:
         return _reader_gone()
-    except SimulationError as err:  # a run that diverged or failed: its partial result is kept
-        print(f"{CONSOLE.prefix}: error: {err}", file=sys.stderr)
+    except SimulationError as err:  # a run that diverged or failed (its partial result saved, if asked)
+        print(f"{CONSOLE.prefix}: error: {getattr(err, 'where', err)}", file=sys.stderr)
         return 1
     except SmcpinError as err:
         print(f"{CONSOLE.prefix}: error: {err}", file=sys.stderr)
@@ -718,7 +718,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     out = _writable_folder(Path(args.out or f"{args.experiment}-results"))
     _writable(args.json, "--json")
     if args.html == "-":
-        raise InputError("--html -: only --json writes to the standard output; give --html a file name")
+        _writable(args.html, "--html")  # refused: only --json writes to the standard output
     html = None if args.html is None else Path(args.html or out / f"{args.experiment}.html")
     if html is not None and html.is_dir():
         raise InputError(f"--html {html} is a folder, expected an .html file name")

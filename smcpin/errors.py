@@ -120,10 +120,9 @@ class SimulationDiverged(SimulationError):
         self.bound = bound
         self.result = result
         what = "is not finite" if not _finite(value) else f"exceeds its bound {bound:g}"
-        super().__init__(
-            f"simulation diverged at t = {time:.6g} s: {quantity} of {joint} = {value:.6g} {what}"
-            f" (the partial result of {len(result.time)} samples is kept in .result)"
-        )
+        #: when and where, without the remark on ``.result`` (the command line's message)
+        self.where = f"simulation diverged at t = {time:.6g} s: {quantity} of {joint} = {value:.6g} {what}"
+        super().__init__(f"{self.where} (the partial result of {len(result.time)} samples is kept in .result)")
 
 
 def _finite(x: float) -> bool:

@@ -167,6 +167,8 @@ def test_divergence_exits_1_and_saves_the_partial_result(tmp_path, capsys):
     assert code == 1
     err = capsys.readouterr().err
     assert "simulation diverged at t = " in err and "Traceback" not in err
+    assert ".result" not in err  # the Python API's remark is not the command line's
+    assert f"partial result ({len(smcpin.load_result(npz).time)} samples) saved to {npz}" in err
     partial = smcpin.load_result(npz)
     assert partial.status == "diverged" and 0 < len(partial.time) < 2001
     (run,) = json.loads(js.read_text())["runs"]
