@@ -28,6 +28,8 @@ from smcpin.friction import friction_torque
 from smcpin.robots import effort_limits
 
 FloatArray = NDArray[np.float64]
+#: one step of the plant: ``(t, q, v, u) -> (q, v)``
+_Step = Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
 
 #: ``tau_ext(t, q, v) -> (nv,)`` [N m]: external torques acting on the joints, called with
 #: one rollout's ``q (nq,)``, ``v (nv,)``; a function with the attribute ``columns = True``
@@ -220,9 +222,7 @@ class Plant:
         #: under the command ``u`` held: the joint torque, or with DC motors their voltage
         #: (the current is then integrated with the arm); built once for the integrator and
         #: its substeps
-        self.step: Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]] = (
-            self._make_step(self.integrator)
-        )
+        self.step: _Step = self._make_step(self.integrator)
         self.check_stiffness()
         # DC motors: the armature current is state; the plant measures it
         self.current = np.zeros((nv, B))
@@ -309,24 +309,18 @@ class Plant:
         return float(pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q))
 
     # -- integration ----------------------------------------------------------------------
-    def _make_step(
-        self, integrator: str
-    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+    def _make_step(self, integrator: str) -> _Step:
         """One control period under the held command: ``substeps`` steps of the integrator.
         With DC motors the command is the armature voltage (clipped at the motors' limit),
         the current is integrated with ``(q, v)`` and :attr:`sample_acceleration` is the
         true acceleration at the period's start."""
         dt, substeps, motors = self.dt, self.substeps, self.motors
-        if integrator == "rk4":
-            one = self._make_rk4(dt)
-        elif integrator == "rosenbrock":
-            one = self._make_rosenbrock(dt)
-        else:
-            one = self._make_euler(dt)
+        build = {"rk4": self._make_rk4, "rosenbrock": self._make_rosenbrock}.get(integrator, self._make_euler)
+        one, first_stage = build(dt)  # the step, and where it leaves the acceleration at its start
         if motors is None and substeps == 1:
             return one
         voltage = (lambda u: u) if motors is None else motors.voltage
-        first = self._first_acceleration if motors is not None else None
+        first = first_stage if motors is not None else None
 
         def repeated(t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
             u = voltage(u)
@@ -343,13 +337,11 @@ class Plant:
         """The joint torque of a stage: the held command, or ``N K_m i`` of the motors."""
         return (lambda x: x) if self.motors is None else self.motors.torque
 
-    def _make_euler(
-        self, dt: float
-    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+    def _make_euler(self, dt: float) -> tuple[_Step, FloatArray | None]:
         """Semi-implicit (symplectic) Euler: velocity first, then position with the new
         velocity; the motors' current (where there are motors) by explicit Euler."""
         f, integrate, motors = self._acceleration, self._integrate, self.motors
-        first = self._first_acceleration = np.zeros((self.nv, self.B))
+        first = np.zeros((self.nv, self.B))
 
         def euler(t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> tuple[FloatArray, FloatArray]:
             if motors is None:
@@ -361,17 +353,15 @@ class Plant:
             v = v + dt * a
             return integrate(q, v * dt), v
 
-        return euler
+        return euler, first
 
-    def _make_rk4(
-        self, dt: float
-    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+    def _make_rk4(self, dt: float) -> tuple[_Step, FloatArray | None]:
         """One step ``dt`` of classical RK4 in the tangent space at q (it is the hot path),
         for the arm alone (the command a held torque) or the arm with DC motors (the command
         their voltage, their current ``i`` state too).
 
-        The four stages live in one preallocated table, a row each: ``[q_i, v_i, a_i, i_i,
-        di_i]`` per rollout column (``i`` only with motors). Where the configuration is a
+        The four stages live in one preallocated table, a row each: ``[q_i, v_i, a_i, di_i,
+        i_i]`` per rollout column (``i`` only with motors). Where the configuration is a
         vector a stage's state is then one multiply-add of the previous row's derivative
         ``[v_i, a_i]``, and the step's increment ``dt/6 (k1 + 2 k2 + 2 k3 + k4)`` one
         weighted sum over the table's rows; elsewhere the stage configuration is ``q (+) c
@@ -387,19 +377,17 @@ class Plant:
         Q = [rows[i, :nq] for i in range(4)]
         V = [rows[i, nq : nq + nv] for i in range(4)]
         A = [rows[i, nq + nv : nq + 2 * nv] for i in range(4)]
-        X = [rows[i, nq + 2 * nv : nq + 2 * nv + nx] for i in range(4)]
-        XD = [rows[i, nq + 2 * nv + nx :] for i in range(4)]
+        XD = [rows[i, nq + 2 * nv : nq + 2 * nv + nx] for i in range(4)]
+        X = [rows[i, nq + 2 * nv + nx :] for i in range(4)]
         Y = [rows[i, : nq + nv] for i in range(4)]  # a stage's state (q_i, v_i); for vectors
         K = [rows[i, nq : nq + 2 * nv] for i in range(4)]  # a stage's derivative (v_i, a_i)
-        # (4, (2 nv + 2 nx) B), flat: every stage's (v_i, a_i) and, with motors, (i_i, di_i);
-        # the weighted sum of i_i is not used (only di's is), a few multiply-adds of waste
-        derivatives = table[:, nq * B :]
+        # (4, (2 nv + nx) B), flat: every stage's derivative (v_i, a_i) and, with motors, di_i
+        derivatives = table[:, nq * B : (nq + 2 * nv + nx) * B]
         weights = (np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0))[:, None]
         weighted = np.empty_like(derivatives)
-        increment = np.empty((width - nq) * B)
+        increment = np.empty((2 * nv + nx) * B)
         dq, dv = increment[: nv * B].reshape(nv, B), increment[nv * B : 2 * nv * B].reshape(nv, B)
-        di = increment[(2 * nv + nx) * B :].reshape(nx, B)
-        self._first_acceleration = A[0]
+        di = increment[2 * nv * B :].reshape(nx, B)
         h = 0.5 * dt
         # the weighted sum row by row, each column alone (a BLAS product would round a column
         # by where it falls in the table: a rollout would depend on its companions)
@@ -469,11 +457,9 @@ class Plant:
                 self.current = x1 + di
             return (q + dq if vector else integrate(q, dq)), v + dv
 
-        return rk4
+        return rk4, A[0]
 
-    def _make_rosenbrock(
-        self, dt: float
-    ) -> Callable[[float, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]:
+    def _make_rosenbrock(self, dt: float) -> tuple[_Step, FloatArray | None]:
         """One step ``dt`` of ROS2 (Verwer, Spee, Blom & Hundsdorfer 1999), a Rosenbrock-W
         method on ``y = (q, v)``, ``y' = (v, a(q, v))``:
 
@@ -506,7 +492,7 @@ class Plant:
             dq = dt * (1.5 * k1q + 0.5 * k2q)
             return (q + dq if vector else integrate(q, dq)), v + dt * (1.5 * k1v + 0.5 * k2v)
 
-        return ros2
+        return ros2, None
 
     def _resolve(self, integrator: str) -> str:
         """``auto``: RK4 unless the fastest friction mode is too fast for it at the step."""
