@@ -312,7 +312,8 @@ def _stats(values: list[float]) -> dict[str, float]:
 
 
 def run(quick: bool = False, progress: Callable[[str], None] | None = None, peers: bool = False) -> dict[str, Any]:
-    """Every measurement; ``quick``: fewer rounds and shorter runs (a smoke run); ``peers``:
+    """Every measurement; ``quick``: fewer rounds and shorter runs (a smoke run: 1 round,
+    0.3 s loops, 0.05 s batches); ``peers``:
     MuJoCo's loops beside ours (where MuJoCo is not installed the report says how to get
     it, under ``peers``, and the rest runs). The designs' warnings (a short run's default
     reference asks more of the Panda than its effort limits give) are not shown: the bench
@@ -394,6 +395,7 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
     from smcpin.peers import mujoco_ctm
 
     rounds, duration = (1, 0.3) if quick else (5, 2.0)
+    batch_duration = 0.05 if quick else duration  # a quick batch's time is its 64 rollouts' setup
     example = _example_law()
     names = [HAND, PLANT, *REGISTRY, *([example] if example else [])]
     robots = {name: load_robot(name) for name in ROBOTS}
@@ -428,7 +430,7 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
                 steps[rname, name].append(elapsed / n * 1e6)
             for key in batched:
                 if key[0] == rname:
-                    batched[key].append(batch_step_us(robot, key[1], key[2], duration))
+                    batched[key].append(batch_step_us(robot, key[1], key[2], batch_duration))
     loops: dict[str, dict[str, Any]] = {}
     # the yardstick of the ratios, per robot that MuJoCo was timed on
     mujoco_rk4 = {r: statistics.median(steps[r, MUJOCO_RK4]) for r in robots if (r, MUJOCO_RK4) in steps}
@@ -479,6 +481,7 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
         "machine": machine(),
         "rounds": rounds,
         "duration": duration,
+        "batch_duration": batch_duration,
         "control_dt": 1e-3,
         "loops": loops,
         "batch": batch_report,
