@@ -558,6 +558,11 @@ def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Refere
     if parts[0] == "waypoints" or parts[0].lower().endswith((".csv", ".npz")):
         return _tabulated_from_text(parts)
     spec: dict[str, Any] = {"kind": parts[0]}
+    if parts[0] not in REFERENCES and ("/" in parts[0] or "." in parts[0] or os.path.exists(parts[0])):
+        raise InputError(
+            f"reference {parts[0]!r} looks like a file: a reference file is PATH.csv or PATH.npz (a kind is one of: "
+            f"{', '.join(sorted(REFERENCES))})"
+        )
     if parts[0] not in REFERENCES:
         raise UnknownNameError("reference kind", parts[0], sorted(REFERENCES))
     allowed = {f.name for f in fields(REFERENCES[parts[0]])}  # type: ignore[arg-type]

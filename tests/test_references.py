@@ -69,6 +69,8 @@ def test_parse_reference_and_round_trip():
     ("text", "message"),
     [
         ("spiral", "unknown reference kind 'spiral'"),
+        ("trajectory.txt", "'trajectory.txt' looks like a file: a reference file is PATH.csv or PATH.npz"),
+        ("data/run degree=3", "'data/run' looks like a file"),
         ("cycloidal end=1 duration=-1", "duration must be positive"),
         ("cycloidal start=0,0 end=1,2,3 duration=1", "shape"),
         ("quintic speed=2", "no parameter 'speed'"),
