@@ -75,7 +75,10 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
             yield fh
         return
     folder = target.parent if str(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    except OSError as err:  # named by the file asked for, not by the temporary one
+        raise OSError(err.errno, f"{err.strerror} (no file can be made in {folder})", str(given)) from None
     umask = os.umask(0)
     os.umask(umask)
     # an existing file keeps its permissions; a new one gets what open() would have given
@@ -90,6 +93,17 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def cannot_create_in(folder: str | os.PathLike[str]) -> str:
+    """Why no file can be made in ``folder`` ("" when one can): a file is made there and
+    removed at once, which finds what permission bits do not (a read-only or a virtual file
+    system such as ``/proc``, a full quota)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            return ""
+    except OSError as err:
+        return err.strerror or type(err).__name__
 
 
 def same_file(a: str | os.PathLike[str] | None, b: str | os.PathLike[str] | None) -> bool:

@@ -91,7 +91,7 @@ def _writable(path: str | None, what: str) -> None:
     """Refuse an output path that cannot be written, before the run rather than after it.
     A device or a pipe (``/dev/null``, ``/dev/stdout``) is written in place and needs only
     to be writable itself; a symlink is checked where it points."""
-    from smcpin._io import output_target
+    from smcpin._io import cannot_create_in, output_target
 
     if path is None:
         return
@@ -107,6 +107,9 @@ def _writable(path: str | None, what: str) -> None:
     folder = target.parent if str(target.parent) else Path(".")
     if not os.access(folder, os.W_OK):
         raise InputError(f"{what} {path}: folder {folder} is not writable")
+    why = cannot_create_in(folder)
+    if why:
+        raise InputError(f"{what} {path}: no file can be made in folder {folder} ({why})")
 
 
 def _writable_folder(out: Path, what: str = "--out") -> Path:
@@ -120,6 +123,11 @@ def _writable_folder(out: Path, what: str = "--out") -> Path:
     folder = out if out.exists() else parent
     if not os.access(folder, os.W_OK):
         raise InputError(f"{what} {out}: folder {folder} is not writable")
+    from smcpin._io import cannot_create_in
+
+    why = cannot_create_in(folder)
+    if why:
+        raise InputError(f"{what} {out}: no file can be made in folder {folder} ({why})")
     return out
 
 

@@ -130,6 +130,23 @@ def test_reproduce_refuses_a_read_only_out_folder_before_running(tmp_path, capsy
         locked.chmod(0o700)
 
 
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc, a folder no file can be made in")
+def test_a_folder_no_file_can_be_made_in_is_refused_before_the_run(tmp_path, capsys):
+    """Even for root, whom permission bits do not stop, a folder where no file can be made
+    (a virtual file system) is refused before the run, naming it; a write that fails after
+    all names the file asked for, not the temporary one it was written through."""
+    import smcpin
+
+    assert main([*QUICK, "--json", "/proc/run.json"]) == 2
+    _one_line_error(capsys, "--json /proc/run.json: no file can be made in folder /proc")
+    assert main(["reproduce", "lee1991", "--out", "/proc/lee"]) == 2
+    _one_line_error(capsys, "--out /proc/lee: no file can be made in folder /proc")
+    run = smcpin.simulate("lee1991", "ctm", duration=0.01)
+    with pytest.raises(OSError) as caught:
+        run.save("/proc/run.npz")
+    assert caught.value.filename == "/proc/run.npz" and "no file can be made in /proc" in str(caught.value)
+
+
 def test_messages_stay_one_short_line(tmp_path, capsys):
     assert main([*QUICK[:-2], "--control-dt", "1e-300"]) == 2
     assert len(_one_line_error(capsys, "above the limit")) < 300
