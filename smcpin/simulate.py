@@ -70,7 +70,7 @@ def simulate(
 
     Args:
         robot: a :class:`~smcpin.robots.Robot` or a name for :func:`~smcpin.load_robot`.
-        controller: a controller instance, a registered name or ``module:Class`` (default
+        controller: a controller instance, its class, a registered name or ``module:Class`` (default
             gains).
         reference: in the controller's output space; None: the robot's default.
         uncertainty: payloads on the true arm, errors of the nominal model.
@@ -128,7 +128,7 @@ def simulate_many(
 
     Args:
         robot: a :class:`~smcpin.robots.Robot` or a name for :func:`~smcpin.load_robot`.
-        controller: a controller instance, a registered name or ``module:Class`` (default
+        controller: a controller instance, its class, a registered name or ``module:Class`` (default
             gains). One instance steps every rollout (its state has a column per rollout).
         reference: in the controller's output space; None: the robot's default.
         uncertainties: one per rollout: payloads on the true arm, errors of the nominal model.
@@ -242,16 +242,29 @@ def _rollouts(
     alone; a single value applies to every rollout)."""
     if uncertainties is None:
         uncertainties = [None]
-    if isinstance(uncertainties, Uncertainty) or not isinstance(uncertainties, Sequence) or not len(uncertainties):
+    listed = _listed(uncertainties, Uncertainty)
+    if not listed:
         raise InputError("uncertainties must be a non-empty list, one Uncertainty (or None) per rollout")
-    plants = [plant or PlantOptions()] if plant is None or isinstance(plant, PlantOptions) else list(plant)
+    plants = [plant or PlantOptions()] if plant is None or isinstance(plant, PlantOptions) else _listed(plant)
     if not plants:
-        raise InputError("plant must be PlantOptions or a non-empty list, one per rollout")
-    us, ps = broadcast(uncertainties=list(uncertainties), plant_options=plants)
+        what = type(plant).__name__
+        raise InputError(f"plant must be smcpin.PlantOptions or a non-empty list of them, one per rollout, got {what}")
+    us, ps = broadcast(uncertainties=listed, plant_options=plants)
     for u in us:
         if u is not None and not isinstance(u, Uncertainty):
             raise InputError(f"an uncertainty must be an smcpin.Uncertainty or None, got {type(u).__name__}")
     return us, ps  # the plant checks its options
+
+
+def _listed(values: Any, single: type | None = None) -> list[Any]:
+    """``values`` as a list when it is a list, tuple or other iterable of items ([] for
+    anything else: one item, a mapping, a string, ``single``'s instance)."""
+    if isinstance(values, str | bytes | dict) or (single is not None and isinstance(values, single)):
+        return []
+    try:
+        return list(values)
+    except TypeError:
+        return []
 
 
 # -- build -------------------------------------------------------------------------------
@@ -305,10 +318,7 @@ def _build(
     """Validate the arguments and make the plant, the nominal model, the tabulated
     reference and the initial state of every rollout."""
     robot = load_robot(robot)  # a name, a path, a Pinocchio model or wrapper (a Robot as it is)
-    if isinstance(controller, str):
-        from smcpin.controllers import make_controller
-
-        controller = make_controller(controller)
+    controller = _law(controller)
     resolved = [(u or Uncertainty()).resolved(robot.end_effector) for u in uncertainties]
     B = len(resolved)
     if control_dt is None:
@@ -947,6 +957,23 @@ def default_duration(reference: Reference | None, control_dt: float) -> float:
     if stops_at is None or stops_at <= DEFAULT_DURATION or not control_dt > 0:  # a bad period is refused later
         return DEFAULT_DURATION
     return math.ceil(stops_at / control_dt - 1e-9) * control_dt
+
+
+def _law(controller: Any) -> Controller:
+    """The law of a run: a controller instance as it is, a registered name or
+    ``module:Class`` (default gains), or a law's class (its default gains)."""
+    from smcpin.controllers import Controller, make_controller
+
+    if isinstance(controller, str):
+        return make_controller(controller)
+    if isinstance(controller, type) and issubclass(controller, Controller):
+        return controller()
+    if not isinstance(controller, Controller):
+        raise InputError(
+            "controller must be a smcpin.controllers.Controller, its class, a registered name or "
+            f"'module:Class', got {type(controller).__name__}"
+        )
+    return controller
 
 
 def _warn_if_cut(reference: Reference, duration: float) -> None:

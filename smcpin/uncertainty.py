@@ -42,6 +42,8 @@ class Payload(ByValue):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mass", finite_float("payload mass", self.mass, positive=True))
+        if self.frame is not None and (not isinstance(self.frame, str) or not self.frame):
+            raise InputError(f"payload frame must be a frame's name (or None: the end effector), got {self.frame!r}")
         object.__setattr__(self, "offset", vector("payload offset", self.offset, 3, broadcast=False))
         if self.inertia is not None:
             inertia = np.asarray(self.inertia, dtype=float)

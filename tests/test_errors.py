@@ -144,11 +144,30 @@ def test_gain_of_the_wrong_shape_for_the_robot(lee):
         ({"delay": 0.0015}, smcpin.InputError, "delay = 0.0015 s must be a positive multiple"),
         ({"plant": PlantOptions(sim_dt=3e-4)}, smcpin.InputError, "must divide the control period"),
         ({"q0": [np.nan, 0.0]}, smcpin.InputError, "q0 must be finite"),
+        ({"plant": {"integrator": "euler"}}, smcpin.InputError, r"plant must be smcpin.PlantOptions .* got dict"),
+        ({"plant": "euler"}, smcpin.InputError, r"plant must be smcpin.PlantOptions .* got str"),
+        ({"controller": 3}, smcpin.InputError, r"controller must be a smcpin.controllers.Controller, .* got int"),
+        ({"controller": make_controller}, smcpin.InputError, r"controller must be .* got function"),
     ],
 )
 def test_bad_simulation_arguments(lee, kwargs, error, message):
+    controller = kwargs.pop("controller", "ctm")
     with pytest.raises(error, match=message):
-        smcpin.simulate(lee, "ctm", **{"duration": 0.1, **kwargs})
+        smcpin.simulate(lee, controller, **{"duration": 0.1, **kwargs})
+
+
+def test_a_laws_class_and_any_iterable_of_rollouts_are_taken(lee):
+    """A law's class runs with its default gains, like its name; rollouts may come from any
+    iterable (a generator), one uncertainty and plant options each."""
+    from smcpin.controllers import ComputedTorque
+
+    by_class = smcpin.simulate(lee, ComputedTorque, duration=0.02)
+    assert by_class == smcpin.simulate(lee, "ctm", duration=0.02)
+    plants = (PlantOptions(damping=d) for d in (0.0, 2.0))
+    runs = smcpin.simulate_many(lee, "ctm", uncertainties=(None for _ in range(2)), plant=plants, duration=0.02)
+    assert [r.settings["plant"]["damping"] for r in runs] == [0.0, 2.0]
+    with pytest.raises(smcpin.InputError, match="payload frame must be a frame's name"):
+        smcpin.Payload(1.0, 3)
 
 
 def test_bad_plant_options():
