@@ -51,12 +51,17 @@ def check_seed(seed: Any) -> int:
     return int(seed)
 
 
+def floats(name: str, value: Any) -> FloatArray:
+    """``value`` as an array of floats, or one :class:`InputError` naming ``name``."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{name} must be numeric, got {_clip(value)}") from err
+
+
 def vector(name: str, value: ArrayLike, n: int, *, broadcast: bool = True) -> FloatArray:
     """Return a finite float vector of length ``n`` (a scalar is broadcast when allowed)."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise InputError(f"{name} must be numeric, got {value!r}") from err
+    arr = floats(name, value)
     if arr.ndim == 0 and broadcast:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smcpin._validate import finite_float
+from smcpin._validate import finite_float, floats
 from smcpin._value import ByValue
 from smcpin.errors import InputError
 
@@ -32,7 +32,7 @@ LoadTorque = Callable[[float, FloatArray, FloatArray], FloatArray]
 
 
 def _values(value: ArrayLike) -> FloatArray:
-    x = np.atleast_1d(np.asarray(value, dtype=float))
+    x = np.atleast_1d(floats("a load torque", value))
     if x.ndim != 1 or not np.all(np.isfinite(x)):
         got = np.asarray(value).tolist()
         raise InputError(f"a load torque must be a finite scalar or one value per joint, got {got}")

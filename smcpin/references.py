@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smcpin._validate import finite_float, vector
+from smcpin._validate import finite_float, floats, vector
 from smcpin._value import ByValue
 from smcpin.errors import InputError, ShapeError, UnknownNameError
 
@@ -85,7 +85,7 @@ class Reference(ByValue, ABC):
 
 def _vectors(names: tuple[str, ...], values: tuple[Any, ...]) -> list[FloatArray]:
     """Validate a set of per-channel parameters that must share one length."""
-    arrays = [np.atleast_1d(np.asarray(v, dtype=float)) for v in values]
+    arrays = [np.atleast_1d(floats(name, v)) for name, v in zip(names, values, strict=True)]
     n = max(a.shape[0] for a in arrays)
     return [vector(name, a if a.shape[0] != 1 else a[0], n) for name, a in zip(names, arrays, strict=True)]
 

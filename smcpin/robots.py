@@ -11,6 +11,7 @@ import collections
 import contextlib
 import logging
 import math
+import numbers
 import os
 import re
 import sys
@@ -702,7 +703,9 @@ def robot_from_model(
 
 def make_chain(spec: _chain.ChainSpec | int, *, name: str | None = None, **params: Any) -> Robot:
     """Generate an n-link chain (see :class:`smcpin.chain.ChainSpec`), write it and load it."""
-    chain_spec = _chain.ChainSpec(n=spec, **params) if isinstance(spec, int) else spec
+    if not isinstance(spec, _chain.ChainSpec | numbers.Integral) or isinstance(spec, bool):
+        raise InputError(f"make_chain takes a number of links or a ChainSpec, got {type(spec).__name__} {spec!r:.40}")
+    chain_spec = spec if isinstance(spec, _chain.ChainSpec) else _chain.ChainSpec(n=int(spec), **params)
     path = _chain.write_chain(chain_spec)
     robot = load_urdf(
         path,

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from smcpin._validate import check_seed, finite_float, vector
+from smcpin._validate import check_seed, finite_float, floats, vector
 from smcpin._value import ByValue
 from smcpin.errors import InputError, ShapeError
 from smcpin.robots import attach_inertia, link_joints
@@ -93,7 +93,7 @@ class ModelError(ByValue):
 
     def __post_init__(self) -> None:
         for name in ("mass", "length"):
-            value = np.asarray(getattr(self, name), dtype=float)
+            value = floats(f"{name} error", getattr(self, name))
             if not np.all(np.isfinite(value)):
                 raise InputError(f"{name} error must be finite, got {value.tolist()}")
             if np.any(value >= 1.0):
@@ -172,6 +172,8 @@ def true_model(model: pin.Model, payloads: Sequence[Payload] = (), end_effector:
     the frame placement (``placement.act``) and summed with the body inertia, which keeps
     the composite mass, centre of mass and rotational inertia exact.
     """
+    if not isinstance(model, pin.Model):
+        raise InputError(f"true_model takes a pinocchio.Model (a Robot's .model), got {type(model).__name__}")
     out = model.copy()
     for payload in payloads:
         name = payload.frame or end_effector
@@ -190,6 +192,8 @@ def nominal_model(model: pin.Model, error: ModelError | None = None) -> pin.Mode
     it moves to ``b`` times its offset. The base (universe) and mimic rotors keep their own
     inertia (a rotor carried by a link still moves with that link's length).
     """
+    if not isinstance(model, pin.Model):
+        raise InputError(f"nominal_model takes a pinocchio.Model (a Robot's .model), got {type(model).__name__}")
     out = model.copy()
     if error is None or error.is_zero:
         return out

@@ -199,3 +199,22 @@ def test_errors_share_the_root_and_the_builtins():
     assert issubclass(smcpin.ShapeError, ValueError) and issubclass(smcpin.ShapeError, smcpin.SmcpinError)
     assert issubclass(smcpin.UnknownNameError, LookupError)
     assert issubclass(smcpin.SimulationDiverged, RuntimeError)
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: smcpin.StepLoad(value="x"), "a load torque must be numeric, got 'x'"),
+        (lambda: smcpin.RampLoad(value=[1, "x"]), "a load torque must be numeric"),
+        (lambda: smcpin.Quintic(end="a"), "end must be numeric, got 'a'"),
+        (lambda: smcpin.Sinusoid(amplitude=["a"] * 1000), r"amplitude must be numeric, got \['a', .*\.\.\.$"),
+        (lambda: smcpin.ModelError(mass="x"), "mass error must be numeric"),
+        (lambda: smcpin.make_chain("3"), "make_chain takes a number of links or a ChainSpec, got str"),
+        (lambda: smcpin.true_model("lee1991"), r"true_model takes a pinocchio.Model \(a Robot's .model\), got str"),
+        (lambda: smcpin.nominal_model(3), "nominal_model takes a pinocchio.Model"),
+    ],
+)
+def test_values_of_the_wrong_type_are_one_short_line_naming_the_parameter(make, message):
+    with pytest.raises(smcpin.InputError, match=message) as caught:
+        make()
+    assert len(str(caught.value)) < 200 and "\n" not in str(caught.value)
