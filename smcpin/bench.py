@@ -443,15 +443,17 @@ def _run(quick: bool, progress: Callable[[str], None] | None, peers: bool = Fals
             entry["ratio_to_hand"] = statistics.median(steps[rname, name]) / hand
             if mujoco is not None:
                 entry["ratio_to_mujoco_rk4"] = statistics.median(steps[rname, name]) / mujoco
+            # what the loop's plant is: its actuator and its integrator
             if name in PEER_INTEGRATOR:
-                entry["plant"] = PEER_INTEGRATOR[name]
+                entry["actuator"], entry["integrator"] = "torque", PEER_INTEGRATOR[name]
             elif name == CTM_EULER:
-                entry["plant"] = "euler"
-            elif name == PLANT:
-                entry["plant"] = "rk4"
-            elif name != HAND:
+                entry["actuator"], entry["integrator"] = "torque", "euler"
+            elif name in (PLANT, HAND):
+                entry["actuator"], entry["integrator"] = "torque", "rk4"
+            else:
                 entry["law_us"] = law_cost(robot, name, last[rname, name], repeat=1 if quick else 3)[0]
-                entry["plant"] = str(last[rname, name].settings["actuator"]["kind"])
+                settings = last[rname, name].settings
+                entry["actuator"], entry["integrator"] = str(settings["actuator"]["kind"]), str(settings["integrator"])
             loops[rname][name] = entry
     batch_report: dict[str, list[dict[str, Any]]] = {}
     for (rname, name, case), values in batched.items():
@@ -513,7 +515,7 @@ def table(report: dict[str, Any]) -> str:
         for name, e in loops.items():
             s = e["us_per_step"]
             law = f"{e['law_us']:>9.1f}" if "law_us" in e and np.isfinite(e["law_us"]) else f"{'':>9}"
-            label = "rnea+aba RK4" if name == HAND else e.get("plant", "")
+            label = f"{e.get('actuator', '')} {e.get('integrator', '')}".strip()
             lines.append(
                 f"{rname:<9}{name:<26}{label:<14}{s['median']:>8.1f}  [{s['min']:.1f} - {s['max']:.1f}]".ljust(75)
                 + f"{e['ratio_to_hand']:>8.2f}"

@@ -60,6 +60,10 @@ def test_bench_quick_reports_every_controller_on_both_robots(tmp_path, capsys):
     theirs = {bench.MUJOCO_RK4, bench.MUJOCO_EULER, bench.CTM_EULER} if peers else set()
     for loops in doc["loops"].values():
         assert set(loops) == {bench.HAND, bench.PLANT, *laws, *theirs}
+        for name, entry in loops.items():  # what each loop's plant is, kept apart
+            kind = controllers.REGISTRY[name].command_kind if name in controllers.REGISTRY else "torque"
+            assert entry["actuator"] == ("dc-motor" if kind == "voltage" else "torque"), name
+            assert entry["integrator"] == ("euler" if name in (bench.MUJOCO_EULER, bench.CTM_EULER) else "rk4"), name
         for entry in loops.values():
             s = entry["us_per_step"]
             assert 0 < s["min"] <= s["median"] <= s["max"] and ("ratio_to_mujoco_rk4" in entry) == bool(peers)
