@@ -68,7 +68,9 @@ class Bar:
         if drawn:
             from tqdm import tqdm
 
-            self._tqdm = tqdm(total=total, unit=unit, desc=desc, leave=False, file=sys.stderr, mininterval=0.25)
+            self._tqdm = tqdm(
+                total=total, unit=unit, desc=desc, leave=False, file=sys.stderr, mininterval=0.25, unit_scale=True
+            )
 
     def done(self, done: int, total: int) -> None:
         if self._tqdm is not None:

@@ -21,9 +21,12 @@ import os
 import stat
 import sys
 import tempfile
-from collections.abc import Iterator
+import zipfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
+
+import numpy as np
 
 from smcpin.errors import InputError
 
@@ -172,3 +175,39 @@ def parse_json(data: bytes | str, where: str) -> Any:
         raise InputError(f"{where} is not readable: its JSON is nested too deeply") from None
     except ValueError as err:  # also integers of more digits than Python converts
         raise InputError(f"{where} is not valid JSON: {str(err)[:120]}") from None
+
+
+def array_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype[Any]]]:
+    """Shape and dtype of every array of an ``.npz``, read from the headers alone (so that a
+    small file that claims a huge array is refused before anything is decompressed)."""
+    out = {}
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            with archive.open(info) as fh:
+                version = np.lib.format.read_magic(fh)
+                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+                shape, _, dtype = read(fh)
+            out[info.filename.removesuffix(".npy")] = (tuple(shape), dtype)
+    return out
+
+
+#: what an ``.npz`` that cannot be read raises on the way (a truncated or foreign archive)
+_NPZ_ERRORS = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile)
+
+
+def read_npz(
+    path: Path, unreadable: str, check: Callable[[dict[str, tuple[tuple[int, ...], np.dtype[Any]]]], None]
+) -> dict[str, Any]:
+    """Every array of the ``.npz`` at ``path``, read once ``check`` has passed their headers
+    (:func:`array_headers`: shapes and dtypes, nothing decompressed) and never unpickled; a
+    file that cannot be read as one is ``InputError(unreadable)``."""
+    try:
+        headers = array_headers(path)
+    except _NPZ_ERRORS:
+        raise InputError(unreadable) from None
+    check(headers)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {key: np.array(data[key]) for key in data.files}
+    except _NPZ_ERRORS:
+        raise InputError(unreadable) from None

@@ -480,31 +480,21 @@ def _numeric(cell: str) -> bool:
 
 
 def _npz_reference(p: Path) -> tuple[FloatArray, FloatArray]:
-    import zipfile
 
-    from smcpin.result import array_headers
+    from smcpin._io import read_npz
 
-    try:  # the headers first: a small file may claim a huge array
-        headers = array_headers(p)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError):
-        raise InputError(f"reference {p} is not a readable .npz of arrays time and position") from None
-    size = sum(int(np.prod(shape, dtype=float)) * dtype.itemsize for shape, dtype in headers.values())
-    if size > MAX_REFERENCE_BYTES:
-        raise InputError(
-            f"reference {p} holds {size / 2**20:.0f} MiB of arrays, above the {MAX_REFERENCE_BYTES >> 20} MiB read"
-        )
-    try:
-        with np.load(p, allow_pickle=False) as data:
-            missing = [key for key in ("time", "position") if key not in data.files]
-            if missing:
-                raise InputError(
-                    f"reference {p} lacks {', '.join(missing)}: expected arrays time (N,) and position (N, m)"
-                )
-            times, values = np.array(data["time"]), np.array(data["position"])
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-        if isinstance(err, InputError):
-            raise
-        raise InputError(f"reference {p} is not a readable .npz of arrays time and position") from None
+    def small(headers: dict[str, tuple[tuple[int, ...], np.dtype[Any]]]) -> None:
+        size = sum(int(np.prod(shape, dtype=float)) * dtype.itemsize for shape, dtype in headers.values())
+        if size > MAX_REFERENCE_BYTES:
+            raise InputError(
+                f"reference {p} holds {size / 2**20:.0f} MiB of arrays, above the {MAX_REFERENCE_BYTES >> 20} MiB read"
+            )
+
+    data = read_npz(p, f"reference {p} is not a readable .npz of arrays time and position", small)
+    missing = [key for key in ("time", "position") if key not in data]
+    if missing:
+        raise InputError(f"reference {p} lacks {', '.join(missing)}: expected arrays time (N,) and position (N, m)")
+    times, values = data["time"], data["position"]
     for name, array in (("time", times), ("position", values)):
         if array.dtype.kind not in "fiu":
             raise InputError(f"reference {p}: {name} has dtype {array.dtype}, expected numbers")

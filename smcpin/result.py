@@ -6,7 +6,6 @@ import html
 import io
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, overload
@@ -14,7 +13,7 @@ from typing import TYPE_CHECKING, Any, overload
 import numpy as np
 from numpy.typing import NDArray
 
-from smcpin._io import atomic_write, parse_json, write_text_atomic
+from smcpin._io import atomic_write, parse_json, read_npz, write_text_atomic
 from smcpin._validate import is_number
 from smcpin.errors import InputError
 from smcpin.metrics import compute_metrics, reserved_signal
@@ -332,18 +331,10 @@ def load_result(path: str | os.PathLike[str]) -> Result:
     if not p.is_file():  # a folder, a device or a pipe (which may never end)
         raise InputError(f"{p} is not a regular file, expected a result file (.npz)")
     not_ours = f"{p} is not an smcpin result file (a .npz written by Result.save or --save)"
-    try:
-        headers = array_headers(p)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as err:
-        raise InputError(not_ours) from err
-    _check_headers(headers, str(p))
-    try:
-        with np.load(p, allow_pickle=False) as data:
-            text = str(data["meta"])
-            arrays = {name: np.array(data[name]) for name in _ARRAYS}
-            signals = {key.split(":", 1)[1]: np.array(data[key]) for key in data.files if key.startswith("signal:")}
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
-        raise InputError(not_ours) from err
+    stored = read_npz(p, not_ours, lambda headers: _check_headers(headers, str(p)))
+    text = str(stored.pop("meta"))
+    arrays = {name: stored[name] for name in _ARRAYS}
+    signals = {key.split(":", 1)[1]: value for key, value in stored.items() if key.startswith("signal:")}
     meta = parse_json(text, f"{p}'s metadata")
     if not isinstance(meta, dict) or "settings" not in meta:
         raise InputError(not_ours)
@@ -372,20 +363,6 @@ _WIDTHS = {
     "output": "m",
     "command": "nu",
 }
-
-
-def array_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype[Any]]]:
-    """Shape and dtype of every array of an ``.npz``, read from the headers alone (so that a
-    small file that claims a huge array is refused before anything is decompressed)."""
-    out = {}
-    with zipfile.ZipFile(path) as archive:
-        for info in archive.infolist():
-            with archive.open(info) as fh:
-                version = np.lib.format.read_magic(fh)
-                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
-                shape, _, dtype = read(fh)
-            out[info.filename.removesuffix(".npy")] = (tuple(shape), dtype)
-    return out
 
 
 def _check_headers(headers: dict[str, tuple[tuple[int, ...], np.dtype[Any]]], where: str) -> None:

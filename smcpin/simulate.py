@@ -30,6 +30,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin import __version__
+from smcpin._console import Bar
 from smcpin._validate import finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, make_actuator
 from smcpin.bounds import Bounds
@@ -658,7 +659,7 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
     dead = state.dead
     frozen = bool(dead.any())  # a Python flag: an array's .any() per step would cost a microsecond
     q, v = state.q, state.v
-    bar = _progress_bar(n_steps + 1) if progress else None
+    bar = Bar(n_steps + 1, "step", "simulate") if progress else None
     k: int = 0
     checked: int = 0
     done = n_steps + 1  # samples completed, should the law or the plant fail
@@ -708,7 +709,7 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                         q, v = _freeze(run, q, v, dead)
                         frozen = True
                     if bar is not None:
-                        bar.update(k - checked)
+                        bar.done(k, n_steps + 1)
                     checked = k
                     if dead.all():
                         break
@@ -723,7 +724,7 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
             except InputError as err:
                 out.failure, out.failed_at = err, k * dt
         if bar is not None:
-            bar.update(max(k + 1 - checked, 0))
+            bar.done(k + 1, n_steps + 1)
             bar.close()
         _check(run, out, dead, checked, k)
     if out.failure is not None:
@@ -1055,9 +1056,3 @@ def _settings(
         "v0": v0.tolist(),
         "versions": {"smcpin": __version__, "pinocchio": pin.__version__, "python": sys.version.split()[0]},
     }
-
-
-def _progress_bar(total: int) -> Any:
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="step", unit_scale=True, leave=False, file=sys.stderr, mininterval=0.25)
