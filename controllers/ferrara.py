@@ -32,7 +32,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain, vector
+from smcpin._validate import check_gain, floats, gain_matrix, nonnegative_gain, positive_gain, vector
 from smcpin.columns import dot, matvec
 from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.controllers.design import (
@@ -673,6 +673,8 @@ class SurfaceParams(FerraraParams):
                 raise GainError(f"gain {name} must be finite and positive, got {value.tolist()}")
         if isinstance(self.M, str) and self.M not in ("nominal", "none"):
             raise GainError(f"M must be a vector of torques, 'nominal' or 'none', got {self.M!r}")
+        if not isinstance(self.M, str) and not np.all(np.isfinite(floats("M", self.M))):
+            raise GainError(f"M must be finite torques, got {np.asarray(self.M).tolist()}")
         object.__setattr__(self, "tolerance", positive_gain("tolerance", self.tolerance))
 
 

@@ -78,10 +78,10 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
             yield fh
         return
     folder = target.parent if str(target.parent) else Path(".")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    try:  # the temporary name is never longer than a name the folder allows for the file
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name[:200]}.", suffix=".tmp", dir=folder)
     except OSError as err:  # named by the file asked for, not by the temporary one
-        raise OSError(err.errno, f"{err.strerror} (no file can be made in {folder})", str(given)) from None
+        raise OSError(err.errno, err.strerror, str(given)) from None
     umask = os.umask(0)
     os.umask(umask)
     # an existing file keeps its permissions; a new one gets what open() would have given

@@ -16,10 +16,23 @@ from typing import Any
 import numpy as np
 
 
+class _NaN:
+    """NaN as a value: equal to itself, with one hash (a float NaN is neither), so a record
+    holding NaN equals itself, as a result holding NaN does."""
+
+    def __repr__(self) -> str:
+        return "nan"
+
+
+_NAN = _NaN()
+
+
 def frozen(x: Any) -> Any:
     """``x`` as nested tuples of plain values: hashable, with arrays and lists alike."""
     if isinstance(x, np.ndarray | np.generic):
         x = x.tolist()
+    if isinstance(x, float) and x != x:
+        return _NAN
     if isinstance(x, dict):
         return tuple(sorted((str(k), frozen(v)) for k, v in x.items()))
     if isinstance(x, list | tuple):
@@ -28,16 +41,36 @@ def frozen(x: Any) -> Any:
 
 
 class ByValue:
-    """Mixin: ``==`` and ``hash`` by type and ``to_dict()``."""
+    """Mixin: ``==`` and ``hash`` by type and ``to_dict()``. The arrays a dataclass record
+    holds are made read-only copies once its ``__post_init__`` has run, so that its value
+    (and its hash, in a set or as a key) cannot change behind it."""
 
-    def to_dict(self) -> dict[str, Any]:  # pragma: no cover - every record defines its own
-        raise NotImplementedError
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        own = cls.__dict__.get("__post_init__")
+        if own is None or getattr(own, "_freezes", False):
+            return
+
+        def __post_init__(self: Any) -> None:
+            own(self)
+            for name, value in list(vars(self).items()):
+                if isinstance(value, np.ndarray):  # a copy: the caller's own array stays writable
+                    fixed = value.copy()
+                    fixed.flags.writeable = False
+                    object.__setattr__(self, name, fixed)
+
+        __post_init__._freezes = True  # type: ignore[attr-defined]
+        __post_init__.__doc__ = own.__doc__
+        cls.__post_init__ = __post_init__  # type: ignore[attr-defined]
+
+    def _value(self) -> Any:
+        return frozen(self.to_dict())  # type: ignore[attr-defined]  # every record has its own
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
         assert isinstance(other, ByValue)
-        return bool(frozen(self.to_dict()) == frozen(other.to_dict()))
+        return bool(self._value() == other._value())
 
     def __hash__(self) -> int:
-        return hash((type(self).__qualname__, frozen(self.to_dict())))
+        return hash((type(self).__qualname__, self._value()))

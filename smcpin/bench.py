@@ -524,7 +524,8 @@ def table(report: dict[str, Any]) -> str:
             )
         lines.append("")
     lines.append(
-        f"rollouts stepped together (smcpin.simulate_many, {BATCH_ROLLOUTS} rollouts, one thread unless "
+        f"rollouts stepped together (smcpin.simulate_many, {BATCH_ROLLOUTS} rollouts over "
+        f"{report.get('batch_duration', report['duration']):g} s, one thread unless "
         "said): us per rollout-step, and the ratio to the same law's single run above"
         + (" and to MuJoCo's RK4 loop (one rollout at a time)" if peers else "")
     )

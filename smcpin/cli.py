@@ -91,7 +91,7 @@ def _writable(path: str | None, what: str) -> None:
     """Refuse an output path that cannot be written, before the run rather than after it.
     A device or a pipe (``/dev/null``, ``/dev/stdout``) is written in place and needs only
     to be writable itself; a symlink is checked where it points."""
-    from smcpin._io import cannot_create_in, output_target
+    from smcpin._io import output_target
 
     if path is None:
         return
@@ -105,11 +105,18 @@ def _writable(path: str | None, what: str) -> None:
             raise InputError(f"{what} {path} is not writable")
         return
     folder = target.parent if str(target.parent) else Path(".")
-    if not os.access(folder, os.W_OK):
-        raise InputError(f"{what} {path}: folder {folder} is not writable")
-    why = cannot_create_in(folder)
+    _check_folder(folder, f"{what} {path}")
+
+
+def _check_folder(folder: Path, what: str) -> None:
+    """Refuse a folder no file can be made in: no write permission, or (found by making
+    one there and removing it) a read-only or virtual file system, which permission bits
+    do not show to root."""
+    from smcpin._io import cannot_create_in
+
+    why = "permission denied" if not os.access(folder, os.W_OK) else cannot_create_in(folder)
     if why:
-        raise InputError(f"{what} {path}: no file can be made in folder {folder} ({why})")
+        raise InputError(f"{what}: folder {folder} is not writable ({why})")
 
 
 def _writable_folder(out: Path, what: str = "--out") -> Path:
@@ -120,14 +127,7 @@ def _writable_folder(out: Path, what: str = "--out") -> Path:
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(f"{what} {out}: folder {out.parent} does not exist")
-    folder = out if out.exists() else parent
-    if not os.access(folder, os.W_OK):
-        raise InputError(f"{what} {out}: folder {folder} is not writable")
-    from smcpin._io import cannot_create_in
-
-    why = cannot_create_in(folder)
-    if why:
-        raise InputError(f"{what} {out}: no file can be made in folder {folder} ({why})")
+    _check_folder(out if out.exists() else parent, f"{what} {out}")
     return out
 
 
@@ -656,7 +656,7 @@ def _simulate(args: argparse.Namespace) -> int:
                 CONSOLE.note(f"partial result ({len(partial.time)} samples) saved to {args.save}")
             if args.json:
                 run = partial.to_json_run(partial.controller)
-                run["error"] = str(err)
+                run["error"] = getattr(err, "where", str(err))
                 write_json(args.json, [run])
                 CONSOLE.note(f"partial metrics written to {args.json}")
         raise

@@ -28,8 +28,10 @@ from smcpin.robots import continuous_mask, dof_names, frame_id, joint_coordinate
 FloatArray = NDArray[np.float64]
 
 
-class Output(ByValue, ABC):
-    """Base of output maps."""
+class Output(ABC):
+    """Base of output maps. The built-in maps compare and hash by value (their
+    ``to_dict``); a map of another class compares by identity unless it defines its own
+    ``__eq__`` and ``__hash__``."""
 
     kind: str = ""
 
@@ -71,7 +73,7 @@ class Output(ByValue, ABC):
         return {"kind": self.kind}
 
 
-class JointOutput(Output):
+class JointOutput(ByValue, Output):
     """``Z = q``: the joint coordinates (one per velocity; continuous joints as angles)."""
 
     kind = "joints"
@@ -105,7 +107,7 @@ class JointOutput(Output):
         return X
 
 
-class LinearJointOutput(Output):
+class LinearJointOutput(ByValue, Output):
     """``Z = L x(q)`` with ``x`` the joint coordinates: constant ``L1 = L``, ``L2 = 0``.
 
     Ferrara & Magnani (2007) section 5: ``L = [[1, 0], [1, 1]]`` gives
@@ -149,7 +151,7 @@ class LinearJointOutput(Output):
         return {"kind": self.kind, "L": self.L.tolist(), "names": self._names}
 
 
-class FrameOutput(Output):
+class FrameOutput(ByValue, Output):
     """The world position of a frame, or some of its axes: ``Z = p(q)[axes]``.
 
     ``L1`` is the linear part of the frame Jacobian (world-aligned axes at the frame) and

@@ -72,11 +72,16 @@ class Result:
 
     def __eq__(self, other: object) -> bool:
         """The same samples, signals, settings, status and divergence (NaN equals NaN, so a
-        diverged run equals its saved copy); the wall time and the law's class are not
-        compared."""
+        diverged run equals its saved copy); the wall time, the versions of the software
+        that ran it and the law's class are not compared."""
         if type(other) is not type(self):
             return NotImplemented
-        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in fields(self) if f.compare)
+
+        def value(r: Result, name: str) -> Any:
+            x = getattr(r, name)
+            return {k: v for k, v in x.items() if k != "versions"} if name == "settings" else x
+
+        return all(_same(value(self, f.name), value(other, f.name)) for f in fields(self) if f.compare)
 
     __hash__ = None  # type: ignore[assignment]  # a result is mutable
 

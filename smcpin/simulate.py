@@ -16,6 +16,7 @@ reference, logs), :func:`_settle` holds the start, :func:`_loop` steps it, and
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time as _time
 import warnings
@@ -38,6 +39,7 @@ from smcpin.columns import broadcast, on_columns
 from smcpin.errors import InputError, ReferenceWarning, ShapeError, SimulationDiverged, SimulationError
 from smcpin.loads import LoadTorque
 from smcpin.loads import describe as describe_load
+from smcpin.metrics import reserved_signal
 from smcpin.nominal import NominalModel
 from smcpin.outputs import JointOutput, Output
 from smcpin.plant import Disturbance, MixedIntegrators, Plant, PlantOptions
@@ -225,15 +227,18 @@ def _subset(
     options: dict[str, Any],
 ) -> list[Result]:
     """The rollouts ``group`` as a run of their own (the law is reset for it: its state gets
-    a column per rollout), their results in the group's order."""
-    return simulate_many(
-        robot,
-        controller,
-        reference,
-        uncertainties=[uncertainties[b] for b in group],
-        plant=[plants[b] for b in group],
-        **options,
-    )
+    a column per rollout), their results in the group's order. The run's reference was
+    already checked against its duration: that warning is not said again."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ReferenceWarning)
+        return simulate_many(
+            robot,
+            controller,
+            reference,
+            uncertainties=[uncertainties[b] for b in group],
+            plant=[plants[b] for b in group],
+            **options,
+        )
 
 
 def _rollouts(
@@ -422,9 +427,9 @@ def _reset(controller: Controller, nominal: NominalModel, dt: float, q: Any, v: 
 def _models(robot: Robot, uncertainties: list[Uncertainty], actuator: Actuator) -> tuple[list[Any], list[Any]]:
     """The true and nominal model of each rollout; rollouts with the same payloads (or the
     same model errors) share one model object, so that they share Pinocchio's pool."""
-    cache: dict[str, Any] = {}
+    cache: dict[tuple[str, Any], Any] = {}  # the records compare and hash by value
 
-    def once(key: str, make: Callable[[], Any]) -> Any:
+    def once(key: tuple[str, Any], make: Callable[[], Any]) -> Any:
         if key not in cache:
             model = make()
             cache[key] = actuator.with_rotors(model) if isinstance(actuator, DCMotors) else model
@@ -432,11 +437,10 @@ def _models(robot: Robot, uncertainties: list[Uncertainty], actuator: Actuator) 
 
     trues, nominals = [], []
     for u in uncertainties:
-        d = u.to_dict()
         # the rotors' reflected inertia (armature) on both: catalogue data, the designer has it
         payloads, error = u.payloads, u.model_error
-        trues.append(once("true:" + repr(d["payloads"]), partial(true_model, robot.model, payloads)))
-        nominals.append(once("nominal:" + repr(d["model_error"]), partial(nominal_model, robot.model, error)))
+        trues.append(once(("true", payloads), partial(true_model, robot.model, payloads)))
+        nominals.append(once(("nominal", error), partial(nominal_model, robot.model, error)))
     return trues, nominals
 
 
@@ -845,6 +849,9 @@ def _result(run: _Run, out: _Outcome, b: int) -> Result:
         law=type(controller),
     )
     for name, (values, unit) in controller.evaluation_signals(result, b).items():
+        taken = reserved_signal(name) or ("the law's logged signal of that name" if name in result.signals else "")
+        if taken:
+            raise InputError(f"{controller.name}: evaluation signal {name!r} is taken by {taken}; choose another")
         result.signals[name] = values
         result.signal_units[name] = unit
     return result
@@ -977,6 +984,16 @@ def _law(controller: Any) -> Controller:
     return controller
 
 
+def _user_level() -> int:
+    """The ``stacklevel`` that makes a warning of the calling function name the first line
+    outside smcpin (the user's call, however deep inside the toolkit it was raised)."""
+    inside = os.path.dirname(os.path.abspath(__file__))
+    frame, level = sys._getframe(1), 1
+    while frame.f_back is not None and os.path.abspath(frame.f_code.co_filename).startswith(inside):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
 def _warn_if_cut(reference: Reference, duration: float) -> None:
     """Warn when ``duration`` ends the run before the reference's motion does."""
     stops_at = reference.stops_at
@@ -985,7 +1002,7 @@ def _warn_if_cut(reference: Reference, duration: float) -> None:
             f"the reference moves until {stops_at:g} s but the run lasts {duration:g} s: the last "
             f"{stops_at - duration:g} s of its motion are not simulated",
             ReferenceWarning,
-            stacklevel=4,
+            stacklevel=_user_level(),
         )
 
 

@@ -361,11 +361,7 @@ def run_chunk(
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         rows = _run_task(spec_dict, jobs, paths, threads)
-    said = (
-        (f"{w.category.__module__}:{w.category.__qualname__}", str(w.message))
-        for w in caught
-        if issubclass(w.category, Warning)
-    )
+    said = ((f"{w.category.__module__}:{w.category.__qualname__}", str(w.message)) for w in caught)
     return rows, list(dict.fromkeys(said))
 
 
@@ -701,7 +697,6 @@ def run(
 
     def record(task: tuple[list[dict[str, Any]], list[tuple[str, str]]]) -> None:
         rows, said = task
-        _say_once(said, seen)
         rows = [r for r in rows if r["id"] not in finished]  # a task re-run for its missing samples
         for row in rows:
             finished[row["id"]] = row
@@ -712,6 +707,7 @@ def run(
             os.fsync(journal.fileno())
         if progress is not None:
             progress(len(finished), total)
+        _say_once(said, seen)  # after the rows are kept: a warning turned into an error loses none
 
     try:
         # the tasks are fixed slices of the whole sweep: a task with a sample missing runs

@@ -172,7 +172,7 @@ def test_divergence_exits_1_and_saves_the_partial_result(tmp_path, capsys):
     partial = smcpin.load_result(npz)
     assert partial.status == "diverged" and 0 < len(partial.time) < 2001
     (run,) = json.loads(js.read_text())["runs"]
-    assert run["status"] == "diverged" and "diverged at t" in run["error"]
+    assert run["status"] == "diverged" and "diverged at t" in run["error"] and ".result" not in run["error"]
     assert run["timing"]["steps"] == len(partial.time)
 
 

@@ -361,6 +361,11 @@ class _Broken:
                 if kind == "size":  # a size that is no number of channels, or too many
                     self.add_signal("wide", size, "1")
 
+            def evaluation_signals(self, result, rollout=0):
+                if kind == "evaluation":  # a signal made after the run, named as the run's own
+                    return {"error": (np.zeros_like(result.error), "rad")}
+                return super().evaluation_signals(result, rollout)
+
             def compute(self, t, q, v, r, rd, rdd):
                 u = super().compute(t, q, v, r, rd, rdd)
                 if kind == "vector":
@@ -388,6 +393,8 @@ def test_laws_that_break_the_interface_are_named_in_one_line():
             smcpin.InputError, match=f"signal name '{name}' is taken by the (run's own|tail metric of signal 's')"
         ):
             smcpin.simulate(robot, _Broken.make(name), duration=0.05)
+    with pytest.raises(smcpin.InputError, match="evaluation signal 'error' is taken by the run's own"):
+        smcpin.simulate(robot, _Broken.make("evaluation"), duration=0.05)
     for size in (0, -1, 2.5, True, "3"):
         with pytest.raises(smcpin.InputError, match=r"signal 'wide': its size must be a positive whole number"):
             smcpin.simulate(robot, _Broken.make("size", size), duration=0.05)

@@ -138,13 +138,29 @@ def test_a_folder_no_file_can_be_made_in_is_refused_before_the_run(tmp_path, cap
     import smcpin
 
     assert main([*QUICK, "--json", "/proc/run.json"]) == 2
-    _one_line_error(capsys, "--json /proc/run.json: no file can be made in folder /proc")
+    _one_line_error(capsys, "--json /proc/run.json: folder /proc is not writable (")
     assert main(["reproduce", "lee1991", "--out", "/proc/lee"]) == 2
-    _one_line_error(capsys, "--out /proc/lee: no file can be made in folder /proc")
+    _one_line_error(capsys, "--out /proc/lee: folder /proc is not writable (")
     run = smcpin.simulate("lee1991", "ctm", duration=0.01)
     with pytest.raises(OSError) as caught:
         run.save("/proc/run.npz")
-    assert caught.value.filename == "/proc/run.npz" and "no file can be made in /proc" in str(caught.value)
+    assert caught.value.filename == "/proc/run.npz"
+
+
+def test_a_long_file_name_is_written_and_one_too_long_is_refused_before_the_run(tmp_path, capsys):
+    """A name as long as the folder allows is written (its temporary file's name is cut to
+    fit); a longer one is refused before the run, not after it."""
+    import smcpin
+
+    longest = os.pathconf(tmp_path, "PC_NAME_MAX")
+    run = smcpin.simulate("lee1991", "ctm", duration=0.01)
+    fits = tmp_path / ("r" * (longest - 4) + ".npz")
+    assert smcpin.load_result(run.save(fits)) == run
+    too_long = tmp_path / ("r" * longest + ".npz")
+    assert main([*QUICK, "--save", str(too_long)]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and "--save" in captured.err and "File name too long" in captured.err
+    assert "error_max" not in captured.out  # refused before the run
 
 
 def test_messages_stay_one_short_line(tmp_path, capsys):

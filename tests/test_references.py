@@ -254,6 +254,22 @@ def test_a_run_lasts_its_references_motion_unless_told_and_warns_when_told_to_cu
     assert not [w for w in recwarn if issubclass(w.category, ReferenceWarning)]
     smcpin.simulate("lee1991", "ctm", long, duration=2.6)
     assert not [w for w in recwarn if issubclass(w.category, ReferenceWarning)]
-    with pytest.warns(ReferenceWarning, match=r"moves until 2.5004 s but the run lasts 1 s: the last 1.5004 s"):
+    with pytest.warns(ReferenceWarning, match=r"moves until 2.5004 s but the run lasts 1 s: the last 1.5004 s") as w:
         cut = smcpin.simulate("lee1991", "ctm", long, duration=1.0)
     assert cut.duration == pytest.approx(1.0)
+    assert [x.filename for x in w] == [__file__]  # the warning names the user's line, not the toolkit's
+
+
+def test_a_cut_reference_is_said_once_when_the_rollouts_run_in_groups():
+    """Rollouts of two integrators (one stiff) run as two groups: the reference's warning
+    is still said once, at the user's call."""
+    import warnings
+
+    quintic = smcpin.Quintic(start=[0.0, 0.0, 0.0], end=[0.1, 0.1, 0.1], duration=3.0)
+    plants = [smcpin.PlantOptions(damping=d) for d in (0.0, 200.0)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        runs = smcpin.simulate_many("chain-3", "ctm", quintic, duration=0.1, plant=plants)
+    assert {r.settings["integrator"] for r in runs} == {"rk4", "rosenbrock"}  # two groups
+    cut = [w for w in caught if issubclass(w.category, ReferenceWarning)]
+    assert len(cut) == 1 and cut[0].filename == __file__

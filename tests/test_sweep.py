@@ -96,6 +96,18 @@ def test_in_process_processes_and_local_dask_give_identical_samples(tmp_path):
     assert (tmp_path / "d" / sweep.JOURNAL).read_text().count("\n") == 12
 
 
+def test_a_warning_made_an_error_stops_a_sweep_after_its_rows_are_kept(tmp_path):
+    """Under a filter that turns the runs' warning into an error, the sweep stops at the
+    first task, but that task's rows are in the journal: the same command resumes."""
+    spec = _spec(controllers=("ctm",), payloads=(0.0,), reference="quintic end=0.2,-0.2 duration=0.5")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ReferenceWarning)
+        with pytest.raises(ReferenceWarning):
+            sweep.run(spec, folder=tmp_path / "s")
+    assert (tmp_path / "s" / sweep.JOURNAL).read_text().count("\n") == 2  # both draws of the task
+    assert sweep.run(spec, folder=tmp_path / "s").skipped == 2
+
+
 def test_local_dask_cluster_listens_on_loopback_only():
     distributed = pytest.importorskip("distributed")
     cluster = sweep.local_cluster(1)

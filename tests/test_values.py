@@ -121,6 +121,8 @@ def test_a_result_equals_a_rerun_and_its_saved_copy(run, tmp_path):
     assert again == run
     slower = dataclasses.replace(run, timing={**run.timing, "loop_s": run.timing["loop_s"] + 1.0})
     assert slower == run
+    elsewhere = dataclasses.replace(run, settings={**run.settings, "versions": {"python": "3.99.0"}})
+    assert elsewhere == run  # the same run made by other versions of the software
     path = run.save(tmp_path / "run.npz")
     assert smcpin.load_result(path) == run
     assert smcpin.simulate("lee1991", "smc-thm2", duration=0.06) != run
@@ -133,6 +135,25 @@ def test_a_result_equals_a_rerun_and_its_saved_copy(run, tmp_path):
         hash(run)
 
 
+def test_records_hold_their_value():
+    """A record's arrays are read-only copies (the caller's own arrays stay writable), so a
+    record in a set or a dict cannot change behind it; NaN in a record equals itself, as in
+    a result."""
+    times = np.array([0.0, 1.0, 2.0])
+    tabulated = Tabulated(times=times, values=[0.0, 1.0, 0.0])
+    times[0] = -1.0
+    assert tabulated.times[0] == 0.0
+    cycloid = Cycloidal(start=[0.0, 1.0], end=[1.0, 2.0])
+    kept = {cycloid}
+    with pytest.raises(ValueError, match="read-only"):
+        cycloid.start[0] = 5.0
+    assert cycloid in kept
+    from smcpin._value import frozen  # the records' value: NaN is one value, as in a result
+
+    assert frozen([np.nan, 1.0]) == frozen(np.array([np.nan, 1.0])) != frozen([0.0, 1.0])
+    assert hash(frozen([np.nan, 1.0])) == hash(frozen(np.array([np.nan, 1.0])))
+
+
 def test_results_holding_nan_equal_their_copies(run):
     """NaN equals NaN in a result (a diverged run keeps NaN where it stopped), so a copy
     of such a result is equal to it."""
@@ -142,3 +163,15 @@ def test_results_holding_nan_equal_their_copies(run):
     with_nan = dataclasses.replace(run, signals=signals)
     copy = dataclasses.replace(with_nan, signals={k: v.copy() for k, v in signals.items()})
     assert copy == with_nan and with_nan != run
+
+
+def test_a_users_gains_declared_as_documented_compare_by_value(monkeypatch):
+    """The out-of-tree example declares its gains as writing-a-law.md says (``eq=False``):
+    they compare and hash by value like the built-in laws' gains."""
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "examples"))
+    from custom_law import PDGravity
+
+    a, b = PDGravity.Params(Kp=np.array([500.0, 400.0])), PDGravity.Params(Kp=[500.0, 400.0])
+    assert a == b and hash(a) == hash(b) and a != PDGravity.Params(Kp=[500.0, 401.0])
