@@ -14,6 +14,7 @@ get ``M(q)^-1 (tau - h)`` with a Cholesky solve instead.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -88,8 +89,18 @@ def broadcast(**lists: list[Any]) -> list[list[Any]]:
 
 
 def symmetric(M: FloatArray) -> FloatArray:
-    """The symmetric matrix whose upper triangle is that of ``M``."""
-    return np.triu(M) + np.triu(M, 1).T  # type: ignore[no-any-return]
+    """The symmetric matrix whose upper triangle is that of ``M`` (what Pinocchio's
+    ``crba`` fills): a copy with the strict lower triangle written from the upper one, by
+    indices made once per size (``np.triu`` builds its mask anew each call, 4x the cost)."""
+    out = np.array(M, dtype=float)
+    rows, cols = _lower_triangle(out.shape[0])
+    out[rows, cols] = out[cols, rows]
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _lower_triangle(n: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    return np.tril_indices(n, -1)  # type: ignore[return-value]
 
 
 def check_threads(threads: Any) -> int:

@@ -489,3 +489,16 @@ def test_one_joint_arms_step_many_rollouts_as_each_alone():
         for run, u in zip(runs, uncertainties, strict=True):
             own = alone if u is None else smcpin.simulate("chain-1", "ctm", duration=0.3, uncertainty=u)
             np.testing.assert_allclose(run.q, own.q, atol=1e-12)
+
+
+def test_symmetric_takes_the_upper_triangle_whatever_the_lower_holds():
+    """``crba`` fills the upper triangle; the symmetric matrix is built from it alone."""
+    from smcpin.columns import symmetric
+
+    rng = np.random.default_rng(7)
+    for n in range(1, 10):
+        M = rng.normal(size=(n, n))  # the lower triangle is garbage here
+        expected = np.triu(M) + np.triu(M, 1).T
+        out = symmetric(M)
+        np.testing.assert_array_equal(out, expected)
+        assert out is not M and not np.shares_memory(out, M)
