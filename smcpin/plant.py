@@ -333,10 +333,6 @@ class Plant:
 
         return repeated
 
-    def _stage_torque(self) -> Callable[[FloatArray], FloatArray]:
-        """The joint torque of a stage: the held command, or ``N K_m i`` of the motors."""
-        return (lambda x: x) if self.motors is None else self.motors.torque
-
     def _make_euler(self, dt: float) -> tuple[_Step, FloatArray | None]:
         """Semi-implicit (symplectic) Euler: velocity first, then position with the new
         velocity; the motors' current (where there are motors) by explicit Euler."""
