@@ -6,6 +6,8 @@ line turns these into one line on stderr and exit status 2.
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -82,6 +84,16 @@ class DesignWarning(UserWarning):
 class ReferenceWarning(UserWarning):
     """A run ends before its reference's motion does: the rest of the motion is not
     simulated (a longer ``duration`` simulates it)."""
+
+
+def user_stacklevel() -> int:
+    """The ``stacklevel`` that makes a warning raised by the calling function name the first
+    line outside smcpin: the user's call, however deep inside the toolkit it was raised."""
+    inside = os.path.dirname(os.path.abspath(__file__)) + os.sep
+    frame, level = sys._getframe(1), 1
+    while frame.f_back is not None and os.path.abspath(frame.f_code.co_filename).startswith(inside):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 class SimulationError(SmcpinError, RuntimeError):

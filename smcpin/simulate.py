@@ -16,7 +16,6 @@ reference, logs), :func:`_settle` holds the start, :func:`_loop` steps it, and
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time as _time
 import warnings
@@ -36,7 +35,14 @@ from smcpin._validate import finite_float, vector
 from smcpin.actuators import Actuator, DCMotors, make_actuator
 from smcpin.bounds import Bounds
 from smcpin.columns import broadcast, on_columns
-from smcpin.errors import InputError, ReferenceWarning, ShapeError, SimulationDiverged, SimulationError
+from smcpin.errors import (
+    InputError,
+    ReferenceWarning,
+    ShapeError,
+    SimulationDiverged,
+    SimulationError,
+    user_stacklevel,
+)
 from smcpin.loads import LoadTorque
 from smcpin.loads import describe as describe_load
 from smcpin.metrics import reserved_signal
@@ -984,16 +990,6 @@ def _law(controller: Any) -> Controller:
     return controller
 
 
-def _user_level() -> int:
-    """The ``stacklevel`` that makes a warning of the calling function name the first line
-    outside smcpin (the user's call, however deep inside the toolkit it was raised)."""
-    inside = os.path.dirname(os.path.abspath(__file__))
-    frame, level = sys._getframe(1), 1
-    while frame.f_back is not None and os.path.abspath(frame.f_code.co_filename).startswith(inside):
-        frame, level = frame.f_back, level + 1
-    return level
-
-
 def _warn_if_cut(reference: Reference, duration: float) -> None:
     """Warn when ``duration`` ends the run before the reference's motion does."""
     stops_at = reference.stops_at
@@ -1002,7 +998,7 @@ def _warn_if_cut(reference: Reference, duration: float) -> None:
             f"the reference moves until {stops_at:g} s but the run lasts {duration:g} s: the last "
             f"{stops_at - duration:g} s of its motion are not simulated",
             ReferenceWarning,
-            stacklevel=_user_level(),
+            stacklevel=user_stacklevel(),
         )
 
 

@@ -42,7 +42,7 @@ import numpy as np
 from smcpin._io import make_folder, parse_json, read_json, write_text_atomic
 from smcpin._validate import check_seed, finite_float, is_number
 from smcpin.columns import check_threads
-from smcpin.errors import InputError, SmcpinError
+from smcpin.errors import InputError, SmcpinError, user_stacklevel
 
 JOURNAL = "samples.jsonl"
 SPEC_FILE = "sweep.json"
@@ -381,7 +381,7 @@ def _say_once(said: list[tuple[str, str]], seen: set[tuple[str, str]]) -> None:
             category = UserWarning
         if not (isinstance(category, type) and issubclass(category, Warning)):
             category = UserWarning
-        warnings.warn(message, category, stacklevel=3)
+        warnings.warn(message, category, stacklevel=user_stacklevel())
 
 
 def _run_task(

@@ -83,6 +83,7 @@ def test_in_process_processes_and_local_dask_give_identical_samples(tmp_path):
             warnings.simplefilter("always")
             runs.append(sweep.run(spec, **where))
         said = [(w.category, str(w.message)) for w in caught if w.category is not ResourceWarning]
+        assert {w.filename for w in caught if w.category is ReferenceWarning} == {__file__}  # the user's line
         assert said == [
             (
                 ReferenceWarning,
