@@ -51,6 +51,24 @@ def check_seed(seed: Any) -> int:
     return int(seed)
 
 
+def periods(value: float, period: float) -> int | None:
+    """How many ``period`` make ``value`` (a positive whole number), or None where ``value``
+    is no such multiple (to 1e-9 relative): the one rule for durations, delays and a saved
+    run's time grid."""
+    n = round(value / period)
+    if n < 1 or abs(n * period - value) > 1e-9 * max(value, period):
+        return None
+    return int(n)
+
+
+def multiple(name: str, value: float, period: float, *, of: str = "the control period") -> int:
+    """:func:`periods`, or one :class:`InputError` naming ``name`` and ``of``."""
+    n = periods(value, period)
+    if n is None:
+        raise InputError(f"{name} = {value:g} s must be a positive multiple of {of} {period:g} s")
+    return n
+
+
 def floats(name: str, value: Any) -> FloatArray:
     """``value`` as an array of floats, or one :class:`InputError` naming ``name``."""
     try:

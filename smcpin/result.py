@@ -6,15 +6,16 @@ import html
 import io
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, overload
+from typing import TYPE_CHECKING, Any, NoReturn, overload
 
 import numpy as np
 from numpy.typing import NDArray
 
 from smcpin._io import atomic_write, parse_json, read_npz, write_text_atomic
-from smcpin._validate import is_number
+from smcpin._validate import is_number, periods
 from smcpin.errors import InputError
 from smcpin.metrics import compute_metrics, reserved_signal
 
@@ -404,7 +405,7 @@ def check_result_file(
     control periods, as many samples as the duration holds for a completed run (no more for
     one that stopped). Raises :class:`InputError` naming the first problem."""
 
-    def bad(problem: str) -> None:
+    def bad(problem: str) -> NoReturn:
         raise InputError(f"{where}: {problem}")
 
     time = np.asarray(arrays["time"])
@@ -433,7 +434,7 @@ def check_result_file(
     _check_grid(time, meta["settings"], meta["status"], bad)
 
 
-def _check_grid(time: FloatArray, settings: dict[str, Any], status: str, bad: Any) -> None:
+def _check_grid(time: FloatArray, settings: dict[str, Any], status: str, bad: Callable[[str], NoReturn]) -> None:
     """The samples lie on the run's control grid: ``time[k] = k control_dt``, one more
     sample than control periods in the duration for a completed run, no more otherwise."""
     for key in ("control_dt", "duration"):
@@ -441,7 +442,10 @@ def _check_grid(time: FloatArray, settings: dict[str, Any], status: str, bad: An
         if not is_number(value, finite=True) or value <= 0:
             bad(f"settings {key} is {str(value)[:20]}, expected a positive number of seconds")
     dt, duration = float(settings["control_dt"]), float(settings["duration"])
-    expected = round(duration / dt) + 1
+    n = periods(duration, dt)
+    if n is None:
+        bad(f"its duration {duration:g} s is no multiple of its control period {dt:g} s")
+    expected = n + 1
     N = len(time)
     if N > expected or (status == "completed" and N != expected):
         want = f"{expected}" if status == "completed" else f"at most {expected}"

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smcpin import __version__
 from smcpin._console import Bar
-from smcpin._validate import finite_float, vector
+from smcpin._validate import finite_float, multiple, vector
 from smcpin.actuators import Actuator, DCMotors, make_actuator
 from smcpin.bounds import Bounds
 from smcpin.columns import broadcast, on_columns
@@ -338,9 +338,9 @@ def _build(
     control_dt = finite_float("control_dt", control_dt, positive=True)
     duration = default_duration(reference, control_dt) if duration is None else duration
     duration = finite_float("duration", duration, positive=True)
-    n_steps = _multiple("duration", duration, control_dt)
-    n_delay = _multiple("delay", finite_float("delay", delay, nonnegative=True), control_dt) if delay else 0
-    n_settle = _multiple("settle", finite_float("settle", settle, nonnegative=True), control_dt) if settle else 0
+    n_steps = multiple("duration", duration, control_dt)
+    n_delay = multiple("delay", finite_float("delay", delay, nonnegative=True), control_dt) if delay else 0
+    n_settle = multiple("settle", finite_float("settle", settle, nonnegative=True), control_dt) if settle else 0
     from smcpin.limits import check
 
     what = f"control samples of {duration:g} s (+ {n_settle * control_dt:g} s settling) every {control_dt:g} s"
@@ -1000,13 +1000,6 @@ def _warn_if_cut(reference: Reference, duration: float) -> None:
             ReferenceWarning,
             stacklevel=user_stacklevel(),
         )
-
-
-def _multiple(name: str, value: float, period: float) -> int:
-    n = round(value / period)
-    if n < 1 or abs(n * period - value) > 1e-9 * max(value, period):
-        raise InputError(f"{name} = {value:g} s must be a positive multiple of the control period {period:g} s")
-    return int(n)
 
 
 def _initial_state(

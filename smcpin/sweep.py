@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from smcpin._io import make_folder, parse_json, read_json, write_text_atomic
-from smcpin._validate import check_seed, finite_float, is_number
+from smcpin._validate import check_seed, finite_float, is_number, multiple
 from smcpin.columns import check_threads
 from smcpin.errors import InputError, SmcpinError, user_stacklevel
 
@@ -144,11 +144,7 @@ class SweepSpec:
             object.__setattr__(self, "control_dt", finite_float("control_dt", self.control_dt, positive=True))
         for name, cls in classes.items():
             period = self.control_dt or cls.default_control_dt
-            n = round(self.duration / period)
-            if n < 1 or abs(n * period - self.duration) > 1e-9 * max(self.duration, period):
-                raise InputError(
-                    f"duration = {self.duration:g} s must be a multiple of {name}'s control period {period:g} s"
-                )
+            multiple("duration", self.duration, period, of=f"{name}'s control period")
 
     def _check_gains(self, classes: dict[str, Any]) -> None:
         if not isinstance(self.gains, dict):

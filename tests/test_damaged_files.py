@@ -97,6 +97,8 @@ def _damage(arrays, meta):
     stopped = {**meta, "settings": short, "status": "diverged", "divergence": divergence}
     yield "a stopped run longer than its duration", arrays, m(stopped), "make at most"
     yield "no control period", arrays, m({**meta, "settings": {**settings, "control_dt": "fast"}}), "control_dt"
+    odd = {**settings, "duration": settings["duration"] + 0.5 * settings["control_dt"]}
+    yield "a duration off the period", arrays, m({**meta, "settings": odd}), "no multiple of its control period"
     yield "no duration", arrays, m({**meta, "settings": {**settings, "duration": -1}}), "settings duration"
     yield "a reserved signal name", {**arrays, "signal:error": arrays["signal:s"]}, m(meta), "never gives a signal"
     yield "a signal's rows", {**arrays, "signal:s": arrays["signal:s"][:2]}, m(meta), "signal 's'"
