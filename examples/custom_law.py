@@ -32,7 +32,7 @@ from smcpin.columns import column
 from smcpin.controllers import Controller, ControllerParams
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class PDGravityParams(ControllerParams):
     """Gains of PD + gravity compensation (scalars or one value per joint)."""
 
@@ -64,7 +64,7 @@ class PDGravity(Controller):
         return self._Kp * e + self._Kv * (rd - v) + self.nominal.gravity(q)  # type: ignore[union-attr]
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class SuperTwistingParams(ControllerParams):
     """Gains of the super-twisting law on ``s = ed + lam e``."""
 

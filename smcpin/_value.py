@@ -6,7 +6,9 @@ which a dataclass's own ``==`` raises ("truth value of an array is ambiguous") a
 record: two are equal when they are of one type and would be recorded the same (their
 ``to_dict``), so they compare, hash, go in sets and serve as dictionary keys. Arrays and
 lists of the same numbers are the same value (``Kp=[1, 2]`` equals ``Kp=np.array([1., 2.])``).
-A dataclass subclass is declared with ``eq=False`` so that it keeps these methods.
+A dataclass subclass keeps these methods whether or not it is declared with ``eq=False``:
+each subclass holds them in its own namespace, and a dataclass never replaces an ``__eq__``
+or ``__hash__`` its class defines.
 """
 
 from __future__ import annotations
@@ -47,12 +49,16 @@ class ByValue:
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
+        for method in ("__eq__", "__hash__"):  # the inherited ones, as the class's own: a later
+            if method not in cls.__dict__:  # ``@dataclass`` (eq=True by default) keeps them
+                setattr(cls, method, getattr(cls, method))
         own = cls.__dict__.get("__post_init__")
-        if own is None or getattr(own, "_freezes", False):
-            return
+        if getattr(own, "_freezes", False) or (own is None and hasattr(cls, "__post_init__")):
+            return  # its own already freezes, or it inherits one that does
 
         def __post_init__(self: Any) -> None:
-            own(self)
+            if own is not None:
+                own(self)
             for name, value in list(vars(self).items()):
                 if isinstance(value, np.ndarray):  # a copy: the caller's own array stays writable
                     fixed = value.copy()
@@ -60,7 +66,7 @@ class ByValue:
                     object.__setattr__(self, name, fixed)
 
         __post_init__._freezes = True  # type: ignore[attr-defined]
-        __post_init__.__doc__ = own.__doc__
+        __post_init__.__doc__ = own.__doc__ if own is not None else None
         cls.__post_init__ = __post_init__  # type: ignore[attr-defined]
 
     def _value(self) -> Any:

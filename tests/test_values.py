@@ -166,8 +166,9 @@ def test_results_holding_nan_equal_their_copies(run):
 
 
 def test_a_users_gains_declared_as_documented_compare_by_value(monkeypatch):
-    """The out-of-tree example declares its gains as writing-a-law.md says (``eq=False``):
-    they compare and hash by value like the built-in laws' gains."""
+    """The out-of-tree example declares its gains as writing-a-law.md does, a plain
+    ``@dataclass(frozen=True)``: they compare and hash by value like the built-in laws' gains
+    (a dataclass's generated ``==`` would raise on the arrays)."""
     from pathlib import Path
 
     monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[1] / "examples"))
@@ -175,3 +176,22 @@ def test_a_users_gains_declared_as_documented_compare_by_value(monkeypatch):
 
     a, b = PDGravity.Params(Kp=np.array([500.0, 400.0])), PDGravity.Params(Kp=[500.0, 400.0])
     assert a == b and hash(a) == hash(b) and a != PDGravity.Params(Kp=[500.0, 401.0])
+    assert {a, b} == {a} and a.Kp.flags.writeable is False
+
+
+def test_a_record_that_defines_its_own_equality_keeps_it():
+    """Only the inherited methods are pinned to a subclass: one that defines ``__eq__``
+    keeps it, and so do its subclasses."""
+
+    @dataclasses.dataclass(frozen=True)
+    class Tolerant(controllers.ControllerParams):
+        k: float = 1.0
+
+        def __eq__(self, other: object) -> bool:
+            return isinstance(other, Tolerant) and abs(self.k - other.k) < 0.5
+
+    @dataclasses.dataclass(frozen=True)
+    class Child(Tolerant):
+        pass
+
+    assert Tolerant(1.0) == Tolerant(1.2) and Child(1.0) == Child(1.3) and Child(1.0) != Child(2.0)
