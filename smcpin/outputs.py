@@ -161,6 +161,9 @@ class FrameOutput(ByValue, Output):
 
     kind = "frame"
     unit = "m"
+    frame: str
+    axes: tuple[int, ...]
+    _rows: list[int]
 
     def __init__(self, frame: str, axes: Sequence[int] = (0, 1, 2)) -> None:
         if not isinstance(frame, str) or not frame:
@@ -168,8 +171,12 @@ class FrameOutput(ByValue, Output):
         idx = [int(a) for a in axes]
         if not idx or any(a not in (0, 1, 2) for a in idx) or len(set(idx)) != len(idx):
             raise InputError(f"axes must be distinct values among 0, 1, 2 (x, y, z), got {list(axes)}")
-        self.frame = frame
-        self.axes = idx
+        object.__setattr__(self, "frame", frame)
+        object.__setattr__(self, "axes", tuple(idx))
+        object.__setattr__(self, "_rows", list(idx))  # the index numpy takes (a tuple is another)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"a FrameOutput is a fixed value (it hashes by it): make a new one, not {name}")
 
     def _fid(self, model: pin.Model) -> int:
         return frame_id(model, self.frame)
@@ -184,20 +191,20 @@ class FrameOutput(ByValue, Output):
     def value(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
         fid = self._fid(model)
         pin.forwardKinematics(model, data, q)
-        return np.array(pin.updateFramePlacement(model, data, fid).translation[self.axes])
+        return np.array(pin.updateFramePlacement(model, data, fid).translation[self._rows])
 
     def jacobian(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
         J = pin.computeFrameJacobian(model, data, q, self._fid(model), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return np.array(J[self.axes])
+        return np.array(J[self._rows])
 
     def drift(self, model: pin.Model, data: pin.Data, q: FloatArray, v: FloatArray) -> FloatArray:
         fid = self._fid(model)
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return np.array(acc.linear[self.axes])
+        return np.array(acc.linear[self._rows])
 
     def to_dict(self) -> dict[str, Any]:
-        return {"kind": self.kind, "frame": self.frame, "axes": self.axes}
+        return {"kind": self.kind, "frame": self.frame, "axes": list(self.axes)}
 
 
 def parse_output(text: str) -> Output:

@@ -51,7 +51,7 @@ def test_papers_output_is_the_absolute_link_angles(ferrara):
 def test_parse_output_and_errors(lee):
     assert isinstance(parse_output("joints"), JointOutput)
     tip = parse_output("frame:tip:xz")
-    assert isinstance(tip, FrameOutput) and tip.axes == [0, 2] and tip.dim(lee.model) == 2
+    assert isinstance(tip, FrameOutput) and tip.axes == (0, 2) and tip.dim(lee.model) == 2
     assert tip.names(lee.model) == ["tip.x", "tip.z"]
     for bad, message in (
         ("frame:tip:w", "axes must be letters"),

@@ -148,6 +148,10 @@ def test_records_hold_their_value():
     with pytest.raises(ValueError, match="read-only"):
         cycloid.start[0] = 5.0
     assert cycloid in kept
+    tip = FrameOutput("ee", axes=[0, 2])
+    with pytest.raises(AttributeError, match="a fixed value"):
+        tip.axes = (1,)  # type: ignore[misc]
+    assert tip in {FrameOutput("ee", (0, 2))} and tip.names(None) == ["ee.x", "ee.z"]  # type: ignore[arg-type]
     from smcpin._value import frozen  # the records' value: NaN is one value, as in a result
 
     assert frozen([np.nan, 1.0]) == frozen(np.array([np.nan, 1.0])) != frozen([0.0, 1.0])
