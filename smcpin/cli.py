@@ -298,6 +298,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="BASE:TIP",
         help="keep only the joints between two frames, e.g. a mobile manipulator's arm (TIP: the end effector)",
     )
+    sim.add_argument(
+        "--end-effector",
+        default=None,
+        metavar="FRAME",
+        help="the frame a payload attaches to and the viewer traces (default: the robot's own, else the "
+        "frame farthest down the arm, not on a finger)",
+    )
     sim.add_argument("--package-dir", action="append", default=[], metavar="DIR", help="folder for package:// meshes")
     sim.add_argument(
         "--json", default=None, metavar="PATH", help="write the run's metrics, settings and timing as JSON"
@@ -584,7 +591,9 @@ def _simulate(args: argparse.Namespace) -> int:
     with warnings.catch_warnings():
         if shown:  # said below, as the error it is for a recording
             warnings.simplefilter("ignore", GeometryWarning)
-        robot = load_robot(args.robot, lock_joints=locks, package_dirs=args.package_dir, chain=chain)
+        robot = load_robot(
+            args.robot, lock_joints=locks, package_dirs=args.package_dir, chain=chain, end_effector=args.end_effector
+        )
     if shown and robot.geometry_error:
         option = "--html" if args.html is not None else "--play"
         raise InputError(f"{option}: {robot.geometry_error}; give the mesh folders with --package-dir")

@@ -308,6 +308,8 @@ def erd_names() -> list[str]:
 
 #: joint names of grippers and fingers, locked by default where the rest of the robot moves
 GRIPPER_JOINT = re.compile(r"finger|gripper|thumb|knuckle|jaw|pinky|index|middle|ring|little|hand", re.I)
+#: fixed joints named so hold a finger (a fixed "hand" or "gripper" joint often holds the tool)
+FINGER_JOINT = re.compile(r"finger|thumb|knuckle|jaw|pinky", re.I)
 
 
 def _erd_kind(name: str, loader: Any) -> str:
@@ -348,7 +350,8 @@ def load_urdf(
         gravity: magnitude [m/s^2] of gravity along ``-z``.
         lock_joints: joint names fixed at ``q_start`` (e.g. grippers).
         q_start: default configuration (full, before locking); neutral if None.
-        end_effector: frame to trace; the frame farthest down the tree if None.
+        end_effector: frame to trace; if None, the frame farthest down the arm, passing over
+            frames past a gripper or finger joint (a tool frame past the last link wins).
 
     Raises:
         URDFError: the file is missing or malformed, or the model has a floating base.
@@ -384,7 +387,7 @@ def load_urdf(
     if lock_joints:
         model, visual, collision, q0 = _lock(model, visual, collision, q0, lock_joints, p, mimics if mimic else {})
     _check_mass_matrix(model, q0, p)
-    ee = end_effector or _deepest_frame(model)
+    ee = end_effector or _tool_frame(model, lock_joints)
     frame_id(model, ee)
     return Robot(
         name=name or str(p),
@@ -653,7 +656,8 @@ def robot_from_model(
     geometry and ``q0`` it takes), checked as a URDF is: a fixed base, at least one joint,
     within the joint limit, a mass matrix that is positive definite at ``q_start`` (default:
     the wrapper's ``q0``, else the neutral configuration). The model is copied (gravity as
-    it has it); the end effector is its last frame unless given. A model without geometry
+    it has it); the end effector is the frame farthest down the arm unless given (as
+    :func:`load_urdf` chooses it). A model without geometry
     simulates but cannot be shown. Its runs can be shown in this session; a result file of
     one records the model's name only, and cannot rebuild it."""
     wrapper = None
@@ -680,7 +684,7 @@ def robot_from_model(
             q_start = wrapper.q0
     q0 = pin.neutral(model) if q_start is None else vector("q_start", q_start, model.nq, broadcast=False)
     _check_mass_matrix(model, q0, Path(label))
-    ee = end_effector or model.frames[len(model.frames) - 1].name
+    ee = end_effector or _tool_frame(model)
     frame_id(model, ee)
     geometry = visual_model is not None
     robot = Robot(
@@ -954,10 +958,37 @@ def _captured_stderr() -> Iterator[list[str]]:
             out.append(tmp.read().decode(errors="replace").strip())
 
 
-def _deepest_frame(model: pin.Model) -> str:
-    """The frame attached to the joint deepest in the tree (last one wins on ties)."""
-    depth = [0] * model.njoints
+def _tool_frame(model: pin.Model, locked: Sequence[str] = ()) -> str:
+    """The default end effector: the frame farthest down the arm, and not on a finger.
+
+    Frames past a gripper or finger joint (a moving joint named as :data:`GRIPPER_JOINT`
+    matches, such a joint among ``locked``, or a fixed joint named as :data:`FINGER_JOINT`)
+    are passed over, unless nothing else is left (a hand). Among the rest wins the deepest
+    by joints, then by frames (a tool frame fixed past the last link beats the link), the
+    last on ties."""
+    frames = model.frames
+    fingers = {str(n) for n in locked if GRIPPER_JOINT.search(str(n))}
+    fingers |= {model.names[j] for j in range(1, model.njoints) if GRIPPER_JOINT.search(model.names[j])}
+    joint_depth, on_finger_joint = [0] * model.njoints, [False] * model.njoints
     for j in range(1, model.njoints):
-        depth[j] = depth[model.parents[j]] + 1
-    best = max(range(len(model.frames)), key=lambda f: (depth[model.frames[f].parentJoint], f))
-    return str(model.frames[best].name)
+        parent = model.parents[j]
+        joint_depth[j] = joint_depth[parent] + 1
+        on_finger_joint[j] = on_finger_joint[parent] or model.names[j] in fingers
+    depth: dict[int, tuple[int, bool]] = {0: (0, False)}  # frame -> (frames from the root, past a finger)
+    for f in range(len(frames)):
+        path = []
+        while f not in depth and f not in path:  # up to a known frame (a loop ends at the root)
+            path.append(f)
+            f = frames[f].parentFrame
+        d, past = depth.get(f, (0, False))
+        for g in reversed(path):
+            is_joint = frames[g].type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
+            name = frames[g].name
+            d, past = d + 1, past or (is_joint and (name in fingers or bool(FINGER_JOINT.search(name))))
+            depth[g] = (d, past)
+
+    def key(f: int) -> tuple[int, int, int]:
+        return joint_depth[frames[f].parentJoint], depth[f][0], f
+
+    arm = [f for f in range(1, len(frames)) if not (on_finger_joint[frames[f].parentJoint] or depth[f][1])]
+    return str(frames[max(arm or range(len(frames)), key=key)].name)

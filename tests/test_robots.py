@@ -210,3 +210,56 @@ def test_the_end_effector_asked_for_is_used_checked_and_rebuilt():
     assert smcpin.simulate(panda, "ctm", duration=0.05).settings["robot"]["end_effector"] == "panda_link7"
     with pytest.raises(smcpin.UnknownNameError, match="unknown frame 'nonexistent'"):
         smcpin.load_robot("lee1991", end_effector="nonexistent")
+
+
+def _link(name: str, mass: float = 1.0) -> str:
+    return (
+        f'<link name="{name}"><inertial><mass value="{mass}"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+    )
+
+
+def _joint(name: str, kind: str, parent: str, child: str, xyz: str = "0 0 0.3", axis: str = "0 0 1") -> str:
+    limit = '<limit lower="-0.04" upper="0.04" effort="20" velocity="1"/>' if kind != "fixed" else ""
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz}"/><axis xyz="{axis}"/>{limit}</joint>'
+    )
+
+
+def test_the_default_end_effector_ends_the_arm_not_a_finger(tmp_path):
+    """Without an end effector given, a URDF's is the frame farthest down the arm: a tool
+    frame past the last link, never a frame on a finger (moving, locked or fixed), even
+    where the fingers are deeper and come last in the file; on a hand, its deepest frame."""
+    parts = [_link("base"), _link("l1"), _link("l2"), _link("tool", 0.1), _link("left", 0.05), _link("right", 0.05)]
+    parts += [_link("left_tip", 0.01), _link("right_tip", 0.01)]
+    parts += [
+        _joint("j1", "revolute", "base", "l1"),
+        _joint("j2", "revolute", "l1", "l2", axis="0 1 0"),
+        _joint("tool_joint", "fixed", "l2", "tool", xyz="0 0 0.1"),
+        _joint("finger_left", "prismatic", "l2", "left", xyz="0 0.02 0.1", axis="0 1 0"),
+        _joint("finger_right", "prismatic", "l2", "right", xyz="0 -0.02 0.1", axis="0 -1 0"),
+        _joint("left_tip_joint", "fixed", "left", "left_tip", xyz="0 0 0.05"),
+        _joint("right_tip_joint", "fixed", "right", "right_tip", xyz="0 0 0.05"),
+    ]
+    path = tmp_path / "gripper_arm.urdf"
+    path.write_text('<robot name="gripper_arm">' + "".join(parts) + "</robot>")
+    assert smcpin.load_robot(str(path)).end_effector == "tool"  # fingers moving
+    assert smcpin.load_robot(str(path), lock_joints=["finger_left", "finger_right"]).end_effector == "tool"
+    fixed = path.read_text().replace('type="prismatic"', 'type="fixed"')
+    (tmp_path / "fixed_fingers.urdf").write_text(fixed)
+    assert smcpin.load_robot(str(tmp_path / "fixed_fingers.urdf")).end_effector == "tool"
+    model = pin.buildModelFromUrdf(str(path))
+    assert smcpin.robot_from_model(model).end_effector == "tool"
+    run = tmp_path / "run.json"  # the command line names another frame
+    argv = ["simulate", "--robot", str(path), "--end-effector", "l2", "--duration", "0.01", "--json", str(run)]
+    assert main(argv) == 0 and '"end_effector": "l2"' in run.read_text()
+    import example_robot_data
+
+    kinova = example_robot_data.load("kinova")  # its finger tips are the model's last frames
+    assert smcpin.robot_from_model(kinova).end_effector == "j2s6s200_end_effector"
+    assert smcpin.load_robot(smcpin.load_robot("kinova").urdf_path).end_effector == "j2s6s200_end_effector"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        hand = smcpin.load_robot("allegro_right_hand")  # all fingers: the deepest of them
+    assert hand.end_effector.endswith("_tip")
