@@ -24,6 +24,7 @@ velocity limits.
 
 from __future__ import annotations
 
+import copy
 import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
@@ -120,6 +121,20 @@ class DCMotors:
             self.emf_gain[:, None],
             self.inv_L[:, None],
         )
+
+    def on_vectors(self) -> DCMotors:
+        """The same motors for one rollout's plain vectors ``(n,)`` instead of columns (the
+        plant's lone-rollout RK4): the formulas of :meth:`torque`, :meth:`current_rate` and
+        :meth:`voltage` with flat parameters."""
+        flat = copy.copy(self)
+        flat._U, flat._R, flat._torque_gain, flat._emf_gain, flat._inv_L = (
+            self.U,
+            self.R,
+            self.torque_gain,
+            self.emf_gain,
+            self.inv_L,
+        )
+        return flat
 
     def check(self, nv: int) -> None:
         """Refuse (:class:`ShapeError`) a table that does not hold one motor per joint of an

@@ -389,21 +389,22 @@ class Plant:
         # by where it falls in the table: a rollout would depend on its companions)
         multiply, add, total = np.multiply, np.add, np.add.reduce
         q1, v1, y1, x1 = Q[0], V[0], Y[0], X[0]
-        flat = self._flat if motors is None else None
+        flat = self._flat
         g = f if flat is None else flat
-        lone = flat is not None  # one rollout: aba on its rows as plain vectors
+        lone = flat is not None  # one rollout: aba (and the motors) on its rows as plain vectors
         (p1, p2, p3, p4), (u1, u2, u3, u4), (b1, b2, b3, b4) = ([x[:, 0] for x in Z] if lone else Z for Z in (Q, V, A))
         if motors is None:
             g1 = g2 = g3 = g4 = g
         else:  # a stage's current rate beside its acceleration, under the torque of its current
-            torque, rate = motors.torque, motors.current_rate
+            on = motors.on_vectors() if lone else motors
+            torque, rate = on.torque, on.current_rate
 
             def motor_stage(i: int) -> Callable[[float, FloatArray, FloatArray, FloatArray], FloatArray]:
-                x, xd = X[i], XD[i]
+                x, xd = (X[i][:, 0], XD[i][:, 0]) if lone else (X[i], XD[i])
 
                 def stage(t: float, q: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
                     xd[...] = rate(x, u, v)
-                    return f(t, q, v, torque(x))  # type: ignore[no-any-return]
+                    return g(t, q, v, torque(x))  # type: ignore[no-any-return]
 
                 return stage
 
