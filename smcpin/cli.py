@@ -87,11 +87,28 @@ def _bounds(items: Sequence[str]) -> Any:
     return Bounds(**values)
 
 
+#: the files the running command reads, as (option, path): an output naming one is refused
+_READS: list[tuple[str, str]] = []
+
+
+def _reads(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """The input files among a command's arguments: a URDF, a reference or motor table, a
+    saved result."""
+    found = []
+    for name in ("robot", "reference", "motors", "result"):
+        value = getattr(args, name, None)
+        for item in value if isinstance(value, list) else [value]:
+            if isinstance(item, str) and item != "-" and os.path.isfile(item):
+                found.append((name if name == "result" else f"--{name}", item))
+    return found
+
+
 def _writable(path: str | None, what: str) -> None:
-    """Refuse an output path that cannot be written, before the run rather than after it.
-    A device or a pipe (``/dev/null``, ``/dev/stdout``) is written in place and needs only
-    to be writable itself; a symlink is checked where it points."""
-    from smcpin._io import output_target
+    """Refuse an output path that cannot be written, before the run rather than after it:
+    one that names a file the command reads (it would be replaced), or one where no file
+    can be made. A device or a pipe (``/dev/null``, ``/dev/stdout``) is written in place and
+    needs only to be writable itself; a symlink is checked where it points."""
+    from smcpin._io import output_target, same_file
 
     if path is None:
         return
@@ -99,6 +116,9 @@ def _writable(path: str | None, what: str) -> None:
         if what != "--json":
             raise InputError(f"{what} -: only --json writes to the standard output; give {what} a file name")
         return
+    for option, source in _READS:
+        if same_file(path, source):
+            raise InputError(f"{what} {path} is the {option} file this command reads: give the output another path")
     in_place, target, _ = output_target(path, f"{what} {path}")
     if in_place:
         if not os.access(target, os.W_OK):
@@ -500,6 +520,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:  # a program that calls main() gets its own warning format back
         warnings.formatwarning = formatwarning
         CONSOLE.configure("")
+        _READS.clear()
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -507,6 +528,7 @@ def _main(argv: Sequence[str] | None) -> int:
         os.environ.setdefault("MPLBACKEND", "Agg")  # headless: figures to files only
     parser = build_parser()
     args = parser.parse_args(argv)
+    _READS[:] = _reads(args)
     CONSOLE.configure(args.command, quiet=args.quiet, json_to_stdout=getattr(args, "json", None) == "-")
     commands = {
         "robots": _robots,

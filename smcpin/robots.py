@@ -390,7 +390,7 @@ def load_urdf(
     ee = end_effector or _tool_frame(model, lock_joints)
     frame_id(model, ee)
     return Robot(
-        name=name or str(p),
+        name=name or p.name,
         model=model,
         visual_model=visual,
         collision_model=collision,

@@ -12,6 +12,7 @@ import threading
 
 import pytest
 
+import smcpin
 from smcpin._io import write_text_atomic
 from smcpin.cli import main
 
@@ -80,6 +81,34 @@ def test_two_outputs_on_one_path_are_refused_before_the_run(tmp_path, capsys):
     assert main(["reproduce", "lee1991", "--out", str(tmp_path / "r"), "--json", str(path), "--html", str(path)]) == 2
     _one_line_error(capsys, "name the same file")
     assert not (tmp_path / "r").exists()
+
+
+def test_an_output_never_replaces_a_file_the_command_reads(tmp_path, capsys):
+    """An output path naming the URDF, the reference or the result a command reads (also
+    through a symlink) is refused before the run, and the input is left as it was."""
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_bytes(smcpin.load_robot("lee1991").urdf_path.read_bytes())
+    reference = tmp_path / "ref.csv"
+    reference.write_text("t,q1,q2\n0,0,0\n0.05,0.01,0.02\n0.1,0.02,0.03\n")
+    alias = tmp_path / "alias.urdf"
+    alias.symlink_to(urdf)
+    before = {p: p.read_bytes() for p in (urdf, reference)}
+    run = ["simulate", "--robot", str(urdf), "--duration", "0.05", "-q"]
+    for flag, path, source in [
+        ("--save", urdf, "--robot"),
+        ("--json", alias, "--robot"),
+        ("--html", urdf, "--robot"),
+        ("--save", reference, "--reference"),
+    ]:
+        assert main([*run, "--reference", str(reference), flag, str(path)]) == 2, flag
+        _one_line_error(capsys, flag, f"is the {source} file this command reads")
+    assert {p: p.read_bytes() for p in before} == before
+    saved = tmp_path / "run.npz"
+    assert main([*run, "--save", str(saved)]) == 0
+    capsys.readouterr()
+    assert main(["sweep", "--robot", str(urdf), "--controller", "ctm", "--duration", "0.05", "--json", str(urdf)]) == 2
+    _one_line_error(capsys, "--robot file")
+    assert urdf.read_bytes() == before[urdf]
 
 
 def test_a_folder_or_socket_is_not_an_output(tmp_path, capsys):
@@ -258,7 +287,7 @@ DAE = """<?xml version="1.0" encoding="utf-8"?>
 def test_a_recording_inlines_only_the_robots_own_images(tmp_path, capsys):
     """A mesh naming a local file outside the robot's folders (or a file that is not an
     image) does not get it into the recording; its own texture does; one line says what
-    was left out."""
+    was left out; the page names the URDF without the user's folders."""
     import base64
 
     secret = tmp_path / "secret.txt"
@@ -289,6 +318,7 @@ def test_a_recording_inlines_only_the_robots_own_images(tmp_path, capsys):
     import re
 
     text = html.read_text()
+    assert str(tmp_path) not in text  # the caption names the file, not the user's folders (the meshes may)
     # the scene travels as base64 msgpack blobs; the textures as data URIs inside them
     blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", text)
     assert blobs
