@@ -319,8 +319,9 @@ def _erd_kind(name: str, loader: Any) -> str:
 
 
 def _erd_locks(name: str, model: pin.Model) -> tuple[str, ...]:
-    """The joints locked by default: a known arm's list, else its gripper and finger joints
-    (by name) unless they are all it has (a hand)."""
+    """The joints locked by default: a known arm's list, else (an example-robot-data robot
+    of another name, or a URDF file) its gripper and finger joints, by name, unless they
+    are all it has (a hand)."""
     if name in ERD_ARMS:
         return tuple(ERD_ARMS[name].get("lock", ()))
     moving = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0]
@@ -614,12 +615,16 @@ def _load_by_name(
         return _load_erd(text, locks, package_dirs, gravity, chain)
     if text.endswith(".urdf") or os.sep in text or Path(text).exists():
         ee = None
-        if chain is not None:
-            with _captured_stderr():
+        if chain is not None or locks is None:  # the joints to lock follow from the model's
+            kinematic = None
+            with contextlib.suppress(RuntimeError, ValueError, OSError), _captured_stderr():
                 kinematic = pin.buildModelFromUrdf(text, mimic=bool(mimic)) if Path(text).is_file() else None
-            if kinematic is not None:
-                locks = tuple(sorted(set(locks or ()) | set(off_chain_joints(kinematic, *chain))))
-                ee = chain[1]
+            if kinematic is not None:  # (a file Pinocchio cannot read is refused below, in one line)
+                # a mimic pair cannot be locked: with mimic joints kept, the fingers stay free
+                locks = (() if mimic else _erd_locks("", kinematic)) if locks is None else locks
+                if chain is not None:
+                    locks = tuple(sorted(set(locks) | set(off_chain_joints(kinematic, *chain))))
+                    ee = chain[1]
         return load_urdf(
             text,
             package_dirs=package_dirs,

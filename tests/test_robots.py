@@ -228,8 +228,9 @@ def _joint(name: str, kind: str, parent: str, child: str, xyz: str = "0 0 0.3", 
 
 
 def test_the_default_end_effector_ends_the_arm_not_a_finger(tmp_path):
-    """Without an end effector given, a URDF's is the frame farthest down the arm: a tool
-    frame past the last link, never a frame on a finger (moving, locked or fixed), even
+    """A URDF's gripper and finger joints are locked by default (``lock_joints=[]`` keeps
+    them). Without an end effector given, a URDF's is the frame farthest down the arm: a
+    tool frame past the last link, never a frame on a finger (moving, locked or fixed), even
     where the fingers are deeper and come last in the file; on a hand, its deepest frame."""
     parts = [_link("base"), _link("l1"), _link("l2"), _link("tool", 0.1), _link("left", 0.05), _link("right", 0.05)]
     parts += [_link("left_tip", 0.01), _link("right_tip", 0.01)]
@@ -244,8 +245,14 @@ def test_the_default_end_effector_ends_the_arm_not_a_finger(tmp_path):
     ]
     path = tmp_path / "gripper_arm.urdf"
     path.write_text('<robot name="gripper_arm">' + "".join(parts) + "</robot>")
-    assert smcpin.load_robot(str(path)).end_effector == "tool"  # fingers moving
-    assert smcpin.load_robot(str(path), lock_joints=["finger_left", "finger_right"]).end_effector == "tool"
+    locked = smcpin.load_robot(str(path))  # by default its fingers are locked, as an arm's of example-robot-data
+    assert (
+        locked.end_effector == "tool"
+        and locked.nv == 2
+        and locked.spec["lock_joints"] == ["finger_left", "finger_right"]
+    )
+    free = smcpin.load_robot(str(path), lock_joints=[])
+    assert free.end_effector == "tool" and free.nv == 4  # fingers moving, deeper and later in the file
     fixed = path.read_text().replace('type="prismatic"', 'type="fixed"')
     (tmp_path / "fixed_fingers.urdf").write_text(fixed)
     assert smcpin.load_robot(str(tmp_path / "fixed_fingers.urdf")).end_effector == "tool"
