@@ -247,7 +247,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(kinds: cycloidal, exponential, cosine, quintic, sinusoid, constant); default: the robot's",
     )
     sim.add_argument(
-        "--q0", type=_numbers, default=None, metavar="Q", help="initial configuration (default: the reference's)"
+        "--q0",
+        type=_numbers,
+        default=None,
+        metavar="Q",
+        help="initial configuration: nq values, or nv joint angles where continuous joints take (cos, sin) "
+        "(default: the reference's)",
     )
     sim.add_argument(
         "--duration",
@@ -863,7 +868,6 @@ def _sweep_gains(
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    import hashlib
     import json
 
     from smcpin import sweep
@@ -886,8 +890,8 @@ def _sweep(args: argparse.Namespace) -> int:
     )
     sweep.cached_robot(spec.robot)  # a bad robot name fails here, before any worker starts
     _writable(args.json, "--json")
-    digest = hashlib.sha256(json.dumps(spec.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
-    out = _writable_folder(Path(args.out or f"sweep-{Path(spec.robot).stem}-{digest}"))
+    # the default folder is named by the arguments and by the contents of the files they name
+    out = _writable_folder(Path(args.out or f"sweep-{Path(spec.robot).stem}-{sweep.digest(spec)}"))
     try:
         with CONSOLE.bar(len(spec.jobs()), "sample", "sweep") as bar:
             result = sweep.run(

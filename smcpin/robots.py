@@ -28,8 +28,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin import chain as _chain
-from smcpin._validate import vector
-from smcpin.errors import GeometryWarning, InputError, UnknownNameError, URDFError
+from smcpin._validate import floats, vector
+from smcpin.errors import GeometryWarning, InputError, ShapeError, UnknownNameError, URDFError
 from smcpin.references import CosineRiseHold, CriticallyDampedExponential, Cycloidal, Quintic, Reference
 
 FloatArray = NDArray[np.float64]
@@ -260,6 +260,33 @@ def configuration(model: pin.Model, x: FloatArray) -> FloatArray:
     if model.nq == model.nv:
         return np.array(x, dtype=float)
     return np.asarray(pin.integrate(model, pin.neutral(model), np.asarray(x, dtype=float)))
+
+
+def initial_configuration(model: pin.Model, q0: ArrayLike, name: str = "q0") -> FloatArray:
+    """A configuration given by the user: ``nq`` values, or where continuous joints make
+    ``nq != nv`` also ``nv`` joint angles (each continuous joint's angle turned into its
+    ``(cos, sin)``). A continuous joint's pair must lie near the unit circle (it is then
+    normalised); ``(0, 0)`` is no rotation. Anything else is one :class:`InputError`."""
+    arr = floats(name, q0)
+    if model.nq != model.nv and arr.shape == (model.nv,):
+        return configuration(model, vector(name, arr, model.nv, broadcast=False))
+    if arr.shape != (model.nq,):
+        expected = f"({model.nq},)" if model.nq == model.nv else f"({model.nq},), with (cos, sin) per continuous joint,"
+        also = "" if model.nq == model.nv else f" or ({model.nv},) joint angles"
+        raise ShapeError(name, f"{expected}{also}", arr.shape)
+    q = vector(name, arr, model.nq, broadcast=False)
+    if model.nq == model.nv:
+        return q
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.nq == 2 and joint.nv == 1:  # a continuous joint: (cos, sin)
+            norm = float(np.hypot(*q[joint.idx_q : joint.idx_q + 2]))
+            if not 0.99 < norm < 1.01:
+                raise InputError(
+                    f"{name}: the continuous joint {model.names[j]!r} takes (cos, sin) of its angle, got "
+                    f"{q[joint.idx_q : joint.idx_q + 2].tolist()} (norm {norm:.3g}); or give {model.nv} joint angles"
+                )
+    return np.asarray(pin.normalize(model, q))
 
 
 def joint_coordinates_limits(model: pin.Model) -> FloatArray:

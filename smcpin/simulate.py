@@ -51,7 +51,7 @@ from smcpin.outputs import JointOutput, Output
 from smcpin.plant import Disturbance, MixedIntegrators, Plant, PlantOptions
 from smcpin.references import Reference, ReferenceSamples
 from smcpin.result import Result
-from smcpin.robots import Robot, configuration, dof_names, load_robot
+from smcpin.robots import Robot, configuration, dof_names, initial_configuration, load_robot
 from smcpin.uncertainty import Uncertainty, nominal_model, true_model
 
 if TYPE_CHECKING:
@@ -152,7 +152,8 @@ def simulate_many(
         delay: input delay [s], a multiple of ``control_dt`` (e.g. a model computation
             time). Before the first delayed command arrives the plant receives the first
             command, as if the controller had been holding the arm before ``t = 0``.
-        q0: initial configuration of every rollout; default: the reference at ``t = 0``
+        q0: initial configuration of every rollout (``nq`` values, or ``nv`` joint angles on
+            an arm whose continuous joints take ``(cos, sin)``); default: the reference at ``t = 0``
             (joint outputs), so the run starts on the reference, else the robot's
             ``q_start``. Pass ``q0=robot.q_start`` for a paper's initial configuration
             (Ferrara & Magnani start at (pi/4, -pi/2)).
@@ -481,7 +482,7 @@ def _check_memory(run_size: dict[str, int], duration: float, control_dt: float) 
 def _default_reference(robot: Robot, output: Output, duration: float, q0: ArrayLike | None) -> Reference:
     if isinstance(output, JointOutput):
         return robot.default_reference(duration)
-    q_first = robot.q_start if q0 is None else vector("q0", q0, robot.nq, broadcast=False)
+    q_first = robot.q_start if q0 is None else initial_configuration(robot.model, q0)
     return task_reference(output, robot, q_first)
 
 
@@ -1010,9 +1011,7 @@ def _initial_state(
     if q0 is None:
         q = configuration(model, samples.position[0]) if joint_reference else robot.q_start.copy()
     else:
-        q = vector("q0", q0, model.nq, broadcast=False)
-        if model.nq != model.nv:
-            q = pin.normalize(model, q)
+        q = initial_configuration(model, q0)
     if v0 is None:
         v = samples.velocity[0].copy() if joint_reference and q0 is None else np.zeros(model.nv)
     else:

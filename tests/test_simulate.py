@@ -283,3 +283,22 @@ def test_a_disturbance_that_keeps_its_arguments_sees_them_unchanged(lee):
     assert len(kept) >= 4 * 20
     assert all(np.array_equal(q, before + 1.0) for q, before in kept)
     np.testing.assert_array_equal(pushed.q, quiet.q)
+
+
+def test_a_start_on_continuous_joints_takes_angles_or_unit_pairs():
+    """Where continuous joints make nq != nv, q0 is the configuration (cos, sin per such
+    joint) or the nv joint angles, the same start either way; a pair off the unit circle
+    ((0, 0), a natural "zero pose" typed as nq zeros) or any other size is one line naming
+    what is expected."""
+    from smcpin.robots import configuration
+
+    kinova = smcpin.load_robot("kinova")
+    assert kinova.nq > kinova.nv
+    angles = np.linspace(-0.3, 0.3, kinova.nv)
+    by_angles = smcpin.simulate(kinova, "ctm", duration=0.01, q0=angles)
+    by_pairs = smcpin.simulate(kinova, "ctm", duration=0.01, q0=configuration(kinova.model, angles))
+    assert np.array_equal(by_angles.q, by_pairs.q) and np.allclose(by_angles.q[0], configuration(kinova.model, angles))
+    with pytest.raises(smcpin.InputError, match=r"continuous joint .* takes \(cos, sin\).*norm 0"):
+        smcpin.simulate(kinova, "ctm", duration=0.01, q0=np.zeros(kinova.nq))
+    with pytest.raises(smcpin.InputError, match=rf"expected \({kinova.nq},\), with \(cos, sin\).* or \({kinova.nv},\)"):
+        smcpin.simulate(kinova, "ctm", duration=0.01, q0=np.zeros(3))
