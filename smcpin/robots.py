@@ -166,9 +166,12 @@ class Robot:
         """The reference a run uses when none is given.
 
         ``lee1991``: eq. (47), 0 -> (60, -60) deg in 2 s. ``ferrara2007``: eq. (22) in joint
-        coordinates (theta1 = Z1, theta2 = Z2 - Z1). Other arms: a quintic of +-0.3 rad on
-        every joint from the start configuration (kept inside the joint limits), over
-        ``duration``.
+        coordinates (theta1 = Z1, theta2 = Z2 - Z1). Other arms: a quintic from the start
+        configuration over the first half of ``duration`` (at least 0.1 s), then a hold: each
+        joint moves 0.3 (rad or m), up and down on alternate joints, or the other way where
+        that leaves its limits; a joint whose range is narrower moves 0.4 of the way to its
+        farther limit. A start outside a joint's limits is moved to the nearest one first, so
+        the whole reference lies inside the limits.
         """
         if self.spec.get("kind") == "bundled" and self.name in ("lee1991", "lee1991-midmass"):
             return Cycloidal(start=[0.0, 0.0], end=[math.radians(60), math.radians(-60)], duration=2.0)
@@ -176,11 +179,17 @@ class Robot:
             return CosineRiseHold(delta=[-1.5, -1.5], omega=math.pi / 1.2, offset=list(self.q_start))
         if self.spec.get("kind") == "bundled" and self.name == "ferrara2007":
             return CriticallyDampedExponential(amplitude=[1.6, 1.6], rate=8.0, offset=[0.0, 0.0])
-        start = joint_coordinates(self.model, self.q_start)
+        lo, hi = joint_coordinates_limits(self.model)
+        start = np.clip(joint_coordinates(self.model, self.q_start), lo, hi)
         signs = np.where(np.arange(self.nv) % 2 == 0, 1.0, -1.0)
-        end = start + 0.3 * signs
-        lo = joint_coordinates_limits(self.model)
-        end = np.where((end > lo[1]) | (end < lo[0]), start - 0.3 * signs, end)
+        first, other = start + 0.3 * signs, start - 0.3 * signs
+        farther = np.where(hi - start >= start - lo, hi, lo)  # finite where neither move fits
+        with np.errstate(invalid="ignore"):
+            end = np.where(
+                (first >= lo) & (first <= hi),
+                first,
+                np.where((other >= lo) & (other <= hi), other, start + 0.4 * (farther - start)),
+            )
         return Quintic(start=start, end=end, duration=max(duration / 2, 0.1))
 
 

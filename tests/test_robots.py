@@ -270,3 +270,26 @@ def test_the_default_end_effector_ends_the_arm_not_a_finger(tmp_path):
         warnings.simplefilter("ignore")
         hand = smcpin.load_robot("allegro_right_hand")  # all fingers: the deepest of them
     assert hand.end_effector.endswith("_tip")
+
+
+def test_the_default_reference_lies_inside_the_joint_limits(tmp_path):
+    """Joints with room move 0.3 (either way); a narrow range moves 0.4 of the way to its
+    farther limit; a start outside the limits is moved to the nearest limit first: every
+    sample of the default reference is inside the limits."""
+    parts = [_link("base"), _link("l1"), _link("l2"), _link("l3")]
+    parts += [
+        _joint("wide", "revolute", "base", "l1").replace('lower="-0.04" upper="0.04"', 'lower="-3" upper="3"'),
+        _joint("narrow", "revolute", "l1", "l2", axis="0 1 0").replace(
+            'lower="-0.04" upper="0.04"', 'lower="-0.2" upper="0.2"'
+        ),
+        _joint("offset", "revolute", "l2", "l3", axis="0 1 0").replace(
+            'lower="-0.04" upper="0.04"', 'lower="0.5" upper="1"'
+        ),
+    ]
+    path = tmp_path / "limited.urdf"
+    path.write_text('<robot name="limited">' + "".join(parts) + "</robot>")
+    robot = smcpin.load_robot(str(path))
+    reference = robot.default_reference(2.0)
+    assert np.allclose(reference.start, [0.0, 0.0, 0.5]) and np.allclose(reference.end, [0.3, 0.08, 0.8])
+    samples = reference.evaluate(np.linspace(0.0, 2.0, 201)).position
+    assert np.all(samples >= [-3.0, -0.2, 0.5]) and np.all(samples <= [3.0, 0.2, 1.0])
