@@ -993,19 +993,23 @@ def _print_table(result: Any) -> None:
         f"steps {result.timing['steps']}  loop {result.timing['loop_s']:.3f} s "
         f"({1e6 * result.timing['loop_s'] / max(result.timing['steps'], 1):.1f} us/step)"
     )
-    rows = [(key, values) for key, values in metrics.items()]
-    width = max(len(k) for k, _ in rows) + 8
-    col = max(12, *(len(n) + 2 for n in names))
-    say(f"{'metric':<{width}}" + "".join(f"{n:>{col}}" for n in names))
-    for key, values in rows:
-        label = f"{key} [{result.metric_unit(key)}]"
-        cells = "".join(f"{v:>{col}.4g}" if math.isfinite(v) else f"{'nan':>{col}}" for v in values)
-        if len(values) != len(names):
-            cells = "  ".join(f"{v:.4g}" for v in values)
-        say(f"{label:<{width}}{cells}")
+    rows = [(f"{key} [{result.metric_unit(key)}]", values) for key, values in metrics.items()]
     if settings["output"]["unit"] == "rad":
-        deg = np.degrees(metrics["error_max"])
-        say("error_max [deg]".ljust(width) + "".join(f"{v:>{col}.4g}" for v in deg))
+        rows.append(("error_max [deg]", list(np.degrees(metrics["error_max"]))))
+    width = max(len(k) for k, _ in rows) + 2
+    # a block of rows under each header: the output's channels, then the joints (the
+    # command of a task-space law), then any other width
+    joints = list(settings["robot"].get("joints") or [])
+    blocks: dict[int, list[tuple[str, Any]]] = {}
+    for label, values in rows:
+        blocks.setdefault(len(values), []).append((label, values))
+    for size, block in blocks.items():
+        header = names if size == len(names) else joints if size == len(joints) else [f"[{k}]" for k in range(size)]
+        col = max(12, *(len(n) + 2 for n in header))
+        say(f"{'metric':<{width}}" + "".join(f"{n:>{col}}" for n in header))
+        for label, values in block:
+            cells = "".join(f"{v:>{col}.4g}" if math.isfinite(v) else f"{'nan':>{col}}" for v in values)
+            say(f"{label:<{width}}{cells}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -359,3 +359,28 @@ def test_progress_bars_on_a_terminal_only(tmp_path):
         drawn = b"".join(chunks)
         assert tty.returncode in (0, 1), name
         assert b"\r" in drawn and b"|" in drawn, (name, drawn[-300:])
+
+
+def test_a_task_space_runs_table_puts_each_row_under_its_own_names(capsys):
+    """The output's metrics sit under the output's channels, the command's under the
+    joints: every row of the printed table has as many cells as the header above it."""
+    argv = [
+        "simulate",
+        "--robot",
+        "panda",
+        "--controller",
+        "fosmc",
+        "--output",
+        "frame:panda_hand",
+        "--duration",
+        "0.02",
+    ]
+    assert main(argv) == 0
+    lines = [line for line in capsys.readouterr().out.splitlines() if line and not line.startswith("robot ")]
+    headers = [k for k, line in enumerate(lines) if line.startswith("metric")]
+    assert len(headers) == 2 and "panda_hand.z" in lines[headers[0]] and "panda_joint7" in lines[headers[1]]
+    for start, end in zip(headers, [*headers[1:], len(lines)], strict=True):
+        width = len(lines[start].split()) - 1
+        for row in lines[start + 1 : end]:
+            assert len(row.split("]")[-1].split()) == width, row
+    assert any(line.startswith("torque_max [N m]") for line in lines[headers[1] :])
