@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -162,7 +163,28 @@ def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, An
         cell.get("status") == "completed" and cell["error_max"] < ERROR_LIMIT and cell["torque_use"] <= 1.0
     )
     cell["seconds"] = time.perf_counter() - start
-    return cell
+    return {key: cell.get(key) for key in CELL_KEYS} | cell  # every key, in every cell
+
+
+#: the keys of every cell (None where a figure does not apply or a failed run did not give it)
+CELL_KEYS = (
+    "robot",
+    "controller",
+    "pass",
+    "robust",
+    "status",
+    "error_max",
+    "error_tail_max",
+    "error_bound",
+    "within_bound",
+    "condition_held",
+    "design_warning",
+    "torque_use",
+    "control_tv",
+    "integrator",
+    "seconds",
+    "message",
+)
 
 
 def declared(robot: Any, sc: Scenario) -> Any:
@@ -350,7 +372,7 @@ def table(report: dict[str, Any]) -> str:
     for c in cells:
         verdict = "pass" if c["pass"] else "FAIL"
         notes = [
-            c.get("message", ""),
+            c.get("message") or "",
             "implicit plant" if c.get("integrator") == "rosenbrock" else "",
             "design warned" if c.get("design_warning") else "",
             "above its design bound" if c.get("within_bound") is False else "",
@@ -387,10 +409,24 @@ def _num(x: Any, fmt: str = ".2e") -> str:
 
 
 def write_json(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
-    """The report as JSON, atomically (infinite figures as null)."""
-    clean = json.loads(json.dumps(report, default=float).replace("Infinity", "null").replace("NaN", "null"))
-    write_text_atomic(path, json.dumps(clean, indent=1, sort_keys=True) + "\n")
+    """The report as JSON, atomically (figures that are not finite as null; a message that
+    says "NaN" keeps its words)."""
+    write_text_atomic(path, json.dumps(_plain(report), indent=1, sort_keys=True, allow_nan=False) + "\n")
     return Path(path)
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    if isinstance(x, bool | str) or x is None:
+        return x
+    if isinstance(x, numbers.Integral):
+        return int(x)
+    if isinstance(x, numbers.Real):
+        return float(x) if math.isfinite(x) else None
+    return x
 
 
 def heat_map(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -88,6 +89,14 @@ def test_a_cell_that_diverges_or_fails_fails_alone():
     assert by["custom_law:PDGravity"]["status"] == "completed"
     cell = matrix.run_cell("chain-2", "no.such.module:Law", matrix.scenario("nominal"))
     assert cell["status"] == "failed" and not cell["pass"] and "no.such.module" in cell["message"]
+    assert all(set(c) == set(matrix.CELL_KEYS) for c in [cell, *report["cells"]])  # every documented key
+    assert by["ctm"]["message"] is None and by["ctm"]["design_warning"] is None and cell["error_max"] is None
+
+
+def test_the_json_has_null_for_what_is_not_finite_and_keeps_a_messages_words(tmp_path):
+    report = {"cells": [{"error_max": math.inf, "torque_use": np.float64("nan"), "message": "NaN in q", "n": 3}]}
+    cells = json.loads(matrix.write_json(report, tmp_path / "m.json").read_text())["cells"]
+    assert cells == [{"error_max": None, "torque_use": None, "message": "NaN in q", "n": 3}]
 
 
 @pytest.mark.slow
