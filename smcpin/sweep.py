@@ -16,7 +16,11 @@ hence Pinocchio's pool); a task's samples are appended to
 ``samples.jsonl`` in the sweep's folder, one JSON line each, flushed and synced when the task
 ends (a line a kill cut short is ignored on reading). Running the same sweep again skips
 what is on disk and runs the unfinished tasks whole, so an interrupted sweep resumes to the
-same numbers, bit for bit, as one run in one go; so do processes and Dask. A sample that
+same numbers, bit for bit, as one run in one go; so do processes and Dask. The folder's
+``sweep.json`` records the spec and a fingerprint (sha256) of every file of the user's the
+sweep reads (:func:`fingerprints`): a spec names a file, only its contents tell whether the
+rows on disk were computed from the file as it is now, so a resume after an edit is refused
+rather than mixing old rows with new ones. A sample that
 diverges is recorded with its time and joint; one that fails otherwise is recorded as failed
 with the message: neither stops the sweep.
 
@@ -27,10 +31,13 @@ chunks of many samples per task.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
 import re
+import shlex
+import sys
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -171,7 +178,9 @@ class SweepSpec:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SweepSpec:
-        """The spec :meth:`to_dict` wrote."""
+        """The spec :meth:`to_dict` wrote (or :func:`describe`: its ``inputs`` are the files'
+        fingerprints, not part of the spec)."""
+        d = {k: v for k, v in d.items() if k != "inputs"}
         return cls(**{**d, "controllers": tuple(d["controllers"]), "payloads": tuple(d["payloads"])})
 
     def jobs(self) -> list[Job]:
@@ -220,6 +229,9 @@ def draw(spec: SweepSpec, robot: Any, payload_index: int, sample: int) -> dict[s
 
 
 _ROBOTS: dict[str, Any] = {}
+#: robot name -> sha256 of the URDF file of the user's it was loaded from (None: a robot of
+#: smcpin's, a generated chain or an example-robot-data arm)
+_ROBOT_SHA: dict[str, str | None] = {}
 
 
 def _uncertainty(job: Job, drawn: dict[str, Any]) -> Any:
@@ -242,14 +254,107 @@ def _reduce(row: dict[str, Any], metrics: dict[str, list[float]]) -> None:
         row[key] = float(max(finite)) if finite else math.nan
 
 
-def cached_robot(name: str) -> Any:
-    """The robot ``name``, loaded once per process (every sample of a sweep uses it)."""
+def cached_robot(name: str, sha256: str | None = None) -> Any:
+    """The robot ``name``, loaded once per process (every sample of a sweep uses it).
+    ``sha256``: the fingerprint of its URDF file that the sweep recorded: a robot this
+    process loaded from another version of the file (edited between two sweeps of one
+    session, or under a Dask worker that outlives its sweep) is loaded again, and refused if
+    the file is not that version either (edited while the sweep runs)."""
     from smcpin.robots import load_robot
 
     robot = _ROBOTS.get(name)
-    if robot is None:
-        robot = _ROBOTS[name] = load_robot(name)
+    if robot is None or (sha256 is not None and _ROBOT_SHA.get(name) != sha256):
+        robot = load_robot(name)
+        path = _robot_file(robot)
+        _ROBOTS[name], _ROBOT_SHA[name] = robot, None if path is None else _sha256(path)
+        if sha256 is not None and _ROBOT_SHA[name] != sha256:
+            raise InputError(
+                f"robot file {path} changed while the sweep ran: its rows would mix two models; run the sweep again"
+            )
     return robot
+
+
+def _robot_file(robot: Any) -> Path | None:
+    """The URDF file of the user's a robot was loaded from (None for smcpin's robots, which
+    come with the package, generated chains and example-robot-data arms). Its meshes are not
+    read by the dynamics, so they are not part of a sweep's inputs."""
+    spec = getattr(robot, "spec", None)
+    if isinstance(spec, dict) and spec.get("kind") == "urdf" and spec.get("path"):
+        return Path(spec["path"])
+    return None
+
+
+def _sha256(path: Path) -> str:
+    try:
+        with open(path, "rb") as fh:
+            return hashlib.file_digest(fh, "sha256").hexdigest()
+    except OSError as err:
+        raise InputError(f"cannot read {path} to fingerprint the sweep's inputs: {err.strerror or err}") from None
+
+
+def _reference_file(spec: SweepSpec) -> Path | None:
+    """The CSV or npz file a spec's reference is read from, if it names one that exists (one
+    that does not is refused by :func:`check_references`)."""
+    if spec.reference is None:
+        return None
+    try:
+        parts = shlex.split(spec.reference)
+    except ValueError:
+        return None
+    if parts and parts[0].lower().endswith((".csv", ".npz")) and Path(parts[0]).is_file():
+        return Path(parts[0]).resolve()
+    return None
+
+
+def _law_file(cls: type) -> Path | None:
+    """The source file of a law's module, unless the law is smcpin's own (it comes with the
+    installed package) or has no file (defined in an interactive session)."""
+    module = cls.__module__
+    if module == "smcpin" or module.startswith("smcpin."):
+        return None
+    file = getattr(sys.modules.get(module), "__file__", None)
+    if not isinstance(file, str) or not Path(file).is_file():
+        return None
+    return Path(file).resolve()
+
+
+def fingerprints(spec: SweepSpec) -> dict[str, dict[str, str]]:
+    """Every file of the user's that ``spec``'s sweep reads, by its role (``"robot"``: a
+    URDF given by path, ``"reference"``: a CSV or npz file, ``"controller NAME"``: the
+    source file of a user's law's module) as ``{"path": ..., "sha256": ...}``. Computed once
+    per sweep; this process's robot is loaded again if its file changed since it was loaded,
+    so that the rows are computed from the file fingerprinted."""
+    from smcpin.controllers import find
+
+    found: dict[str, dict[str, str]] = {}
+    path = _robot_file(cached_robot(spec.robot))
+    if path is not None:
+        found["robot"] = {"path": str(path), "sha256": _sha256(path)}
+        cached_robot(spec.robot, found["robot"]["sha256"])
+    reference = _reference_file(spec)
+    if reference is not None:
+        found["reference"] = {"path": str(reference), "sha256": _sha256(reference)}
+    for name in spec.controllers:
+        source = _law_file(find(name))
+        if source is not None:
+            found[f"controller {name}"] = {"path": str(source), "sha256": _sha256(source)}
+    return found
+
+
+def describe(spec: SweepSpec, inputs: dict[str, dict[str, str]]) -> dict[str, Any]:
+    """What ``sweep.json`` holds: the spec and, if the sweep reads files of the user's, their
+    fingerprints (``inputs``); a sweep that reads none is described as before fingerprints
+    were recorded, so that its folder resumes under either version."""
+    return {**spec.to_dict(), "inputs": inputs} if inputs else spec.to_dict()
+
+
+def digest(spec: SweepSpec, inputs: dict[str, dict[str, str]] | None = None) -> str:
+    """Eight hex digits naming the sweep's default folder: of the spec and of its input files'
+    contents (not their paths), so that a sweep run again after an edit of a file lands in a
+    folder of its own; ``inputs``: :func:`fingerprints`, computed if not given."""
+    found = fingerprints(spec) if inputs is None else inputs
+    named = {**spec.to_dict(), "inputs": {role: f["sha256"] for role, f in found.items()}} if found else spec.to_dict()
+    return hashlib.sha256(json.dumps(named, sort_keys=True).encode()).hexdigest()[:8]
 
 
 def _reference(spec: SweepSpec, robot: Any, law: Any) -> Any:
@@ -349,7 +454,9 @@ def run_chunk(
     spec_dict: dict[str, Any], jobs: list[dict[str, Any]], paths: dict[str, str] | None = None, threads: int = 1
 ) -> tuple[list[dict[str, Any]], list[tuple[str, str]]]:
     """A task: samples of one controller in one process (the unit of work for processes and
-    Dask), stepped together (or one by one with ``batch=False``). ``paths``: the import path
+    Dask), stepped together (or one by one with ``batch=False``). ``spec_dict``: the spec as
+    :func:`describe` gives it (a worker's robot must be of the URDF fingerprinted in it, as
+    a Dask worker may have loaded an older one for an earlier sweep); ``paths``: the import path
     of each controller, for a worker process where a law registered by name in the parent
     is not known; ``threads``: Pinocchio threads of each batch's pooled calls. Returns the
     rows and the distinct warnings of the task (its category's import path and its text),
@@ -391,6 +498,9 @@ def _run_task(
             if ":" not in name and name not in known and name not in REGISTRY:  # registered in the parent only
                 register(find(path), name)
     spec = SweepSpec.from_dict(spec_dict)
+    robot = (spec_dict.get("inputs") or {}).get("robot")
+    if robot:  # a worker's robot is the one of the file the sweep fingerprinted
+        cached_robot(spec.robot, robot["sha256"])
     todo = [Job(**j) for j in jobs]
     rows: list[dict[str, Any]] = []
     for name in dict.fromkeys(j.controller for j in todo):
@@ -415,6 +525,7 @@ class Sweep:
     rows: list[dict[str, Any]] = field(default_factory=list)
     folder: Path | None = None
     skipped: int = 0  # samples found on disk and not run again
+    inputs: dict[str, dict[str, str]] = field(default_factory=dict)  # the files read (:func:`fingerprints`)
 
     def summary(self) -> dict[str, dict[str, Any]]:
         """Per controller: counts, and quantiles of error_rms / error_max / control_tv over the
@@ -508,8 +619,9 @@ class Sweep:
         return save_figure(fig, path)
 
     def to_json(self) -> dict[str, Any]:
-        """What ``--json`` writes: the spec, the :meth:`summary` and every sample's row."""
-        return {"spec": self.spec.to_dict(), "summary": self.summary(), "rows": self.rows}
+        """What ``--json`` writes: the spec, the fingerprints of the files it read, the
+        :meth:`summary` and every sample's row."""
+        return {"spec": self.spec.to_dict(), "inputs": self.inputs, "summary": self.summary(), "rows": self.rows}
 
 
 def _lock(folder: Path) -> Any:
@@ -547,10 +659,11 @@ class JournalWarning(UserWarning):
     samples run again."""
 
 
-def _read_journal(folder: Path, spec: SweepSpec) -> list[dict[str, Any]]:
-    """The rows of ``folder``'s journal that belong to ``spec``'s sweep, each checked
-    against what :func:`run_rollouts` writes (:func:`check_row`); the others are counted,
-    said in one warning, and run again."""
+def _read_journal(folder: Path, spec: SweepSpec, inputs: dict[str, dict[str, str]]) -> list[dict[str, Any]]:
+    """The rows of ``folder``'s journal that belong to ``spec``'s sweep on the files
+    ``inputs`` fingerprints (:func:`check_inputs`), each checked against what
+    :func:`run_rollouts` writes (:func:`check_row`); the others are counted, said in one
+    warning, and run again."""
     spec_path = folder / SPEC_FILE
     if not spec_path.exists() and (folder / JOURNAL).exists():
         raise InputError(
@@ -558,10 +671,11 @@ def _read_journal(folder: Path, spec: SweepSpec) -> list[dict[str, Any]]:
         )
     if spec_path.exists():
         stored = read_json(spec_path, "sweep description")
-        if stored != spec.to_dict():
+        if not isinstance(stored, dict) or {k: v for k, v in stored.items() if k != "inputs"} != spec.to_dict():
             raise InputError(
                 f"{folder} holds a different sweep ({spec_path}); use another --out folder or the same arguments"
             )
+        check_inputs(folder, stored.get("inputs"), inputs)
     journal = folder / JOURNAL
     if not journal.exists():
         return []
@@ -590,6 +704,37 @@ def _read_journal(folder: Path, spec: SweepSpec) -> list[dict[str, Any]]:
             stacklevel=3,
         )
     return rows
+
+
+def check_inputs(folder: Path, recorded: Any, inputs: dict[str, dict[str, str]]) -> None:
+    """Refuse to resume the sweep in ``folder`` unless the files it read (``recorded`` in its
+    ``sweep.json``) are, by their contents, the ones this run reads (``inputs``): its rows
+    and the new ones would otherwise come from two versions of a file. A description written
+    before fingerprints were recorded (``recorded`` None) resumes if this sweep reads no
+    file of the user's (then nothing could have changed), and is refused if it does (whether
+    a file changed cannot be told)."""
+    spec_path = folder / SPEC_FILE
+    fix = f"remove {folder} to run the sweep again, or give another --out"
+    if recorded is None:
+        if inputs:
+            path = next(iter(inputs.values()))["path"]
+            raise InputError(
+                f"{spec_path} was written by an earlier smcpin and records no fingerprint of {path}: "
+                f"whether it changed since cannot be told; {fix}"
+            )
+        return
+    if not isinstance(recorded, dict):
+        raise InputError(f"{spec_path}: its inputs are not a mapping of files to fingerprints; {fix}")
+    for role in sorted(set(recorded) | set(inputs)):
+        old, new = recorded.get(role), inputs.get(role)
+        if new is None:
+            raise InputError(f"the sweep in {folder} read a file ({role[:60]!r}) that this one does not; {fix}")
+        if not isinstance(old, dict) or old.get("sha256") != new["sha256"]:
+            what = {"robot": "robot file", "reference": "reference file"}.get(role, f"{role}'s module")
+            raise InputError(
+                f"{what} {new['path']} changed since the sweep in {folder} began: its rows would mix the "
+                f"file's old and new contents; {fix}"
+            )
 
 
 #: a journal row's fields: name -> the types it may have (float metrics may be NaN)
@@ -665,8 +810,10 @@ def run(
     if not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}")
     threads = check_threads(threads)
+    inputs = fingerprints(spec)  # once per sweep: what its rows are computed from
     check_references(spec)  # before anything is written or run
-    out = Sweep(spec)
+    out = Sweep(spec, inputs=inputs)
+    described = describe(spec, inputs)  # sweep.json, and what the workers receive
     journal = lock = None
     done: dict[str, dict[str, Any]] = {}
     ids = {j.id for j in spec.jobs()}
@@ -674,9 +821,9 @@ def run(
         out.folder = make_folder(Path(folder))
         lock = _lock(out.folder)
         try:  # a folder that cannot be taken up releases its lock at once
-            for row in _read_journal(out.folder, spec):  # rows of this sweep's grid only
+            for row in _read_journal(out.folder, spec, inputs):  # rows of this sweep's grid and files only
                 done[row["id"]] = row
-            write_text_atomic(out.folder / SPEC_FILE, json.dumps(spec.to_dict(), sort_keys=True))
+            write_text_atomic(out.folder / SPEC_FILE, json.dumps(described, sort_keys=True))
             path = out.folder / JOURNAL
             torn = path.exists() and path.stat().st_size > 0 and not path.read_bytes().endswith(b"\n")
             journal = open(path, "a", encoding="utf-8")  # closed in the finally below
@@ -712,12 +859,12 @@ def run(
         if tasks:
             paths = law_paths(spec, elsewhere=scheduler is not None or workers > 1)
             if scheduler is not None:
-                _run_dask(spec, tasks, paths, scheduler, workers, record, threads)
+                _run_dask(described, tasks, paths, scheduler, workers, record, threads)
             elif workers == 1:
                 for task in tasks:
-                    record(run_chunk(spec.to_dict(), task, None, threads))
+                    record(run_chunk(described, task, None, threads))
             else:
-                _run_processes(spec, tasks, paths, workers, record, threads)
+                _run_processes(described, tasks, paths, workers, record, threads)
     finally:
         if journal is not None:
             journal.close()
@@ -729,7 +876,12 @@ def run(
 
 
 def _run_processes(
-    spec: SweepSpec, tasks: list[list[dict[str, Any]]], paths: dict[str, str], workers: int, record: Any, threads: int
+    described: dict[str, Any],
+    tasks: list[list[dict[str, Any]]],
+    paths: dict[str, str],
+    workers: int,
+    record: Any,
+    threads: int,
 ) -> None:
     import concurrent.futures as cf
     import multiprocessing as mp
@@ -752,7 +904,7 @@ def _run_processes(
 
         previous = signal.signal(signal.SIGTERM, interrupted)
     try:
-        futures = [pool.submit(run_chunk, spec.to_dict(), task, paths, threads) for task in tasks]
+        futures = [pool.submit(run_chunk, described, task, paths, threads) for task in tasks]
         for future in cf.as_completed(futures):
             record(future.result())
     except BaseException:
@@ -790,7 +942,7 @@ def local_cluster(workers: int) -> Any:
 
 
 def _run_dask(
-    spec: SweepSpec,
+    described: dict[str, Any],
     tasks: list[list[dict[str, Any]]],
     paths: dict[str, str],
     scheduler: str,
@@ -819,7 +971,7 @@ def _run_dask(
         except Exception as err:
             raise InputError(f"cannot use the Dask scheduler at {scheduler}: {type(err).__name__}: {err}") from None
     try:
-        futures = [client.submit(run_chunk, spec.to_dict(), task, paths, threads, pure=False) for task in tasks]
+        futures = [client.submit(run_chunk, described, task, paths, threads, pure=False) for task in tasks]
         for future in as_completed(futures):
             record(future.result())
     finally:

@@ -4,6 +4,7 @@ and diverging samples recorded rather than fatal."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import warnings
 
@@ -228,3 +229,131 @@ def test_sweep_command_line(tmp_path, capsys):
         args += bad if bad[0] == "--controller" else ["--controller", "ctm", *bad]
         assert main(args) == 2
         assert message in capsys.readouterr().err
+
+
+# -- a sweep's input files: fingerprinted, and a resume after an edit is refused --------------
+
+SMALL = dict(controllers=("ctm",), payloads=(0.0, 1.0), duration=0.05)
+
+
+def _urdf(tmp_path, name="g2.urdf"):
+    """A copy of a bundled arm's URDF, as a user's file."""
+    from smcpin.robots import robots_dir
+
+    path = tmp_path / name
+    path.write_text((robots_dir() / "lee1991.urdf").read_text())
+    return path
+
+
+def _heavier(path):
+    text = path.read_text()
+    assert '<mass value="0.782"/>' in text
+    path.write_text(text.replace('<mass value="0.782"/>', '<mass value="7.82"/>', 1))
+
+
+def test_a_sweep_on_an_edited_urdf_is_not_resumed_from_the_old_rows(tmp_path):
+    """The tester's case: the same arguments on a URDF edited in between. Unchanged, the
+    sweep resumes to identical rows; edited, the folder's rows are of the old arm, so the
+    resume is refused naming the file (and nothing in the folder changes); the default
+    folder of the edited file is another one; the file edited back resumes again."""
+    urdf = _urdf(tmp_path)
+    spec = sweep.SweepSpec(robot=str(urdf), **SMALL)
+    folder = tmp_path / "s"
+    first = sweep.run(spec, folder=folder)
+    assert set(first.inputs) == {"robot"} and first.inputs["robot"]["path"] == str(urdf.resolve())
+    stored = json.loads((folder / sweep.SPEC_FILE).read_text())
+    assert stored["inputs"] == first.inputs and len(stored["inputs"]["robot"]["sha256"]) == 64
+    again = sweep.run(spec, folder=folder)
+    assert again.skipped == 2 and _rows(again) == _rows(first)
+    before = {name: (folder / name).read_bytes() for name in (sweep.SPEC_FILE, sweep.JOURNAL)}
+    name = sweep.digest(spec)
+    original = urdf.read_text()
+    _heavier(urdf)
+    with pytest.raises(smcpin.InputError, match=r"robot file .*g2\.urdf changed since the sweep in .* another --out"):
+        sweep.run(spec, folder=folder)
+    assert {n: (folder / n).read_bytes() for n in before} == before
+    assert sweep.digest(spec) != name
+    edited = sweep.run(spec, folder=tmp_path / "t")  # the edited arm, not this process's copy of the old one
+    assert edited.rows[0]["error_rms"] > 2 * first.rows[0]["error_rms"]
+    urdf.write_text(original)
+    assert sweep.digest(spec) == name and sweep.run(spec, folder=folder).skipped == 2
+
+
+@pytest.mark.slow
+def test_the_sweep_command_puts_an_edited_urdf_in_a_folder_of_its_own(tmp_path, monkeypatch, capsys):
+    """Run again after an edit, the command names another default folder (the digest covers
+    the file's contents) and computes the edited arm; unchanged, it resumes."""
+    monkeypatch.chdir(tmp_path)
+    urdf = _urdf(tmp_path)
+    argv = ["sweep", "--robot", urdf.name, "--controller", "ctm", "--payload", "0:1:2", "--duration", "0.05"]
+    assert main([*argv, "--json", "a.json"]) == 0
+    _heavier(urdf)
+    assert main([*argv, "--json", "b.json"]) == 0
+    assert main(argv) == 0 and "resumed: 2 samples" in capsys.readouterr().out
+    assert len(list(tmp_path.glob("sweep-g2-*"))) == 2
+    a, b = (json.loads((tmp_path / f).read_text()) for f in ("a.json", "b.json"))
+    assert a["inputs"]["robot"]["sha256"] != b["inputs"]["robot"]["sha256"]
+    assert b["rows"][0]["error_rms"] > 2 * a["rows"][0]["error_rms"]
+
+
+def test_a_users_law_whose_module_changed_is_not_resumed(tmp_path, monkeypatch):
+    (tmp_path / "fp_tiny_law.py").write_text(
+        "from smcpin.controllers import ComputedTorque\n\n\nclass Tiny(ComputedTorque):\n    name = 'fp-tiny'\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = sweep.SweepSpec(robot="lee1991", **{**SMALL, "controllers": ("fp_tiny_law:Tiny", "ctm")})
+    first = sweep.run(spec, folder=tmp_path / "s")
+    assert set(first.inputs) == {"controller fp_tiny_law:Tiny"}  # smcpin's own laws and robots are not
+    assert sweep.run(spec, folder=tmp_path / "s").skipped == 4
+    with open(tmp_path / "fp_tiny_law.py", "a") as fh:
+        fh.write("GAIN = 2.0  # an edit\n")
+    with pytest.raises(smcpin.InputError, match=r"controller fp_tiny_law:Tiny's module .*fp_tiny_law\.py changed"):
+        sweep.run(spec, folder=tmp_path / "s")
+
+
+def test_a_changed_reference_file_is_not_resumed(tmp_path):
+    csv = tmp_path / "ref.csv"
+    csv.write_text("t,q1,q2\n0,0,0\n0.05,0.1,-0.1\n")
+    spec = sweep.SweepSpec(robot="lee1991", reference=f"{csv} degree=3", **SMALL)
+    assert set(sweep.run(spec, folder=tmp_path / "s").inputs) == {"reference"}
+    csv.write_text("t,q1,q2\n0,0,0\n0.05,0.2,-0.2\n")
+    with pytest.raises(smcpin.InputError, match=r"reference file .*ref\.csv changed"):
+        sweep.run(spec, folder=tmp_path / "s")
+
+
+def test_a_sweep_folder_of_the_previous_version_without_fingerprints(tmp_path):
+    """A sweep.json without fingerprints (written before they were recorded) resumes as
+    before when the sweep reads no file of the user's: it is the same description, byte for
+    byte. One of a sweep on a user's file is refused: whether the file changed since cannot
+    be told."""
+    builtin = sweep.SweepSpec(robot="lee1991", **SMALL)
+    first = sweep.run(builtin, folder=tmp_path / "b")
+    assert first.inputs == {}
+    assert (tmp_path / "b" / sweep.SPEC_FILE).read_text() == json.dumps(builtin.to_dict(), sort_keys=True)
+    earlier = hashlib.sha256(json.dumps(builtin.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
+    assert sweep.digest(builtin) == earlier  # the default folder name of earlier versions
+    assert sweep.run(builtin, folder=tmp_path / "b").skipped == 2
+
+    spec = sweep.SweepSpec(robot=str(_urdf(tmp_path)), **SMALL)
+    sweep.run(spec, folder=tmp_path / "u")
+    (tmp_path / "u" / sweep.SPEC_FILE).write_text(json.dumps(spec.to_dict(), sort_keys=True))  # as it was written
+    with pytest.raises(smcpin.InputError, match=r"earlier smcpin and records no fingerprint of .*g2\.urdf"):
+        sweep.run(spec, folder=tmp_path / "u")
+
+
+def test_a_robot_loaded_from_another_version_of_its_file_is_loaded_again(tmp_path):
+    """A process keeps its robots from one sweep to the next (a Dask worker may outlive its
+    sweep): given the fingerprint the sweep recorded, the robot of an older file is loaded
+    again, and a file that is not the fingerprinted one either is refused."""
+    urdf = _urdf(tmp_path, "fp_reload.urdf")
+    old = sweep.cached_robot(str(urdf))
+    spec = sweep.SweepSpec(robot=str(urdf), **SMALL)
+    _heavier(urdf)
+    inputs = sweep.fingerprints(spec)
+    new = sweep.cached_robot(str(urdf))
+    assert new is not old and new.model.inertias[1].mass == pytest.approx(10 * old.model.inertias[1].mass)
+    with pytest.raises(smcpin.InputError, match=r"fp_reload\.urdf changed while the sweep ran"):
+        sweep.cached_robot(str(urdf), "0" * 64)
+    stale = sweep.describe(spec, {"robot": {**inputs["robot"], "sha256": "0" * 64}})
+    with pytest.raises(smcpin.InputError, match="changed while the sweep ran"):
+        sweep.run_chunk(stale, [{"controller": "ctm", "payload_index": 0, "sample": 0, "payload": 0.0}])
