@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smcpin._value import ByValue
-from smcpin.errors import InputError, ShapeError, SmcpinError
+from smcpin.errors import GainError, InputError, ShapeError, SmcpinError
 from smcpin.limits import limit
 from smcpin.metrics import reserved_signal
 from smcpin.nominal import NominalModel
@@ -40,6 +40,29 @@ class ControllerParams(ByValue):
         """Every field as plain JSON values (arrays as lists): the ``params`` a run's settings
         record for its controller."""
         return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self)}
+
+
+def _numeric_where_numbers(law: str, params: type[ControllerParams], overrides: dict[str, Any]) -> None:
+    """Refuse text for a gain whose default is a number or numbers (the command line passes
+    what does not parse as numbers as text, for named choices such as ``inertia=mean``), so
+    a user's law gets the same one line as the built-in ones, not its own ``float()`` error."""
+    for field in dataclasses.fields(params):
+        value = overrides.get(field.name)
+        if not isinstance(value, str):
+            continue
+        if field.default is not dataclasses.MISSING:
+            default = field.default
+        elif field.default_factory is not dataclasses.MISSING:
+            default = field.default_factory()
+        else:
+            continue
+        try:
+            numeric = default is not None and not isinstance(default, bool | str)
+            numeric = numeric and np.asarray(default, dtype=float).size > 0
+        except (TypeError, ValueError):
+            numeric = False
+        if numeric:
+            raise GainError(f"controller {law!r}: gain {field.name} must be numeric (default {default}), got {value!r}")
 
 
 class Controller(ABC):
@@ -103,6 +126,7 @@ class Controller(ABC):
                     f"controller {self.name!r} has no parameter {', '.join(unknown)}; "
                     f"expected: {', '.join(sorted(names))}"
                 )
+            _numeric_where_numbers(self.name, self.Params, overrides)
             try:
                 params = self.Params(**overrides)
             except SmcpinError:

@@ -218,3 +218,33 @@ def test_values_of_the_wrong_type_are_one_short_line_naming_the_parameter(make, 
     with pytest.raises(smcpin.InputError, match=message) as caught:
         make()
     assert len(str(caught.value)) < 200 and "\n" not in str(caught.value)
+
+
+def test_text_for_a_users_numeric_gain_is_one_line_naming_it():
+    """The command line passes a value that is not numbers as text (for named choices):
+    a gain whose default is numbers refuses it by name, for a user's law as for ours, and a
+    named choice still passes."""
+    import dataclasses
+
+    from smcpin.controllers import Controller, ControllerParams
+
+    @dataclasses.dataclass(frozen=True)
+    class MineParams(ControllerParams):
+        Kp: float = 10.0
+        mode: str = "plain"
+
+    class Mine(Controller):
+        name = "mine-for-the-test"
+        Params = MineParams
+
+        def setup(self, nominal, q0, v0, reference):  # pragma: no cover - never reached
+            pass
+
+        def compute(self, t, q, v, r, rd, rdd):  # pragma: no cover
+            return 0.0 * v
+
+    with pytest.raises(
+        smcpin.InputError, match=r"'mine-for-the-test': gain Kp must be numeric \(default 10.0\), got 'abc'"
+    ):
+        Mine(Kp="abc")
+    assert Mine(mode="other").params.mode == "other" and Mine(Kp=3).params.Kp == 3
