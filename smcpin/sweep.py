@@ -583,16 +583,19 @@ class Sweep:
             f"{s.samples} draw(s) of mass error {s.mass_error:g}, length error {s.length_error:g}, "
             f"friction {s.friction:g}; {s.duration:g} s, seed {s.seed}. Over the completed samples: median [p10 - p90]",
             f"{'controller':<{width}}{'done':>6}{'div.':>6}{'fail':>6}"
-            f"{'error_rms [rad]':>34}{'error_max [rad]':>34}{'control_tv [unit/s]':>34}",
+            f"{'error_rms [rad]':>34}{'error_max [rad]':>34}{'control_tv [command/s]':>40}",
         ]
+        from smcpin.controllers import find
+
         for name, e in self.summary().items():
             cells = []
             for key in ("error_rms", "error_max", "control_tv"):
                 q = e[key]
                 cells.append(f"{q['median']:.3g} [{q['p10']:.3g} - {q['p90']:.3g}]" if q else "-")
+            cells[2] += f" {find(name).command_unit}/s" if e["control_tv"] else ""
             lines.append(
                 f"{name:<{width}}{e['completed']:>6}{e['diverged']:>6}{e['failed']:>6}"
-                + "".join(f"{c:>34}" for c in cells)
+                + "".join(f"{c:>{w}}" for c, w in zip(cells, (34, 34, 40), strict=True))
             )
         return "\n".join(lines)
 

@@ -197,6 +197,14 @@ def test_a_diverging_sample_is_recorded_with_its_time_and_the_sweep_goes_on():
     assert summary["completed"] == 1 and summary["diverged"] == 1
 
 
+def test_the_table_gives_each_laws_command_variation_in_its_own_unit():
+    spec = sweep.SweepSpec(robot="jezernik1994", controllers=("ctm", "vsc-pi"), payloads=(0.0,), duration=0.05)
+    lines = sweep.run(spec).table().splitlines()
+    assert "control_tv [command/s]" in lines[1]
+    assert lines[2].startswith("ctm") and lines[2].endswith(" N m/s")
+    assert lines[3].startswith("vsc-pi") and lines[3].endswith(" V/s")
+
+
 def test_computed_torque_degrades_with_the_payload_the_sliding_mode_law_does_not():
     """Lee (1991)'s claim over a sweep: computed torque's error grows with the unknown
     payload; the SMC with the disturbance observer stays orders of magnitude below."""
