@@ -554,7 +554,7 @@ def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Refere
             f"{', '.join(sorted(REFERENCES))})"
         )
     if parts[0] not in REFERENCES:
-        raise UnknownNameError("reference kind", parts[0], sorted(REFERENCES))
+        raise UnknownNameError("reference kind", parts[0], [*sorted(REFERENCES), "waypoints", "PATH.csv", "PATH.npz"])
     allowed = {f.name for f in fields(REFERENCES[parts[0]])}  # type: ignore[arg-type]
     for key, value in (defaults or {}).items():
         if key in allowed:
@@ -575,6 +575,9 @@ def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Refere
     missing = [name for name in REFERENCES[parts[0]].required if name not in given]
     if missing:
         raise InputError(f"reference {parts[0]!r} needs {', '.join(missing)} (e.g. {_EXAMPLES[parts[0]]!r})")
+    channels = np.size((defaults or {}).get("start", 1))
+    if "value" in given and np.ndim(spec["value"]) == 0 and channels > 1:  # as a scalar end or amplitude is
+        spec["value"] = [spec["value"]] * channels  # every channel's: constant has no start to take it from
     return reference_from_dict(spec)
 
 

@@ -65,10 +65,19 @@ def test_parse_reference_and_round_trip():
     np.testing.assert_array_equal(again.evaluate([0.7]).position, ref.evaluate([0.7]).position)
 
 
+def test_a_scalar_is_every_channels_for_every_kind():
+    """With a start of n channels (what the command line passes), a scalar end, amplitude
+    or constant value is every channel's, the same for each kind."""
+    start = np.array([0.1, 0.2, 0.3])
+    for text in ("constant value=0.5", "quintic end=0.5 duration=1", "sinusoid amplitude=0.5 frequency=1"):
+        assert parse_reference(text, defaults={"start": start, "offset": start}).dim == 3, text
+    assert parse_reference("constant value=0.5").dim == 1  # no start: one channel
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("spiral", "unknown reference kind 'spiral'"),
+        ("spiral", "unknown reference kind 'spiral'.*waypoints, PATH.csv, PATH.npz"),
         ("trajectory.txt", "'trajectory.txt' looks like a file: a reference file is PATH.csv or PATH.npz"),
         ("data/run degree=3", "'data/run' looks like a file"),
         ("cycloidal end=1 duration=-1", "duration must be positive"),
