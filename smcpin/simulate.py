@@ -23,6 +23,7 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -828,10 +829,28 @@ def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
     if isinstance(err, InputError):  # the law broke the interface: our message says how
         error = SimulationError(f"simulation stopped at t = {out.failed_at:.6g} s: {err}")
     else:
-        error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {type(err).__name__}: {err}")
+        where = _raised_at(err)
+        error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {type(err).__name__}: {err}{where}")
     error.results, error.result = results, results[0]
     error.__cause__ = err
     return error
+
+
+def _raised_at(err: BaseException) -> str:
+    """Where ``err`` was raised, as `` (file.py:line in function)``: the innermost frame
+    outside NumPy and Pinocchio (a user's law, most often), by file name only."""
+    import traceback
+
+    frames = [f for f in traceback.extract_tb(err.__traceback__) if not _library(f.filename)]
+    if not frames:
+        return ""
+    frame = frames[-1]
+    return f" ({Path(frame.filename).name}:{frame.lineno} in {frame.name})"
+
+
+def _library(filename: str) -> bool:
+    parts = Path(filename).parts
+    return "numpy" in parts or "pinocchio" in parts
 
 
 def _result(run: _Run, out: _Outcome, b: int) -> Result:

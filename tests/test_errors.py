@@ -248,3 +248,29 @@ def test_text_for_a_users_numeric_gain_is_one_line_naming_it():
     ):
         Mine(Kp="abc")
     assert Mine(mode="other").params.mode == "other" and Mine(Kp=3).params.Kp == 3
+
+
+def test_a_law_that_raises_is_one_line_saying_where():
+    """A law's own exception stops the run in one line that names the exception and the
+    law's file, line and function (by file name: no folder of the user's), the exception
+    kept as the cause."""
+    from smcpin.controllers import Controller, ControllerParams
+
+    class Raising(Controller):
+        name = "raising-for-the-test"
+        Params = ControllerParams
+
+        def setup(self, nominal, q0, v0, reference):
+            pass
+
+        def compute(self, t, q, v, r, rd, rdd):
+            if t > 0.004:
+                return [][0]  # an IndexError in the user's code
+            return 0.0 * v
+
+    with pytest.raises(smcpin.SimulationError) as caught:
+        smcpin.simulate("lee1991", Raising(), duration=0.01)
+    message = str(caught.value)
+    assert message.startswith("simulation failed at t = 0.005 s: IndexError: list index out of range")
+    assert message.endswith(" in compute)") and "(test_errors.py:" in message and "/" not in message.split("(")[-1]
+    assert isinstance(caught.value.__cause__, IndexError) and len(caught.value.result.time) == 5
