@@ -246,10 +246,13 @@ def size_motors(
     has_rotors = any(model.joints[j].shortname() == "JointModelMimic" for j in range(1, model.njoints))
     motors = []
     for j in range(model.nv):
-        tau_max = float(model.effortLimit[j])
-        w_max = float(model.velocityLimit[j])
-        tau_max = tau_max if 0 < tau_max <= 1e4 else 100.0
-        w_max = w_max if 0 < w_max <= 1e3 else 3.0
+        given_tau, given_w = float(model.effortLimit[j]), float(model.velocityLimit[j])
+        tau_max = given_tau if 0 < given_tau <= 1e4 else 100.0
+        w_max = given_w if 0 < given_w <= 1e3 else 3.0
+        taken = [
+            f"{value:g} {unit}" + ("" if value == given else f" in place of the URDF's {given:g}")
+            for value, given, unit in ((tau_max, given_tau, "N m"), (w_max, given_w, "rad/s"))
+        ]
         k = voltage / (gear * speed_margin * w_max)
         R = gear * k * voltage / (stall_margin * tau_max)
         motors.append(
@@ -262,7 +265,7 @@ def size_motors(
                 gear=gear,
                 rotor_inertia=0.0 if has_rotors else tau_max / (rotor_acceleration * gear**2),
                 name=f"sized for joint {j + 1}",
-                source=f"smcpin.size_motors from the URDF limits ({tau_max:g} N m, {w_max:g} rad/s)",
+                source=f"smcpin.size_motors from the URDF limits ({', '.join(taken)})",
             )
         )
     return motors

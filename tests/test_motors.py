@@ -427,3 +427,5 @@ def test_size_motors_meets_the_urdf_limits_with_the_margins():
     assert motors[1].no_load_speed == pytest.approx(1.2 * 3.0, rel=1e-12)
     assert motors[1].stall_torque == pytest.approx(3.0 * effort[1], rel=1e-12)
     assert motors[0].no_load_speed == pytest.approx(1.2 * speed[0], rel=1e-12)
+    assert "100 N m in place of the URDF's 0" in motors[0].source  # says what it substituted
+    assert "3 rad/s in place of the URDF's inf" in motors[1].source and "in place" not in motors[2].source
