@@ -98,7 +98,7 @@ def test_simulate_gains_reference_integrator(capsys):
         (["--controller", "pid"], "unknown controller 'pid'"),
         (["--gain", "Kp=-1"], "Kp must be positive"),
         (["--gain", "Kp"], "not of the form NAME=VALUE"),
-        (["--gain", "Kp=strong"], "gain Kp must be numeric, got 'strong'"),
+        (["--gain", "Kp=strong"], "gain Kp must be numeric (default 400.0), got 'strong'"),
         (["--gain", "Kp=nan"], "Kp must be finite"),
         (["--gain", "Kp=400,400,400"], "Kp has shape (3,)"),
         (["--duration", "abc"], "invalid float value"),
