@@ -324,6 +324,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep only the joints between two frames, e.g. a mobile manipulator's arm (TIP: the end effector)",
     )
     sim.add_argument(
+        "--mimic",
+        action="store_true",
+        help="keep a URDF's <mimic> joints coupled (default for a URDF file: they move on their own, with a warning)",
+    )
+    sim.add_argument(
         "--end-effector",
         default=None,
         metavar="FRAME",
@@ -619,7 +624,12 @@ def _simulate(args: argparse.Namespace) -> int:
         if shown:  # said below, as the error it is for a recording
             warnings.simplefilter("ignore", GeometryWarning)
         robot = load_robot(
-            args.robot, lock_joints=locks, package_dirs=args.package_dir, chain=chain, end_effector=args.end_effector
+            args.robot,
+            lock_joints=locks,
+            package_dirs=args.package_dir,
+            chain=chain,
+            end_effector=args.end_effector,
+            mimic=True if args.mimic else None,
         )
     if shown and robot.geometry_error:
         option = "--html" if args.html is not None else "--play"

@@ -81,6 +81,11 @@ class DesignWarning(UserWarning):
     what the rule chose, recorded in the run's settings under ``design``."""
 
 
+class ModelWarning(UserWarning):
+    """The model simulated is not all the URDF says: its ``<mimic>`` joints move on their own
+    where ``mimic=False`` (the default for a URDF file) leaves them unlocked."""
+
+
 class ReferenceWarning(UserWarning):
     """A run ends before its reference's motion does: the rest of the motion is not
     simulated (a longer ``duration`` simulates it)."""

@@ -29,7 +29,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from smcpin import chain as _chain
 from smcpin._validate import floats, vector
-from smcpin.errors import GeometryWarning, InputError, ShapeError, UnknownNameError, URDFError
+from smcpin.errors import (
+    GeometryWarning,
+    InputError,
+    ModelWarning,
+    ShapeError,
+    UnknownNameError,
+    URDFError,
+    user_stacklevel,
+)
 from smcpin.references import CosineRiseHold, CriticallyDampedExponential, Cycloidal, Quintic, Reference
 
 FloatArray = NDArray[np.float64]
@@ -421,9 +429,24 @@ def load_urdf(
     q0 = pin.neutral(model) if q_start is None else np.asarray(q_start, dtype=float)
     if q0.shape != (model.nq,):
         raise InputError(f"q_start has shape {q0.shape}, expected ({model.nq},) for {p.name}")
+    mimics = {f: leader for f, leader in mimics.items() if model.existJointName(f)}  # the model's own
+    if lock_joints and not mimic:  # a locked joint's followers, independent joints here, are locked with it
+        locked = list(lock_joints)
+        for follower in _followers(mimics, set(locked)):
+            locked.append(follower)
+        lock_joints = locked
     if lock_joints:
         model, visual, collision, q0 = _lock(model, visual, collision, q0, lock_joints, p, mimics if mimic else {})
     _check_mass_matrix(model, q0, p)
+    free = {f: leader for f, leader in mimics.items() if f not in lock_joints}
+    if free and not mimic:
+        pairs = ", ".join(f"{f} follows {leader}" for f, leader in list(free.items())[:3])
+        warnings.warn(
+            f"{p.name}: {len(free)} mimic joint(s) ({pairs}{', ...' if len(free) > 3 else ''}) move on their own "
+            "here; mimic=True (simulate --mimic) keeps them coupled",
+            ModelWarning,
+            stacklevel=user_stacklevel(),
+        )
     ee = end_effector or _tool_frame(model, lock_joints)
     frame_id(model, ee)
     return Robot(
@@ -889,6 +912,20 @@ def _load_erd(
         spec={"kind": "erd", "name": name, "lock_joints": list(lock), "chain": list(chain) if chain else None},
         description=f"example-robot-data {kind}",
     )
+
+
+def _followers(mimics: dict[str, str], leaders: set[str]) -> list[str]:
+    """The joints that mimic one of ``leaders``, directly or through another follower, in
+    the file's order (``mimics``: follower -> the joint it follows)."""
+    found: list[str] = []
+    grew = True
+    while grew:
+        grew = False
+        for follower, leader in mimics.items():
+            if follower not in leaders and follower not in found and (leader in leaders or leader in found):
+                found.append(follower)
+                grew = True
+    return found
 
 
 def off_chain_joints(model: pin.Model, base: str, tip: str) -> list[str]:

@@ -293,3 +293,34 @@ def test_the_default_reference_lies_inside_the_joint_limits(tmp_path):
     assert np.allclose(reference.start, [0.0, 0.0, 0.5]) and np.allclose(reference.end, [0.3, 0.08, 0.8])
     samples = reference.evaluate(np.linspace(0.0, 2.0, 201)).position
     assert np.all(samples >= [-3.0, -0.2, 0.5]) and np.all(samples <= [3.0, 0.2, 1.0])
+
+
+def test_a_urdfs_mimic_joints_are_coupled_locked_with_their_leader_or_said_to_move_alone(tmp_path):
+    """A finger that mimics another: locked with it by default; with the fingers kept and
+    mimic=False it moves on its own, which one warning says; --mimic keeps it coupled."""
+    from smcpin.errors import ModelWarning
+
+    parts = [_link("base"), _link("l1"), _link("left", 0.05), _link("right", 0.05)]
+    parts += [
+        _joint("j1", "revolute", "base", "l1"),
+        _joint("finger_left", "prismatic", "l1", "left", axis="0 1 0"),
+        _joint("finger_right", "prismatic", "l1", "right", axis="0 -1 0").replace(
+            "</joint>", '<mimic joint="finger_left" multiplier="1"/></joint>'
+        ),
+    ]
+    path = tmp_path / "mimic_gripper.urdf"
+    path.write_text('<robot name="mimic_gripper">' + "".join(parts) + "</robot>")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert smcpin.load_robot(str(path)).nv == 1  # both fingers locked
+        only_leader = smcpin.load_robot(str(path), lock_joints=["finger_left"])  # its follower with it
+        assert only_leader.nv == 1 and only_leader.spec["lock_joints"] == ["finger_left", "finger_right"]
+    with pytest.warns(ModelWarning, match=r"1 mimic joint\(s\) \(finger_right follows finger_left\) move on their own"):
+        assert smcpin.load_robot(str(path), lock_joints=[]).nv == 3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        coupled = smcpin.load_robot(str(path), lock_joints=[], mimic=True)
+    assert coupled.nv == 2
+    run = tmp_path / "run.json"
+    argv = ["simulate", "--robot", str(path), "--lock-joints", "none", "--mimic", "--duration", "0.01"]
+    assert main([*argv, "--json", str(run)]) == 0 and '"nv": 2' in run.read_text()
