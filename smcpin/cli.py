@@ -17,8 +17,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-import numpy as np
-
 from smcpin._console import CONSOLE
 from smcpin._io import make_folder
 from smcpin.errors import GeometryWarning, InputError, SimulationDiverged, SimulationError, SmcpinError
@@ -1004,8 +1002,14 @@ def _print_table(result: Any) -> None:
         f"({1e6 * result.timing['loop_s'] / max(result.timing['steps'], 1):.1f} us/step)"
     )
     rows = [(f"{key} [{result.metric_unit(key)}]", values) for key, values in metrics.items()]
-    if settings["output"]["unit"] == "rad":
-        rows.append(("error_max [deg]", list(np.degrees(metrics["error_max"]))))
+    units = result.channel_units()
+    if "rad" in units:  # the angles' errors in degrees too (nan for a prismatic joint's)
+        rows.append(
+            (
+                "error_max [deg]",
+                [math.degrees(e) if u == "rad" else None for e, u in zip(metrics["error_max"], units, strict=True)],
+            )
+        )
     width = max(len(k) for k, _ in rows) + 2
     # a block of rows under each header: the output's channels, then the joints (the
     # command of a task-space law), then any other width
@@ -1018,7 +1022,10 @@ def _print_table(result: Any) -> None:
         col = max(12, *(len(n) + 2 for n in header))
         say(f"{'metric':<{width}}" + "".join(f"{n:>{col}}" for n in header))
         for label, values in block:
-            cells = "".join(f"{v:>{col}.4g}" if math.isfinite(v) else f"{'nan':>{col}}" for v in values)
+            cells = "".join(
+                f"{'-':>{col}}" if v is None else f"{v:>{col}.4g}" if math.isfinite(v) else f"{'nan':>{col}}"
+                for v in values
+            )
             say(f"{label:<{width}}{cells}")
 
 

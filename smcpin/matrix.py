@@ -5,7 +5,7 @@ to the arm, stepped together by :func:`smcpin.simulate_many` with the law's defa
 (designed by its rule from the bounds the scenario declares, :func:`declared`, or a named
 set such as ``paper``) on the robot's default reference. A cell passes when every rollout
 completes, tracks within ``ERROR_LIMIT`` (the largest joint error over the run, in the
-output's unit: rad for joint outputs) and commands torques within the URDF effort limits;
+output's unit: rad for joint outputs, m for a prismatic joint) and commands torques within the URDF effort limits;
 its chattering is reported as the total variation of the command (``control_tv``), beside
 the peak. Where the design guarantees an error (its paper's bound, recorded in the run's
 settings) the cell reports it (``error_bound``) and whether the run stayed within it
@@ -358,8 +358,8 @@ def table(report: dict[str, Any]) -> str:
     rwidth = max([len(c["robot"]) for c in cells] + [15]) + 2
     lines = [
         f"scenario {report['scenario']['name']}: {report['scenario']['description']}",
-        f"pass: every rollout completes, error_max < {report['error_limit']:g} (rad for joint outputs), "
-        "commanded torque within the URDF effort limits",
+        f"pass: every rollout completes, error_max < {report['error_limit']:g} (rad for joint outputs, m for a "
+        "prismatic joint), commanded torque within the URDF effort limits",
         *(
             [f"gains over the defaults: {json.dumps(report['gains'], sort_keys=True)}"]
             if any(report.get("gains", {}).values())

@@ -63,6 +63,11 @@ class Output(ABC):
 
     unit: str = "rad"
 
+    def units(self, model: pin.Model) -> list[str]:
+        """The unit of each channel (the map's :attr:`unit` for all of them, unless a map
+        knows better: a joint output gives a prismatic joint's in m)."""
+        return [self.unit] * self.dim(model)
+
     def continuous(self, model: pin.Model) -> NDArray[np.bool_]:
         """Channels that are angles of unbounded joints (errors on them are wrapped)."""
         return np.zeros(self.dim(model), dtype=bool)
@@ -86,6 +91,9 @@ class JointOutput(ByValue, Output):
 
     def continuous(self, model: pin.Model) -> NDArray[np.bool_]:
         return continuous_mask(model)
+
+    def units(self, model: pin.Model) -> list[str]:
+        return joint_units(model)
 
     def value(self, model: pin.Model, data: pin.Data, q: FloatArray) -> FloatArray:
         return joint_coordinates(model, q)
@@ -218,3 +226,22 @@ def parse_output(text: str) -> Output:
             raise InputError(f"output {text!r}: axes must be letters among x, y, z")
         return FrameOutput(name, ["xyz".index(a) for a in axes] if axes else (0, 1, 2))
     raise InputError(f"output {text!r}: expected 'joints', 'frame:NAME' or 'frame:NAME:AXES' (e.g. frame:tip:xz)")
+
+
+def joint_units(model: pin.Model) -> list[str]:
+    """The unit of each joint coordinate: m for a prismatic joint, rad for the others."""
+    units: list[str] = []
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        kind = joint.shortname()
+        units += [
+            "m" if "Prismatic" in kind or kind in ("JointModelPX", "JointModelPY", "JointModelPZ") else "rad"
+        ] * joint.nv
+    return units
+
+
+def unit_of(units: Sequence[str]) -> str:
+    """One unit for channels of ``units``: theirs where they share one, else each named
+    (``rad or m``: a table's row of mixed joints)."""
+    distinct = list(dict.fromkeys(units))
+    return " or ".join(distinct) if distinct else ""

@@ -73,6 +73,22 @@ def quantity(result: Result, name: str) -> tuple[FloatArray, str, list[str]]:
     raise InputError(f"no quantity {name!r} in this result; expected one of {', '.join([*table, *result.signals])}")
 
 
+def _channel_units(result: Result, name: str, unit: str, n: int) -> list[str]:
+    """Each channel's unit where a run records them (a prismatic joint's in m, its speed in
+    m/s, its force in N), else the quantity's one unit."""
+    joints = result.settings.get("robot", {}).get("units")
+    per_joint = isinstance(joints, list) and len(joints) == n and all(isinstance(u, str) for u in joints)
+    if name in ("error", "output", "reference"):
+        return result.channel_units()
+    if per_joint and name == "q":
+        return list(joints)
+    if per_joint and name == "v":
+        return [f"{u}/s" for u in joints]
+    if per_joint and name == "torque":
+        return ["N" if u == "m" else "N m" for u in joints]
+    return [unit] * n
+
+
 def plot_quantity(
     results: Result | Sequence[Result],
     name: str,
@@ -93,15 +109,15 @@ def plot_quantity(
         raise InputError(f"{len(names)} labels for {len(runs)} results")
     plt = _pyplot()
     first, base_unit, channels = quantity(runs[0], name)
-    shown_unit = base_unit if unit is None else unit
     n = first.shape[1]
+    shown = [unit] * n if unit is not None else _channel_units(runs[0], name, base_unit, n)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.2 * n + 0.8), sharex=True, squeeze=False)
     for run, label in zip(runs, names, strict=True):
         values, _, _ = quantity(run, name)
         for i in range(min(n, values.shape[1])):
             axes[i, 0].plot(run.time, scale * values[:, i], label=label, linewidth=1.0)
     for i, ax in enumerate(axes[:, 0]):
-        ax.set_ylabel(f"{channels[i]}\n[{shown_unit}]" if shown_unit else channels[i])
+        ax.set_ylabel(f"{channels[i]}\n[{shown[i]}]" if shown[i] else channels[i])
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
     if len(runs) > 1 or labels is not None:

@@ -131,6 +131,15 @@ class Result:
                 f"it {self.status} before its first sample"
             )
 
+    def channel_units(self) -> list[str]:
+        """The unit of each output channel (m for a prismatic joint's, rad for a revolute
+        one's); a file of an earlier version, without them, gives its one output unit."""
+        output = self.settings.get("output", {})
+        units = output.get("units")
+        if isinstance(units, list) and len(units) == self.error.shape[1]:
+            return [str(u) for u in units]
+        return [str(output.get("unit", ""))] * self.error.shape[1]
+
     def metric_unit(self, key: str) -> str:
         """The unit of metric ``key`` (see :meth:`metrics`): the output's unit for the error,
         the command's for the control, N m for the joint torque, a signal's own unit for its
@@ -138,7 +147,7 @@ class Result:
         base, _, stat = key.rpartition("_")
         if base.endswith("_tail"):
             base, stat = base[:-5], "tail_max"
-        if base == "error":
+        if base == "error":  # (one for all channels: "rad or m" on mixed joints; see channel_units)
             unit = str(self.settings.get("output", {}).get("unit", ""))
         elif base == "control":
             unit = str(self.settings.get("controller", {}).get("command_unit", ""))
@@ -503,10 +512,11 @@ def _check_meta(meta: dict[str, Any], N: int, sizes: dict[str, int], bad: Any) -
         ("robot.joints", robot.get("joints"), str, sizes["nv"]),
         ("output.names", output["names"], str, sizes["m"]),
         ("output.continuous", output["continuous"], bool, sizes["m"]),
+        ("output.units", output.get("units"), str, sizes["m"]),
     )
     for label, values, kind, count in checks:
         wrong = not isinstance(values, list) or len(values) != count or not all(isinstance(x, kind) for x in values)
-        if wrong and not (label == "robot.joints" and values is None):
+        if wrong and not (label in ("robot.joints", "output.units") and values is None):  # (not in older files)
             bad(f"settings {label} is not {count} {kind.__name__} values")
     controller_class = settings["controller"].get("class")
     if not isinstance(robot.get("spec", {}), dict) or not isinstance(controller_class, str | None):

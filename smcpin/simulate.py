@@ -48,7 +48,7 @@ from smcpin.loads import LoadTorque
 from smcpin.loads import describe as describe_load
 from smcpin.metrics import reserved_signal
 from smcpin.nominal import NominalModel
-from smcpin.outputs import JointOutput, Output
+from smcpin.outputs import JointOutput, Output, joint_units, unit_of
 from smcpin.plant import Disturbance, MixedIntegrators, Plant, PlantOptions
 from smcpin.references import Reference, ReferenceSamples
 from smcpin.result import Result
@@ -1056,6 +1056,7 @@ def _settings(
             "nq": robot.nq,
             "nv": robot.nv,
             "joints": robot.joint_names,
+            "units": joint_units(robot.model),
             "end_effector": robot.end_effector,
         },
         "controller": {
@@ -1068,7 +1069,8 @@ def _settings(
         "output": {
             **controller.output.to_dict(),
             "names": controller.output.names(robot.model),
-            "unit": controller.output.unit,
+            "unit": unit_of(controller.output.units(robot.model)),
+            "units": controller.output.units(robot.model),
             "continuous": controller.output.continuous(robot.model).tolist(),
         },
         "duration": duration,

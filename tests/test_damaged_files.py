@@ -76,6 +76,8 @@ def _damage(arrays, meta):
     yield "other format", arrays, m({**meta, "format": 99}), "format"
     output = {**meta["settings"]["output"], "continuous": [True]}
     yield "output flags short", arrays, m({**meta, "settings": {**meta["settings"], "output": output}}), "continuous"
+    units = {**meta["settings"]["output"], "units": ["rad"]}
+    yield "output units short", arrays, m({**meta, "settings": {**meta["settings"], "output": units}}), "output.units"
     robot = {**meta["settings"]["robot"], "nv": 7}
     yield "robot size disagrees", arrays, m({**meta, "settings": {**meta["settings"], "robot": robot}}), "robot.nv"
     yield "units not text", arrays, m({**meta, "signal_units": {"s": 3}}), "signal units"

@@ -324,3 +324,44 @@ def test_a_urdfs_mimic_joints_are_coupled_locked_with_their_leader_or_said_to_mo
     run = tmp_path / "run.json"
     argv = ["simulate", "--robot", str(path), "--lock-joints", "none", "--mimic", "--duration", "0.01"]
     assert main([*argv, "--json", str(run)]) == 0 and '"nv": 2' in run.read_text()
+
+
+def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
+    """Each channel has its unit: a prismatic joint's error and position in m, its speed in
+    m/s, its force in N, a revolute joint's in rad, rad/s and N m; the table's degrees are
+    for the angles only; a saved run keeps the units, and an older file without them loads."""
+    from smcpin.plotting import plot_quantity
+
+    parts = [_link("base"), _link("carriage"), _link("arm")]
+    parts += [
+        _joint("rail", "prismatic", "base", "carriage", axis="1 0 0").replace(
+            'lower="-0.04" upper="0.04"', 'lower="-1" upper="1"'
+        ),
+        _joint("shoulder", "revolute", "carriage", "arm", axis="0 1 0"),
+    ]
+    path = tmp_path / "gantry.urdf"
+    path.write_text('<robot name="gantry">' + "".join(parts) + "</robot>")
+    run = smcpin.simulate(str(path), "ctm", duration=0.05)
+    assert run.settings["output"]["units"] == ["m", "rad"] and run.settings["output"]["unit"] == "m or rad"
+    assert run.channel_units() == ["m", "rad"] and run.metric_unit("error_max") == "m or rad"
+    labels = {name: [ax.get_ylabel() for ax in plot_quantity(run, name).axes] for name in ("error", "v", "torque")}
+    assert labels == {
+        "error": ["rail\n[m]", "shoulder\n[rad]"],
+        "v": ["rail\n[m/s]", "shoulder\n[rad/s]"],
+        "torque": ["rail\n[N]", "shoulder\n[N m]"],
+    }
+    saved = tmp_path / "run.npz"
+    run.save(saved)
+    assert smcpin.load_result(saved).channel_units() == ["m", "rad"]
+    import json
+
+    with np.load(saved) as stored:  # as an earlier version wrote it: no units
+        arrays = {k: stored[k] for k in stored.files}
+    meta = json.loads(str(arrays.pop("meta")))
+    del meta["settings"]["output"]["units"], meta["settings"]["robot"]["units"]
+    older = tmp_path / "older.npz"
+    np.savez_compressed(older, **arrays, meta=np.array(json.dumps(meta)))
+    assert smcpin.load_result(older).channel_units() == ["m or rad"] * 2
+    assert main(["simulate", "--robot", str(path), "--duration", "0.05"]) == 0
+    degrees = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("error_max [deg]"))
+    assert degrees.split()[2] == "-" and float(degrees.split()[3]) > 0
