@@ -109,6 +109,18 @@ def cannot_create_in(folder: str | os.PathLike[str]) -> str:
         return err.strerror or type(err).__name__
 
 
+def sha256_of(path: str | os.PathLike[str]) -> str:
+    """The sha256 of a file's contents (a fingerprint: did the file change since?), or one
+    :class:`InputError` where it cannot be read."""
+    import hashlib
+
+    try:
+        with open(path, "rb") as fh:
+            return hashlib.file_digest(fh, "sha256").hexdigest()
+    except OSError as err:
+        raise InputError(f"cannot read {path} to fingerprint it: {err.strerror or err}") from None
+
+
 def same_file(a: str | os.PathLike[str] | None, b: str | os.PathLike[str] | None) -> bool:
     """Two output paths that name the same file (through symlinks and relative paths; ``-``,
     the standard output, is one file)."""

@@ -521,6 +521,8 @@ def _check_meta(meta: dict[str, Any], N: int, sizes: dict[str, int], bad: Any) -
     controller_class = settings["controller"].get("class")
     if not isinstance(robot.get("spec", {}), dict) or not isinstance(controller_class, str | None):
         bad("settings robot.spec or controller.class has the wrong type")
+    if not isinstance(robot.get("sha256"), str | None):
+        bad("settings robot.sha256 is not the text of a fingerprint")
 
 
 def write_json(path: str | os.PathLike[str], runs: list[dict[str, Any]]) -> int:

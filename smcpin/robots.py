@@ -279,6 +279,17 @@ def configuration(model: pin.Model, x: FloatArray) -> FloatArray:
     return np.asarray(pin.integrate(model, pin.neutral(model), np.asarray(x, dtype=float)))
 
 
+def user_urdf(robot: Any) -> Path | None:
+    """The URDF file of the user's a robot was loaded from (None for smcpin's robots, which
+    come with the package, generated chains, example-robot-data arms and Pinocchio models):
+    what a sweep fingerprints and a run records the fingerprint of (its meshes are not read
+    by the dynamics)."""
+    spec = getattr(robot, "spec", None)
+    if isinstance(spec, dict) and spec.get("kind") == "urdf" and isinstance(spec.get("path"), str):
+        return Path(spec["path"])
+    return None
+
+
 def initial_configuration(model: pin.Model, q0: ArrayLike, name: str = "q0") -> FloatArray:
     """A configuration given by the user: ``nq`` values, or where continuous joints make
     ``nq != nv`` also ``nv`` joint angles (each continuous joint's angle turned into its

@@ -836,6 +836,14 @@ def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
     return error
 
 
+def _fingerprint(robot: Robot) -> str | None:
+    from smcpin._io import sha256_of
+    from smcpin.robots import user_urdf
+
+    path = user_urdf(robot)
+    return None if path is None or not path.is_file() else sha256_of(path)
+
+
 def _raised_at(err: BaseException) -> str:
     """Where ``err`` was raised, as `` (file.py:line in function)``: the innermost frame
     outside NumPy and Pinocchio (a user's law, most often), by file name only."""
@@ -1057,6 +1065,7 @@ def _settings(
             "nv": robot.nv,
             "joints": robot.joint_names,
             "units": joint_units(robot.model),
+            "sha256": _fingerprint(robot),  # of a URDF file of the user's: did it change since the run?
             "end_effector": robot.end_effector,
         },
         "controller": {

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from smcpin._io import make_folder, parse_json, read_json, write_text_atomic
+from smcpin._io import make_folder, parse_json, read_json, sha256_of, write_text_atomic
 from smcpin._validate import check_seed, finite_float, is_number, multiple
 from smcpin.columns import check_threads
 from smcpin.errors import InputError, SmcpinError, user_stacklevel
@@ -260,36 +260,18 @@ def cached_robot(name: str, sha256: str | None = None) -> Any:
     process loaded from another version of the file (edited between two sweeps of one
     session, or under a Dask worker that outlives its sweep) is loaded again, and refused if
     the file is not that version either (edited while the sweep runs)."""
-    from smcpin.robots import load_robot
+    from smcpin.robots import load_robot, user_urdf
 
     robot = _ROBOTS.get(name)
     if robot is None or (sha256 is not None and _ROBOT_SHA.get(name) != sha256):
         robot = load_robot(name)
-        path = _robot_file(robot)
-        _ROBOTS[name], _ROBOT_SHA[name] = robot, None if path is None else _sha256(path)
+        path = user_urdf(robot)
+        _ROBOTS[name], _ROBOT_SHA[name] = robot, None if path is None else sha256_of(path)
         if sha256 is not None and _ROBOT_SHA[name] != sha256:
             raise InputError(
                 f"robot file {path} changed while the sweep ran: its rows would mix two models; run the sweep again"
             )
     return robot
-
-
-def _robot_file(robot: Any) -> Path | None:
-    """The URDF file of the user's a robot was loaded from (None for smcpin's robots, which
-    come with the package, generated chains and example-robot-data arms). Its meshes are not
-    read by the dynamics, so they are not part of a sweep's inputs."""
-    spec = getattr(robot, "spec", None)
-    if isinstance(spec, dict) and spec.get("kind") == "urdf" and spec.get("path"):
-        return Path(spec["path"])
-    return None
-
-
-def _sha256(path: Path) -> str:
-    try:
-        with open(path, "rb") as fh:
-            return hashlib.file_digest(fh, "sha256").hexdigest()
-    except OSError as err:
-        raise InputError(f"cannot read {path} to fingerprint the sweep's inputs: {err.strerror or err}") from None
 
 
 def _reference_file(spec: SweepSpec) -> Path | None:
@@ -325,19 +307,20 @@ def fingerprints(spec: SweepSpec) -> dict[str, dict[str, str]]:
     per sweep; this process's robot is loaded again if its file changed since it was loaded,
     so that the rows are computed from the file fingerprinted."""
     from smcpin.controllers import find
+    from smcpin.robots import user_urdf
 
     found: dict[str, dict[str, str]] = {}
-    path = _robot_file(cached_robot(spec.robot))
+    path = user_urdf(cached_robot(spec.robot))
     if path is not None:
-        found["robot"] = {"path": str(path), "sha256": _sha256(path)}
+        found["robot"] = {"path": str(path), "sha256": sha256_of(path)}
         cached_robot(spec.robot, found["robot"]["sha256"])
     reference = _reference_file(spec)
     if reference is not None:
-        found["reference"] = {"path": str(reference), "sha256": _sha256(reference)}
+        found["reference"] = {"path": str(reference), "sha256": sha256_of(reference)}
     for name in spec.controllers:
         source = _law_file(find(name))
         if source is not None:
-            found[f"controller {name}"] = {"path": str(source), "sha256": _sha256(source)}
+            found[f"controller {name}"] = {"path": str(source), "sha256": sha256_of(source)}
     return found
 
 

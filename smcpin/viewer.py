@@ -49,7 +49,7 @@ from smcpin._io import write_text_atomic
 from smcpin._process import die_with_parent
 from smcpin._validate import finite_float
 from smcpin._viewer_page import CLOCK_NODE, TARGET_NODE, with_page_script
-from smcpin.errors import GeometryWarning, InputError, SmcpinError
+from smcpin.errors import GeometryWarning, InputError, ModelWarning, SmcpinError, user_stacklevel
 from smcpin.robots import Robot, configuration, robot_from_spec
 from smcpin.textures import safe_geometry
 
@@ -358,13 +358,33 @@ def robots_of(results: Sequence[Result]) -> list[Robot]:
         result.check_samples("show")
     cache: dict[str, Robot] = {}
     robots = [_robot_of(r, cache) for r in results]
+    said: set[str] = set()
     for result, robot in zip(results, robots, strict=True):
         if (result.q.shape[1], result.v.shape[1]) != (robot.nq, robot.nv):
             raise ViewerError(
                 f"the run has {result.q.shape[1]} configuration and {result.v.shape[1]} velocity coordinates, "
                 f"{robot.name} as loaded now {robot.nq} and {robot.nv}: its robot has changed since the run"
             )
+        _check_fingerprint(result, robot, said)
     return robots
+
+
+def _check_fingerprint(result: Result, robot: Robot, said: set[str]) -> None:
+    """One warning where the run's URDF file is not the one it ran on (its sha256 differs):
+    the motion is shown on the file as it is now, which may not be the arm that made it."""
+    from smcpin._io import sha256_of
+    from smcpin.robots import user_urdf
+
+    recorded, path = result.settings.get("robot", {}).get("sha256"), user_urdf(robot)
+    if not isinstance(recorded, str) or path is None or str(path) in said or sha256_of(path) == recorded:
+        return
+    said.add(str(path))
+    warnings.warn(
+        f"{path.name} changed since the run (its contents differ from those the run recorded): the run is shown "
+        "on the file as it is now",
+        ModelWarning,
+        stacklevel=user_stacklevel(),
+    )
 
 
 def _reference_configurations(robot: Robot, result: Result) -> FloatArray | None:

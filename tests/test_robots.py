@@ -365,3 +365,24 @@ def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
     assert main(["simulate", "--robot", str(path), "--duration", "0.05"]) == 0
     degrees = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("error_max [deg]"))
     assert degrees.split()[2] == "-" and float(degrees.split()[3]) > 0
+
+
+def test_a_run_shown_after_its_urdf_changed_says_so(tmp_path):
+    """A run records the sha256 of the user's URDF it ran on; showing it after the file was
+    edited says so in one warning (the motion is shown on the file as it is now); a file as
+    it was, a built-in robot, say nothing."""
+    from smcpin.errors import ModelWarning
+    from smcpin.viewer import robots_of
+
+    path = tmp_path / "arm.urdf"
+    path.write_bytes(smcpin.load_robot("lee1991").urdf_path.read_bytes())
+    run = smcpin.simulate(str(path), "ctm", duration=0.02)
+    assert len(run.settings["robot"]["sha256"]) == 64
+    assert smcpin.simulate("lee1991", "ctm", duration=0.02).settings["robot"]["sha256"] is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robots_of([run])
+    path.write_text(path.read_text().replace('value="0.782"', 'value="1.5"', 1))
+    with pytest.warns(ModelWarning, match="arm.urdf changed since the run") as caught:
+        robots_of([run, run])
+    assert len([w for w in caught if w.category is ModelWarning]) == 1  # once for both
