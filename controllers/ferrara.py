@@ -169,9 +169,9 @@ def _disturbance(
 def _warn(message: str) -> None:
     import warnings
 
-    from smcpin.errors import DesignWarning
+    from smcpin.errors import DesignWarning, user_stacklevel
 
-    warnings.warn(message, DesignWarning, stacklevel=5)
+    warnings.warn(message, DesignWarning, stacklevel=user_stacklevel())
 
 
 def design_gains(
@@ -473,6 +473,7 @@ class CompensatedInverseDynamics(Controller):
         if r > n:
             raise InputError(f"{r} outputs for {n} joints: compensated inverse dynamics needs r <= n")
         self.r, self.n = r, n
+        self._check_regular_start(nominal, q0)
         if p.B0 is not None and not isinstance(p.B0, str):
             B0 = np.asarray(p.B0, dtype=float)
             if B0.shape != (n, n):
@@ -513,6 +514,35 @@ class CompensatedInverseDynamics(Controller):
                 self._L1_const, self._no_drift = L1, np.zeros((r, 1))
                 self._fast = "identity" if self.output.kind == "joints" else "linear"
         self.setup_law(nominal, q0, v0, reference)
+
+    #: the law needs ``G G^T`` invertible (eq. 9): a start where ``L1`` loses rank is refused
+    #: (the inverse dynamics of eq. (5) takes a least-squares ``L1^+`` there and warns)
+    needs_full_rank: ClassVar[bool] = True
+
+    def _check_regular_start(self, nominal: NominalModel, q0: FloatArray) -> None:
+        """A start where the output map's Jacobian ``L1`` loses rank (a stretched arm on a
+        task-space output, a planar arm asked for three coordinates): eq. (9)'s ``G^+`` does
+        not exist there, and near it eq. (5)'s ``L1^+`` grows without bound; refused for the
+        sliding mode laws, one warning for the inverse dynamics."""
+        if self.output.kind in ("joints", "linear"):  # constant L1 of full row rank, checked by the map
+            return
+        data = nominal.model.createData()
+        for b in range(q0.shape[1]):
+            L1 = self.output.jacobian(nominal.model, data, q0[:, b])
+            sv = np.linalg.svd(L1, compute_uv=False)
+            if sv[-1] <= 1e-9 * max(float(sv[0]), 1e-300):
+                rank = int(np.sum(sv > 1e-9 * sv[0]))
+                problem = (
+                    f"the output map is singular at the start (L1 = {np.round(L1, 4).tolist()} has rank {rank} < "
+                    f"{self.r})" + (f" (rollout {b})" if q0.shape[1] > 1 else "")
+                )
+                if self.needs_full_rank:
+                    raise InputError(f"{problem}: start the arm away from the singularity, or track fewer axes")
+                _warn(
+                    f"{self.name}: {problem}: the least-squares L1^+ of eq. (5) leaves {self.r - rank} output "
+                    "direction(s) uncontrolled, and its commands grow without bound near the singularity"
+                )
+                return
 
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         """Validate the law's own parameters and build its state."""
@@ -613,6 +643,7 @@ class InverseDynamics(CompensatedInverseDynamics):
     pass). A PD law, as in eq. (5): ``Ki`` is not used (no integral action)."""
 
     name = "inverse-dynamics"
+    needs_full_rank = False
     description = "Ferrara & Magnani (2007) classical inverse dynamics on the nominal model, eqs. (3)-(5)"
     gain_sets: ClassVar[dict[str, dict[str, Any]]] = {"paper": PAPER_SETS["inverse-dynamics"]}
 

@@ -94,9 +94,12 @@ class ReferenceWarning(UserWarning):
 def user_stacklevel() -> int:
     """The ``stacklevel`` that makes a warning raised by the calling function name the first
     line outside smcpin: the user's call, however deep inside the toolkit it was raised."""
-    inside = os.path.dirname(os.path.abspath(__file__)) + os.sep
+    inside = [os.path.dirname(os.path.abspath(__file__)) + os.sep]
+    laws = getattr(sys.modules.get("smcpin.controllers"), "__file__", None)
+    if laws:  # the laws' package: inside smcpin when installed, the repository's controllers/ when editable
+        inside.append(os.path.dirname(os.path.abspath(laws)) + os.sep)
     frame, level = sys._getframe(1), 1
-    while frame.f_back is not None and os.path.abspath(frame.f_code.co_filename).startswith(inside):
+    while frame.f_back is not None and os.path.abspath(frame.f_code.co_filename).startswith(tuple(inside)):
         frame, level = frame.f_back, level + 1
     return level
 

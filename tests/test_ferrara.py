@@ -236,13 +236,15 @@ def test_task_space_output_from_the_command_line(tmp_path, capsys):
         "axes": [0, 2],
         "names": ["tip.x", "tip.z"],
         "unit": "m",
+        "units": ["m", "m"],
         "continuous": [False, False],
     }
     assert run["settings"]["reference"]["kind"] == "sinusoid"  # the default task-space circle
     assert main(["simulate", "--controller", "ctm", "--output", "frame:tip"]) == 2
     assert "tracks the joints only" in capsys.readouterr().err
-    # a stretched arm is singular for its tip position: said, not a linear-algebra traceback
-    assert main(["simulate", "--robot", "lee1991", "--controller", "sosmc", "--output", "frame:tip:xz"]) == 1
+    # a stretched arm is singular for its tip position: said before the run (bad input), not a
+    # linear-algebra traceback
+    assert main(["simulate", "--robot", "lee1991", "--controller", "sosmc", "--output", "frame:tip:xz"]) == 2
     assert "the output map is singular" in capsys.readouterr().err
 
 
@@ -353,3 +355,23 @@ def test_the_smoothed_law_is_continuous_at_the_reproductions_period_and_chatters
     assert flips > 20 and calm < 1
     assert chatter > 1000 * smooth
     assert abs(finer - smooth) < 0.05 * smooth
+
+
+@pytest.mark.parametrize("law", ["inverse-dynamics", "fosmc", "fosmc-smooth", "sosmc"])
+def test_a_singular_task_space_start_is_refused_or_warned(law):
+    """A stretched arm on a task-space output: L1 loses rank. The sliding mode laws need
+    G G^T invertible (eq. 9) and refuse the start before the run; the inverse dynamics takes
+    the least-squares L1^+ of eq. (5) and says, in one warning at the user's line, that a
+    direction goes uncontrolled and its commands grow without bound near the singularity."""
+    from smcpin.errors import DesignWarning
+
+    tip = smcpin.outputs.FrameOutput("tip", axes=(0, 2))
+    if law == "inverse-dynamics":
+        with pytest.warns(DesignWarning, match=r"singular at the start .* rank 1 < 2.*1 output direction") as caught:
+            smcpin.simulate("lee1991", make_controller(law, output=tip), duration=0.01, q0=[0.0, 0.0])
+        assert caught[0].filename == __file__
+    else:
+        with pytest.raises(smcpin.InputError, match=r"output map is singular at the start .* has rank 1 < 2"):
+            smcpin.simulate("lee1991", make_controller(law, output=tip), duration=0.01, q0=[0.0, 0.0])
+    bent = smcpin.simulate("lee1991", make_controller(law, output=tip), duration=0.01, q0=[0.3, 0.6])
+    assert bent.status == "completed"
