@@ -361,10 +361,33 @@ def erd_names() -> list[str]:
     return sorted(ROBOTS)
 
 
-#: joint names of grippers and fingers, locked by default where the rest of the robot moves
+#: joint names of grippers and fingers, locked by default on an example-robot-data robot
+#: where the rest of the robot moves (its names are known: a part of a name may match)
 GRIPPER_JOINT = re.compile(r"finger|gripper|thumb|knuckle|jaw|pinky|index|middle|ring|little|hand", re.I)
-#: fixed joints named so hold a finger (a fixed "hand" or "gripper" joint often holds the tool)
-FINGER_JOINT = re.compile(r"finger|thumb|knuckle|jaw|pinky", re.I)
+#: the words of a joint name (split at non-letters and camelCase) that make it a gripper's
+#: in a URDF file of the user's, where a part of a word ("middle", "bearing") says nothing
+GRIPPER_WORDS = frozenset({"finger", "fingers", "gripper", "thumb", "knuckle", "jaw", "pinky", "claw"})
+#: the words of a fixed joint that holds a finger (a fixed "hand" or "gripper" joint often
+#: holds the tool)
+FINGER_WORDS = frozenset({"finger", "fingers", "thumb", "knuckle", "jaw", "pinky", "claw"})
+
+
+def _words(name: str) -> set[str]:
+    return {w.lower() for w in re.findall(r"[A-Z]?[a-z]+|[A-Z]+(?![a-z])", name)}
+
+
+def gripper_joints(model: pin.Model) -> list[str]:
+    """The moving joints of a gripper in ``model``, by their names' words
+    (:data:`GRIPPER_WORDS`: ``left_finger_joint``, ``jointGripper``) and by where they are:
+    every moving joint below one is a gripper's too (a gripper ends a branch; a joint named
+    so with an arm below it is not one). None where they are all its moving joints (a hand)."""
+    moving = [j for j in range(1, model.njoints) if model.joints[j].nv > 0]
+    named = {j for j in moving if _words(model.names[j]) & GRIPPER_WORDS}
+    below: dict[int, set[int]] = {j: set() for j in range(model.njoints)}
+    for j in range(model.njoints - 1, 0, -1):  # a joint's parent comes before it
+        below[model.parents[j]] |= below[j] | {j}
+    grippers = [model.names[j] for j in sorted(named) if all(k in named for k in below[j] if k in moving)]
+    return grippers if len(grippers) < len(moving) else []
 
 
 def _erd_kind(name: str, loader: Any) -> str:
@@ -374,9 +397,8 @@ def _erd_kind(name: str, loader: Any) -> str:
 
 
 def _erd_locks(name: str, model: pin.Model) -> tuple[str, ...]:
-    """The joints locked by default: a known arm's list, else (an example-robot-data robot
-    of another name, or a URDF file) its gripper and finger joints, by name, unless they
-    are all it has (a hand)."""
+    """The joints an example-robot-data robot locks by default: a known arm's list, else its
+    gripper and finger joints, by name, unless they are all it has (a hand)."""
     if name in ERD_ARMS:
         return tuple(ERD_ARMS[name].get("lock", ()))
     moving = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nv > 0]
@@ -691,7 +713,15 @@ def _load_by_name(
                 kinematic = pin.buildModelFromUrdf(text, mimic=bool(mimic)) if Path(text).is_file() else None
             if kinematic is not None:  # (a file Pinocchio cannot read is refused below, in one line)
                 # a mimic pair cannot be locked: with mimic joints kept, the fingers stay free
-                locks = (() if mimic else _erd_locks("", kinematic)) if locks is None else locks
+                if locks is None:
+                    locks = () if mimic else tuple(gripper_joints(kinematic))
+                    if locks:  # the model is not all the file says: said, with how to keep them
+                        warnings.warn(
+                            f"{Path(text).name}: its gripper joints {', '.join(locks)} are locked at the start "
+                            "configuration (lock_joints=[], --lock-joints none, keeps them)",
+                            ModelWarning,
+                            stacklevel=user_stacklevel(),
+                        )
                 if chain is not None:
                     locks = tuple(sorted(set(locks) | set(off_chain_joints(kinematic, *chain))))
                     ee = chain[1]
@@ -1050,14 +1080,13 @@ def _captured_stderr() -> Iterator[list[str]]:
 def _tool_frame(model: pin.Model, locked: Sequence[str] = ()) -> str:
     """The default end effector: the frame farthest down the arm, and not on a finger.
 
-    Frames past a gripper or finger joint (a moving joint named as :data:`GRIPPER_JOINT`
-    matches, such a joint among ``locked``, or a fixed joint named as :data:`FINGER_JOINT`)
-    are passed over, unless nothing else is left (a hand). Among the rest wins the deepest
-    by joints, then by frames (a tool frame fixed past the last link beats the link), the
-    last on ties."""
+    Frames past a gripper or finger joint (a moving one of :func:`gripper_joints`, a locked
+    one whose name has a word of :data:`GRIPPER_WORDS`, or a fixed one whose name has a word
+    of :data:`FINGER_WORDS`) are passed over, unless nothing else is left (a hand). Among
+    the rest wins the deepest by joints, then by frames (a tool frame fixed past the last
+    link beats the link), the last on ties."""
     frames = model.frames
-    fingers = {str(n) for n in locked if GRIPPER_JOINT.search(str(n))}
-    fingers |= {model.names[j] for j in range(1, model.njoints) if GRIPPER_JOINT.search(model.names[j])}
+    fingers = {str(n) for n in locked if _words(str(n)) & GRIPPER_WORDS} | set(gripper_joints(model))
     joint_depth, on_finger_joint = [0] * model.njoints, [False] * model.njoints
     for j in range(1, model.njoints):
         parent = model.parents[j]
@@ -1073,7 +1102,7 @@ def _tool_frame(model: pin.Model, locked: Sequence[str] = ()) -> str:
         for g in reversed(path):
             is_joint = frames[g].type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
             name = frames[g].name
-            d, past = d + 1, past or (is_joint and (name in fingers or bool(FINGER_JOINT.search(name))))
+            d, past = d + 1, past or (is_joint and (name in fingers or bool(_words(name) & FINGER_WORDS)))
             depth[g] = (d, past)
 
     def key(f: int) -> tuple[int, int, int]:

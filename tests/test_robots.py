@@ -245,7 +245,8 @@ def test_the_default_end_effector_ends_the_arm_not_a_finger(tmp_path):
     ]
     path = tmp_path / "gripper_arm.urdf"
     path.write_text('<robot name="gripper_arm">' + "".join(parts) + "</robot>")
-    locked = smcpin.load_robot(str(path))  # by default its fingers are locked, as an arm's of example-robot-data
+    with pytest.warns(smcpin.errors.ModelWarning, match=r"finger_left, finger_right are locked .* --lock-joints none"):
+        locked = smcpin.load_robot(str(path))  # by default its fingers are locked, as an arm's of example-robot-data
     assert (
         locked.end_effector == "tool"
         and locked.nv == 2
@@ -310,9 +311,10 @@ def test_a_urdfs_mimic_joints_are_coupled_locked_with_their_leader_or_said_to_mo
     ]
     path = tmp_path / "mimic_gripper.urdf"
     path.write_text('<robot name="mimic_gripper">' + "".join(parts) + "</robot>")
+    with pytest.warns(ModelWarning, match="gripper joints finger_left, finger_right are locked"):
+        assert smcpin.load_robot(str(path)).nv == 1  # both fingers locked
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert smcpin.load_robot(str(path)).nv == 1  # both fingers locked
         only_leader = smcpin.load_robot(str(path), lock_joints=["finger_left"])  # its follower with it
         assert only_leader.nv == 1 and only_leader.spec["lock_joints"] == ["finger_left", "finger_right"]
     with pytest.warns(ModelWarning, match=r"1 mimic joint\(s\) \(finger_right follows finger_left\) move on their own"):
@@ -386,3 +388,33 @@ def test_a_run_shown_after_its_urdf_changed_says_so(tmp_path):
     with pytest.warns(ModelWarning, match="arm.urdf changed since the run") as caught:
         robots_of([run, run])
     assert len([w for w in caught if w.category is ModelWarning]) == 1  # once for both
+
+
+def test_only_a_grippers_joints_are_locked_by_their_names_words(tmp_path):
+    """In a URDF file a joint is a gripper's by a word of its name (finger, gripper, jaw,
+    ...; camelCase split), never by a part of a word ("middle", "bearing", "handle"), and
+    only where no arm joint is below it; without one, the file loads as written, silently,
+    and ends at its last link."""
+    parts = [_link("base"), _link("l1"), _link("l2"), _link("l3"), _link("l4", 0.1)]
+    parts += [
+        _joint("shoulder", "revolute", "base", "l1"),
+        _joint("middle", "revolute", "l1", "l2", axis="0 1 0"),
+        _joint("wrist_bearing", "revolute", "l2", "l3", axis="0 1 0"),
+        _joint("handle", "revolute", "l3", "l4"),
+    ]
+    path = tmp_path / "words.urdf"
+    path.write_text('<robot name="words">' + "".join(parts) + "</robot>")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot = smcpin.load_robot(str(path))
+    assert robot.nv == 4 and robot.end_effector == "l4"
+    assert smcpin.robot_from_model(pin.buildModelFromUrdf(str(path))).end_effector == "l4"
+    # a "gripper" joint with the arm below it is the arm's
+    renamed = path.read_text().replace('name="middle"', 'name="gripperMount"')
+    (tmp_path / "mount.urdf").write_text(renamed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert smcpin.load_robot(str(tmp_path / "mount.urdf")).nv == 4
+    from smcpin.robots import gripper_joints
+
+    assert gripper_joints(pin.buildModelFromUrdf(str(path))) == []
