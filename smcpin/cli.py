@@ -92,10 +92,14 @@ _READS: list[tuple[str, str]] = []
 def _reads(args: argparse.Namespace) -> list[tuple[str, str]]:
     """The input files among a command's arguments: a URDF, a reference or motor table, a
     saved result."""
+    from smcpin.references import reference_file
+
     found = []
     for name in ("robot", "reference", "motors", "result"):
         value = getattr(args, name, None)
         for item in value if isinstance(value, list) else [value]:
+            if name == "reference" and isinstance(item, str):  # a file, options after it
+                item = str(reference_file(item) or item)
             if isinstance(item, str) and item != "-" and os.path.isfile(item):
                 found.append((name if name == "result" else f"--{name}", item))
     return found

@@ -524,6 +524,20 @@ def reference_from_dict(spec: dict[str, Any]) -> Reference:
         raise InputError(f"bad parameters for reference {kind!r}: {err}") from err
 
 
+def reference_file(text: str) -> Path | None:
+    """The file a reference's text form reads (``PATH.csv`` or ``PATH.npz``, its first word,
+    options after it), whether or not it exists; None for a reference of a kind."""
+    try:
+        parts = shlex.split(text)
+    except ValueError:
+        return None
+    return Path(parts[0]) if parts and _names_a_file(parts[0]) else None
+
+
+def _names_a_file(word: str) -> bool:
+    return word.lower().endswith((".csv", ".npz"))
+
+
 def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Reference:
     """Parse the command line form ``"KIND key=value key=v1,v2 ..."``.
 
@@ -545,7 +559,7 @@ def parse_reference(text: str, defaults: dict[str, Any] | None = None) -> Refere
         raise InputError(f"cannot parse reference {text!r}: {err}") from err
     if not parts:
         raise InputError("empty reference; expected 'KIND key=value ...'")
-    if parts[0] == "waypoints" or parts[0].lower().endswith((".csv", ".npz")):
+    if parts[0] == "waypoints" or _names_a_file(parts[0]):
         return _tabulated_from_text(parts)
     spec: dict[str, Any] = {"kind": parts[0]}
     if parts[0] not in REFERENCES and ("/" in parts[0] or "." in parts[0] or os.path.exists(parts[0])):

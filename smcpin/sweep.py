@@ -36,7 +36,6 @@ import json
 import math
 import os
 import re
-import shlex
 import sys
 import warnings
 from collections.abc import Callable, Iterable, Sequence
@@ -277,15 +276,10 @@ def cached_robot(name: str, sha256: str | None = None) -> Any:
 def _reference_file(spec: SweepSpec) -> Path | None:
     """The CSV or npz file a spec's reference is read from, if it names one that exists (one
     that does not is refused by :func:`check_references`)."""
-    if spec.reference is None:
-        return None
-    try:
-        parts = shlex.split(spec.reference)
-    except ValueError:
-        return None
-    if parts and parts[0].lower().endswith((".csv", ".npz")) and Path(parts[0]).is_file():
-        return Path(parts[0]).resolve()
-    return None
+    from smcpin.references import reference_file
+
+    path = None if spec.reference is None else reference_file(spec.reference)
+    return path.resolve() if path is not None and path.is_file() else None
 
 
 def _law_file(cls: type) -> Path | None:

@@ -102,6 +102,9 @@ def test_an_output_never_replaces_a_file_the_command_reads(tmp_path, capsys):
     ]:
         assert main([*run, "--reference", str(reference), flag, str(path)]) == 2, flag
         _one_line_error(capsys, flag, f"is the {source} file this command reads")
+    for flag, path, source in [("--save", reference, "--reference")]:  # a file with options after it
+        assert main([*run, "--reference", f"{reference} degree=5", flag, str(path)]) == 2, flag
+        _one_line_error(capsys, flag, f"is the {source} file this command reads")
     assert {p: p.read_bytes() for p in before} == before
     saved = tmp_path / "run.npz"
     assert main([*run, "--save", str(saved)]) == 0
