@@ -1018,11 +1018,14 @@ def _print_table(result: Any) -> None:
     # a block of rows under each header: the output's channels, then the joints (the
     # command of a task-space law), then any other width
     joints = list(settings["robot"].get("joints") or [])
-    blocks: dict[int, list[tuple[str, Any]]] = {}
+    blocks: dict[tuple[str, ...], list[tuple[str, Any]]] = {}
     for label, values in rows:
-        blocks.setdefault(len(values), []).append((label, values))
-    for size, block in blocks.items():
-        header = names if size == len(names) else joints if size == len(joints) else [f"[{k}]" for k in range(size)]
+        size, per_joint = len(values), label.startswith(("control_", "torque_"))  # the command's: the joints'
+        header = joints if (per_joint or size != len(names)) and size == len(joints) else names
+        blocks.setdefault(tuple(header if len(header) == size else [f"[{k}]" for k in range(size)]), []).append(
+            (label, values)
+        )
+    for header, block in blocks.items():
         col = max(12, *(len(n) + 2 for n in header))
         say(f"{'metric':<{width}}" + "".join(f"{n:>{col}}" for n in header))
         for label, values in block:

@@ -384,3 +384,10 @@ def test_a_task_space_runs_table_puts_each_row_under_its_own_names(capsys):
         for row in lines[start + 1 : end]:
             assert len(row.split("]")[-1].split()) == width, row
     assert any(line.startswith("torque_max [N m]") for line in lines[headers[1] :])
+    # as many outputs as joints: the command's rows are still the joints'
+    argv = ["simulate", "--robot", "lee1991", "--controller", "fosmc", "--output", "frame:tip:xz", "--q0", "0.3,0.6"]
+    assert main([*argv, "--duration", "0.02"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    joints = next(k for k, line in enumerate(lines) if line.split()[:3] == ["metric", "joint1", "joint2"])
+    assert lines[joints - 1].startswith("nu2_tail_max") and lines[joints + 1].startswith("control_max")
+    assert not any(line.startswith(("control_", "torque_")) for line in lines[:joints])
