@@ -28,6 +28,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from smcpin import chain as _chain
+from smcpin._io import sha256_of
 from smcpin._validate import floats, vector
 from smcpin.errors import (
     GeometryWarning,
@@ -150,6 +151,9 @@ class Robot:
     description: str = ""
     geometry_error: str = ""
     motors: Path | None = None  # the robot's DC motor table, if it ships one
+    #: the sha256 of the URDF file as it was read (a run records it for a file of the
+    #: user's: showing the run later can tell the file changed); "" for a Pinocchio model
+    urdf_sha256: str = ""
 
     @property
     def nq(self) -> int:
@@ -443,6 +447,7 @@ def load_urdf(
         if not Path(d).is_dir():
             raise InputError(f"package directory not found: {d}")
     mimics = _check_urdf_syntax(p)
+    digest = sha256_of(p)  # the file as read now (an edit later shows as another fingerprint)
     try:
         with _captured_stderr() as said:
             model = pin.buildModelFromUrdf(str(p), mimic=mimic)
@@ -502,6 +507,7 @@ def load_urdf(
         },
         description=description,
         geometry_error=geometry_error,
+        urdf_sha256=digest,
     )
 
 

@@ -837,11 +837,11 @@ def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
 
 
 def _fingerprint(robot: Robot) -> str | None:
-    from smcpin._io import sha256_of
+    """The sha256 of the user's URDF file as the robot was loaded from it (None for other
+    robots): what the run ran on, even if the file was edited since the robot was loaded."""
     from smcpin.robots import user_urdf
 
-    path = user_urdf(robot)
-    return None if path is None or not path.is_file() else sha256_of(path)
+    return robot.urdf_sha256 or None if user_urdf(robot) is not None else None
 
 
 def _raised_at(err: BaseException) -> str:

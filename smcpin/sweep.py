@@ -265,7 +265,7 @@ def cached_robot(name: str, sha256: str | None = None) -> Any:
     if robot is None or (sha256 is not None and _ROBOT_SHA.get(name) != sha256):
         robot = load_robot(name)
         path = user_urdf(robot)
-        _ROBOTS[name], _ROBOT_SHA[name] = robot, None if path is None else sha256_of(path)
+        _ROBOTS[name], _ROBOT_SHA[name] = robot, None if path is None else robot.urdf_sha256
         if sha256 is not None and _ROBOT_SHA[name] != sha256:
             raise InputError(
                 f"robot file {path} changed while the sweep ran: its rows would mix two models; run the sweep again"

@@ -388,6 +388,13 @@ def test_a_run_shown_after_its_urdf_changed_says_so(tmp_path):
     with pytest.warns(ModelWarning, match="arm.urdf changed since the run") as caught:
         robots_of([run, run])
     assert len([w for w in caught if w.category is ModelWarning]) == 1  # once for both
+    # a robot loaded before its file was edited runs the model it read: its run says that file's
+    loaded = smcpin.load_robot(str(path))
+    path.write_text(path.read_text().replace('value="1.5"', 'value="2.5"', 1))
+    before_edit = smcpin.simulate(loaded, "ctm", duration=0.02)
+    assert before_edit.settings["robot"]["sha256"] == loaded.urdf_sha256 != smcpin.load_robot(str(path)).urdf_sha256
+    with pytest.warns(ModelWarning, match="changed since the run"):
+        robots_of([before_edit])
 
 
 def test_only_a_grippers_joints_are_locked_by_their_names_words(tmp_path):
