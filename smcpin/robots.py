@@ -481,7 +481,7 @@ def load_urdf(
         pairs = ", ".join(f"{f} follows {leader}" for f, leader in list(free.items())[:3])
         warnings.warn(
             f"{p.name}: {len(free)} mimic joint(s) ({pairs}{', ...' if len(free) > 3 else ''}) move on their own "
-            "here; mimic=True (simulate --mimic) keeps them coupled",
+            "here; locking them, or the URDF file loaded with mimic=True (simulate --mimic), keeps them coupled",
             ModelWarning,
             stacklevel=user_stacklevel(),
         )
@@ -710,6 +710,11 @@ def _load_by_name(
     if chain_spec is not None:
         return make_chain(chain_spec, name=text)
     if text in erd_names():
+        if mimic:
+            raise InputError(
+                f"mimic=True (--mimic) keeps the <mimic> joints of a URDF file; example-robot-data robot {text!r} is "
+                "loaded with them as joints of their own: load its URDF file by path to keep them coupled"
+            )
         return _load_erd(text, locks, package_dirs, gravity, chain)
     if text.endswith(".urdf") or os.sep in text or Path(text).exists():
         ee = None

@@ -326,6 +326,8 @@ def test_a_urdfs_mimic_joints_are_coupled_locked_with_their_leader_or_said_to_mo
     run = tmp_path / "run.json"
     argv = ["simulate", "--robot", str(path), "--lock-joints", "none", "--mimic", "--duration", "0.01"]
     assert main([*argv, "--json", str(run)]) == 0 and '"nv": 2' in run.read_text()
+    with pytest.raises(smcpin.InputError, match="example-robot-data robot 'panda' is loaded with them as joints"):
+        smcpin.load_robot("panda", mimic=True)  # refused, not ignored
 
 
 def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
