@@ -297,24 +297,28 @@ def _law_file(cls: type) -> Path | None:
 def fingerprints(spec: SweepSpec) -> dict[str, dict[str, str]]:
     """Every file of the user's that ``spec``'s sweep reads, by its role (``"robot"``: a
     URDF given by path, ``"reference"``: a CSV or npz file, ``"controller NAME"``: the
-    source file of a user's law's module) as ``{"path": ..., "sha256": ...}``. Computed once
-    per sweep; this process's robot is loaded again if its file changed since it was loaded,
-    so that the rows are computed from the file fingerprinted."""
+    source file of a user's law's module) as ``{"path": ..., "sha256": ...}``, the path as the
+    sweep names it (the robot's and the reference's as given, a law's module by its file
+    name: no folder of the user's that the arguments do not name). Computed once per sweep;
+    this process's robot is loaded again if its file changed since it was loaded, so that
+    the rows are computed from the file fingerprinted."""
     from smcpin.controllers import find
+    from smcpin.references import reference_file
     from smcpin.robots import user_urdf
 
     found: dict[str, dict[str, str]] = {}
     path = user_urdf(cached_robot(spec.robot))
     if path is not None:
-        found["robot"] = {"path": str(path), "sha256": sha256_of(path)}
+        found["robot"] = {"path": spec.robot, "sha256": sha256_of(path)}
         cached_robot(spec.robot, found["robot"]["sha256"])
     reference = _reference_file(spec)
     if reference is not None:
-        found["reference"] = {"path": str(reference), "sha256": sha256_of(reference)}
+        given = reference_file(spec.reference or "")
+        found["reference"] = {"path": str(given or reference), "sha256": sha256_of(reference)}
     for name in spec.controllers:
         source = _law_file(find(name))
         if source is not None:
-            found[f"controller {name}"] = {"path": str(source), "sha256": sha256_of(source)}
+            found[f"controller {name}"] = {"path": source.name, "sha256": sha256_of(source)}
     return found
 
 

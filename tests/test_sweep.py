@@ -312,6 +312,8 @@ def test_a_users_law_whose_module_changed_is_not_resumed(tmp_path, monkeypatch):
     spec = sweep.SweepSpec(robot="lee1991", **{**SMALL, "controllers": ("fp_tiny_law:Tiny", "ctm")})
     first = sweep.run(spec, folder=tmp_path / "s")
     assert set(first.inputs) == {"controller fp_tiny_law:Tiny"}  # smcpin's own laws and robots are not
+    assert first.inputs["controller fp_tiny_law:Tiny"]["path"] == "fp_tiny_law.py"  # no folder of the user's
+    assert str(tmp_path) not in json.dumps(first.to_json())
     assert sweep.run(spec, folder=tmp_path / "s").skipped == 4
     with open(tmp_path / "fp_tiny_law.py", "a") as fh:
         fh.write("GAIN = 2.0  # an edit\n")
