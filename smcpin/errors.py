@@ -82,8 +82,9 @@ class DesignWarning(UserWarning):
 
 
 class ModelWarning(UserWarning):
-    """The model simulated is not all the URDF says: its ``<mimic>`` joints move on their own
-    where ``mimic=False`` (the default for a URDF file) leaves them unlocked."""
+    """The model simulated or shown is not all the URDF file says: its gripper joints locked
+    by default, its ``<mimic>`` joints moving on their own (``mimic=False``, the default for a
+    URDF file, with them unlocked), or the file edited since a saved run was made on it."""
 
 
 class ReferenceWarning(UserWarning):

@@ -613,8 +613,8 @@ def load_robot(
             ``.urdf`` file, a ``pinocchio.Model``, or a ``pinocchio.RobotWrapper`` (what
             ``example_robot_data.load()`` returns). A :class:`Robot` is returned as it is
             (another ``end_effector`` on a copy; the loading options are refused for it).
-        end_effector: the frame traced and loaded by default (default: the robot's own, for
-            a Pinocchio model its last frame).
+        end_effector: the frame traced and loaded by default (default: the robot's own, else
+            the frame farthest down the arm, not on a finger: see :func:`load_urdf`).
         lock_joints: joints to fix; None uses the robot's default (grippers and fingers,
             e.g. the Panda's, unless the robot is a hand).
         chain: ``(base_frame, tip_frame)``: keep only the joints between the two frames (the

@@ -334,9 +334,13 @@ class _Track:
 
 
 def _robot_of(result: Result, cache: dict[str, Robot]) -> Robot:
-    spec = result.settings.get("robot", {}).get("spec")
+    settings = result.settings.get("robot", {})
+    spec = settings.get("spec")
     if not spec:
         raise ViewerError("the result does not say which robot it ran on (no settings['robot']['spec'])")
+    if not spec.get("end_effector") and isinstance(settings.get("end_effector"), str):
+        # the frame the run traced, where the spec leaves it to the default (which may have changed since)
+        spec = {**spec, "end_effector": settings["end_effector"]}
     key = repr(sorted(spec.items()))
     if key not in cache:
         with warnings.catch_warnings():  # a robot without its meshes is the error below, not a warning too

@@ -401,11 +401,11 @@ def test_an_interrupted_sweep_says_how_to_resume_in_one_line(tmp_path, capsys, m
     assert err == [err[0], "smcpin sweep: interrupted"] and "the same command resumes" in err[0], err
 
 
-def test_quiet_still_says_why_a_reproduction_fails(monkeypatch, capsys):
+def test_quiet_still_says_why_a_reproduction_fails(monkeypatch, capsys, tmp_path):
     from smcpin.experiments import jezernik1994
 
     monkeypatch.setattr(jezernik1994, "checks", lambda rep: [("a check", False, "it failed")])
     monkeypatch.setattr(jezernik1994, "CONTROLLERS", ("vsc-pi",))
-    code = main(["reproduce", "jezernik1994", "--no-figures", "-q", "--out", "/tmp/smcpin-quiet-test"])
+    code = main(["reproduce", "jezernik1994", "--no-figures", "-q", "--out", str(tmp_path / "quiet")])
     out, err = capsys.readouterr()
     assert code == 1 and out == "" and "[FAILS] a check: it failed" in err

@@ -427,3 +427,17 @@ def test_only_a_grippers_joints_are_locked_by_their_names_words(tmp_path):
     from smcpin.robots import gripper_joints
 
     assert gripper_joints(pin.buildModelFromUrdf(str(path))) == []
+
+
+def test_a_saved_run_is_shown_at_the_end_effector_it_traced():
+    """A run's settings name the end effector it traced; showing it rebuilds the robot with
+    that frame, even where the robot's default has changed since (an earlier version chose
+    another frame)."""
+    import dataclasses
+
+    from smcpin.viewer import robots_of
+
+    run = smcpin.simulate("lee1991", "ctm", duration=0.02)
+    robot_settings = {**run.settings["robot"], "end_effector": "link2"}
+    older = dataclasses.replace(run, settings={**run.settings, "robot": robot_settings})
+    assert robots_of([run])[0].end_effector == "tip" and robots_of([older])[0].end_effector == "link2"
