@@ -84,7 +84,7 @@ def _channel_units(result: Result, name: str, unit: str, n: int) -> list[str]:
         return list(joints)
     if per_joint and name == "v":
         return [f"{u}/s" for u in joints]
-    if per_joint and name == "torque":
+    if per_joint and (name == "torque" or (name == "command" and unit == "N m")):  # a prismatic joint's is a force
         return ["N" if u == "m" else "N m" for u in joints]
     return [unit] * n
 

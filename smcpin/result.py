@@ -140,6 +140,15 @@ class Result:
             return [str(u) for u in units]
         return [str(output.get("unit", ""))] * self.error.shape[1]
 
+    def _torque_unit(self) -> str:
+        """N m, N on prismatic joints, "N m or N" on a mix (one unit for a table's row)."""
+        from smcpin.outputs import unit_of
+
+        joints = self.settings.get("robot", {}).get("units")
+        if not isinstance(joints, list) or not joints:
+            return "N m"
+        return unit_of(["N" if u == "m" else "N m" for u in joints])
+
     def metric_unit(self, key: str) -> str:
         """The unit of metric ``key`` (see :meth:`metrics`): the output's unit for the error,
         the command's for the control, N m for the joint torque, a signal's own unit for its
@@ -151,11 +160,14 @@ class Result:
             unit = str(self.settings.get("output", {}).get("unit", ""))
         elif base == "control":
             unit = str(self.settings.get("controller", {}).get("command_unit", ""))
+            unit = self._torque_unit() if unit == "N m" else unit
         elif base == "torque":
-            unit = "N m"
+            unit = self._torque_unit()
         else:
             unit = self.signal_units.get(base, "")
-        return f"{unit}/s" if stat == "tv" and unit else unit
+        if stat == "tv" and unit:
+            return f"({unit})/s" if " or " in unit else f"{unit}/s"
+        return unit
 
     # -- seeing it ------------------------------------------------------------------------
     def __repr__(self) -> str:

@@ -354,6 +354,8 @@ def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
         "v": ["rail\n[m/s]", "shoulder\n[rad/s]"],
         "torque": ["rail\n[N]", "shoulder\n[N m]"],
     }
+    assert [ax.get_ylabel() for ax in plot_quantity(run, "command").axes] == ["rail\n[N]", "shoulder\n[N m]"]
+    assert run.metric_unit("torque_max") == "N or N m" and run.metric_unit("control_tv") == "(N or N m)/s"
     saved = tmp_path / "run.npz"
     run.save(saved)
     assert smcpin.load_result(saved).channel_units() == ["m", "rad"]
