@@ -182,8 +182,9 @@ class Robot:
         configuration over the first half of ``duration`` (at least 0.1 s), then a hold: each
         joint moves 0.3 (rad or m), up and down on alternate joints, or the other way where
         that leaves its limits; a joint whose range is narrower moves 0.4 of the way to its
-        farther limit. A start outside a joint's limits is moved to the nearest one first, so
-        the whole reference lies inside the limits.
+        farther limit, so the motion stays inside the limits. A joint that starts outside
+        its limits (a posture given in another turn of a revolute joint's range) starts there
+        still, and moves 0.3 towards its range.
         """
         if self.spec.get("kind") == "bundled" and self.name in ("lee1991", "lee1991-midmass"):
             return Cycloidal(start=[0.0, 0.0], end=[math.radians(60), math.radians(-60)], duration=2.0)
@@ -192,7 +193,7 @@ class Robot:
         if self.spec.get("kind") == "bundled" and self.name == "ferrara2007":
             return CriticallyDampedExponential(amplitude=[1.6, 1.6], rate=8.0, offset=[0.0, 0.0])
         lo, hi = joint_coordinates_limits(self.model)
-        start = np.clip(joint_coordinates(self.model, self.q_start), lo, hi)
+        start = joint_coordinates(self.model, self.q_start)
         signs = np.where(np.arange(self.nv) % 2 == 0, 1.0, -1.0)
         first, other = start + 0.3 * signs, start - 0.3 * signs
         farther = np.where(hi - start >= start - lo, hi, lo)  # finite where neither move fits
@@ -202,6 +203,8 @@ class Robot:
                 first,
                 np.where((other >= lo) & (other <= hi), other, start + 0.4 * (farther - start)),
             )
+        outside = (start < lo) | (start > hi)  # (an SRDF posture in another turn of a joint's limits)
+        end = np.where(outside, start + 0.3 * np.where(start < lo, 1.0, -1.0), end)  # towards the range
         return Quintic(start=start, end=end, duration=max(duration / 2, 0.1))
 
 
@@ -322,7 +325,8 @@ def initial_configuration(model: pin.Model, q0: ArrayLike, name: str = "q0") -> 
 
 
 def joint_coordinates_limits(model: pin.Model) -> FloatArray:
-    """``(2, nv)`` lower and upper joint-coordinate limits (infinite where there are none)."""
+    """``(2, nv)`` lower and upper joint-coordinate limits (infinite where there are none: no
+    limit, a placeholder beyond 1e6, or a range of no width)."""
     if model.nq == model.nv:
         lo, hi = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
     else:
@@ -332,9 +336,9 @@ def joint_coordinates_limits(model: pin.Model) -> FloatArray:
             if jm.nq == jm.nv and jm.nv > 0:
                 lo[jm.idx_v : jm.idx_v + jm.nv] = model.lowerPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
                 hi[jm.idx_v : jm.idx_v + jm.nv] = model.upperPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
-    big = np.abs(lo) > 1e6
-    lo[big] = -np.inf
-    hi[np.abs(hi) > 1e6] = np.inf
+    none = lo >= hi  # a range of no width (lower = upper = 0): the URDF gives no limit
+    lo[none | (np.abs(lo) > 1e6)] = -np.inf
+    hi[none | (np.abs(hi) > 1e6)] = np.inf
     return np.vstack([lo, hi])
 
 

@@ -275,8 +275,9 @@ def test_the_default_end_effector_ends_the_arm_not_a_finger(tmp_path):
 
 def test_the_default_reference_lies_inside_the_joint_limits(tmp_path):
     """Joints with room move 0.3 (either way); a narrow range moves 0.4 of the way to its
-    farther limit; a start outside the limits is moved to the nearest limit first: every
-    sample of the default reference is inside the limits."""
+    farther limit: every sample of the default reference is inside the limits. A start
+    outside its limits stays the start (the robot's own) and moves 0.3 towards the range; a
+    range of no width (lower = upper) is no limit."""
     parts = [_link("base"), _link("l1"), _link("l2"), _link("l3")]
     parts += [
         _joint("wide", "revolute", "base", "l1").replace('lower="-0.04" upper="0.04"', 'lower="-3" upper="3"'),
@@ -291,9 +292,13 @@ def test_the_default_reference_lies_inside_the_joint_limits(tmp_path):
     path.write_text('<robot name="limited">' + "".join(parts) + "</robot>")
     robot = smcpin.load_robot(str(path))
     reference = robot.default_reference(2.0)
-    assert np.allclose(reference.start, [0.0, 0.0, 0.5]) and np.allclose(reference.end, [0.3, 0.08, 0.8])
+    assert np.allclose(reference.start, [0.0, 0.0, 0.0]) and np.allclose(reference.end, [0.3, 0.08, 0.3])
     samples = reference.evaluate(np.linspace(0.0, 2.0, 201)).position
-    assert np.all(samples >= [-3.0, -0.2, 0.5]) and np.all(samples <= [3.0, 0.2, 1.0])
+    assert np.all(samples[:, :2] >= [-3.0, -0.2]) and np.all(samples[:, :2] <= [3.0, 0.2])
+    assert np.all(np.diff(samples[:, 2]) >= 0)  # the joint outside its range only moves towards it
+    unlimited = path.read_text().replace('lower="-0.2" upper="0.2"', 'lower="0" upper="0"')
+    (tmp_path / "unlimited.urdf").write_text(unlimited)
+    assert smcpin.load_robot(str(tmp_path / "unlimited.urdf")).default_reference(2.0).end[1] == pytest.approx(-0.3)
 
 
 def test_a_urdfs_mimic_joints_are_coupled_locked_with_their_leader_or_said_to_move_alone(tmp_path):
