@@ -244,14 +244,21 @@ def size_motors(
     time_constant = finite_float("time_constant", time_constant, positive=True)
     gear = finite_float("gear", gear, positive=True)
     has_rotors = any(model.joints[j].shortname() == "JointModelMimic" for j in range(1, model.njoints))
+    from smcpin.outputs import joint_units
+
+    units = joint_units(model)
     motors = []
     for j in range(model.nv):
         given_tau, given_w = float(model.effortLimit[j]), float(model.velocityLimit[j])
         tau_max = given_tau if 0 < given_tau <= 1e4 else 100.0
         w_max = given_w if 0 < given_w <= 1e3 else 3.0
+        linear = units[j] == "m"  # a prismatic joint: a force and a speed in m/s
         taken = [
             f"{value:g} {unit}" + ("" if value == given else f" in place of the URDF's {given:g}")
-            for value, given, unit in ((tau_max, given_tau, "N m"), (w_max, given_w, "rad/s"))
+            for value, given, unit in (
+                (tau_max, given_tau, "N" if linear else "N m"),
+                (w_max, given_w, "m/s" if linear else "rad/s"),
+            )
         ]
         k = voltage / (gear * speed_margin * w_max)
         R = gear * k * voltage / (stall_margin * tau_max)

@@ -564,7 +564,7 @@ class Sweep:
             f"{s.samples} draw(s) of mass error {s.mass_error:g}, length error {s.length_error:g}, "
             f"friction {s.friction:g}; {s.duration:g} s, seed {s.seed}. Over the completed samples: median [p10 - p90]",
             f"{'controller':<{width}}{'done':>6}{'div.':>6}{'fail':>6}"
-            f"{'error_rms [rad]':>34}{'error_max [rad]':>34}{'control_tv [command/s]':>40}",
+            f"{'error_rms [output]':>38}{'error_max [output]':>38}{'control_tv [command/s]':>40}",
         ]
         from smcpin.controllers import find
 
@@ -573,12 +573,27 @@ class Sweep:
             for key in ("error_rms", "error_max", "control_tv"):
                 q = e[key]
                 cells.append(f"{q['median']:.3g} [{q['p10']:.3g} - {q['p90']:.3g}]" if q else "-")
+            unit = self._error_unit(name)
+            cells[0] += f" {unit}" if e["error_rms"] else ""
+            cells[1] += f" {unit}" if e["error_max"] else ""
             cells[2] += f" {find(name).command_unit}/s" if e["control_tv"] else ""
             lines.append(
                 f"{name:<{width}}{e['completed']:>6}{e['diverged']:>6}{e['failed']:>6}"
-                + "".join(f"{c:>{w}}" for c, w in zip(cells, (34, 34, 40), strict=True))
+                + "".join(f"{c:>{w}}" for c, w in zip(cells, (38, 38, 40), strict=True))
             )
         return "\n".join(lines)
+
+    def _error_unit(self, controller: str) -> str:
+        """The unit of a controller's error in this sweep: its output's (a frame's m), or the
+        robot's joints' (rad, m for a prismatic joint, "rad or m" on a mix)."""
+        from smcpin.outputs import Output, joint_units, parse_output, unit_of
+
+        output = self.spec.gains.get(controller, {}).get("output")
+        if isinstance(output, str):
+            output = parse_output(output)
+        if isinstance(output, Output) and output.kind != "joints":
+            return output.unit
+        return unit_of(joint_units(cached_robot(self.spec.robot).model))
 
     def figure(self, path: Path) -> Path:
         """Error (median, p10-p90 band) against payload, one line per controller."""

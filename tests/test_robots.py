@@ -361,6 +361,8 @@ def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
     }
     assert [ax.get_ylabel() for ax in plot_quantity(run, "command").axes] == ["rail\n[N]", "shoulder\n[N m]"]
     assert run.metric_unit("torque_max") == "N or N m" and run.metric_unit("control_tv") == "(N or N m)/s"
+    rail, shoulder = smcpin.size_motors(smcpin.load_robot(str(path)).model)
+    assert "(20 N, 1 m/s)" in rail.source and "(20 N m, 1 rad/s)" in shoulder.source
     saved = tmp_path / "run.npz"
     run.save(saved)
     assert smcpin.load_result(saved).channel_units() == ["m", "rad"]

@@ -197,12 +197,17 @@ def test_a_diverging_sample_is_recorded_with_its_time_and_the_sweep_goes_on():
     assert summary["completed"] == 1 and summary["diverged"] == 1
 
 
-def test_the_table_gives_each_laws_command_variation_in_its_own_unit():
+def test_the_table_gives_each_laws_error_and_command_variation_in_its_own_unit():
     spec = sweep.SweepSpec(robot="jezernik1994", controllers=("ctm", "vsc-pi"), payloads=(0.0,), duration=0.05)
     lines = sweep.run(spec).table().splitlines()
-    assert "control_tv [command/s]" in lines[1]
-    assert lines[2].startswith("ctm") and lines[2].endswith(" N m/s")
+    assert "control_tv [command/s]" in lines[1] and "error_max [output]" in lines[1]
+    assert lines[2].startswith("ctm") and lines[2].endswith(" N m/s") and lines[2].count("] rad") == 2
     assert lines[3].startswith("vsc-pi") and lines[3].endswith(" V/s")
+    tip = {"inverse-dynamics": {"output": "frame:tip:xz"}}  # a task-space law's error is in m
+    spec = sweep.SweepSpec(
+        robot="chain-3", controllers=("inverse-dynamics",), payloads=(0.0,), duration=0.05, gains=tip
+    )
+    assert sweep.run(spec).table().splitlines()[2].count("] m") == 2
 
 
 def test_computed_torque_degrades_with_the_payload_the_sliding_mode_law_does_not():
