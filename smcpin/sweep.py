@@ -228,9 +228,6 @@ def draw(spec: SweepSpec, robot: Any, payload_index: int, sample: int) -> dict[s
 
 
 _ROBOTS: dict[str, Any] = {}
-#: robot name -> sha256 of the URDF file of the user's it was loaded from (None: a robot of
-#: smcpin's, a generated chain or an example-robot-data arm)
-_ROBOT_SHA: dict[str, str | None] = {}
 
 
 def _uncertainty(job: Job, drawn: dict[str, Any]) -> Any:
@@ -259,27 +256,16 @@ def cached_robot(name: str, sha256: str | None = None) -> Any:
     process loaded from another version of the file (edited between two sweeps of one
     session, or under a Dask worker that outlives its sweep) is loaded again, and refused if
     the file is not that version either (edited while the sweep runs)."""
-    from smcpin.robots import load_robot, user_urdf
+    from smcpin.robots import load_robot
 
     robot = _ROBOTS.get(name)
-    if robot is None or (sha256 is not None and _ROBOT_SHA.get(name) != sha256):
-        robot = load_robot(name)
-        path = user_urdf(robot)
-        _ROBOTS[name], _ROBOT_SHA[name] = robot, None if path is None else robot.urdf_sha256
-        if sha256 is not None and _ROBOT_SHA[name] != sha256:
+    if robot is None or (sha256 is not None and robot.urdf_sha256 != sha256):
+        robot = _ROBOTS[name] = load_robot(name)
+        if sha256 is not None and robot.urdf_sha256 != sha256:
             raise InputError(
-                f"robot file {path} changed while the sweep ran: its rows would mix two models; run the sweep again"
+                f"robot file {name} changed while the sweep ran: its rows would mix two models; run the sweep again"
             )
     return robot
-
-
-def _reference_file(spec: SweepSpec) -> Path | None:
-    """The CSV or npz file a spec's reference is read from, if it names one that exists (one
-    that does not is refused by :func:`check_references`)."""
-    from smcpin.references import reference_file
-
-    path = None if spec.reference is None else reference_file(spec.reference)
-    return path.resolve() if path is not None and path.is_file() else None
 
 
 def _law_file(cls: type) -> Path | None:
@@ -311,10 +297,9 @@ def fingerprints(spec: SweepSpec) -> dict[str, dict[str, str]]:
     if path is not None:
         found["robot"] = {"path": spec.robot, "sha256": sha256_of(path)}
         cached_robot(spec.robot, found["robot"]["sha256"])
-    reference = _reference_file(spec)
-    if reference is not None:
-        given = reference_file(spec.reference or "")
-        found["reference"] = {"path": str(given or reference), "sha256": sha256_of(reference)}
+    reference = None if spec.reference is None else reference_file(spec.reference)
+    if reference is not None and reference.is_file():  # (one that does not exist: check_references)
+        found["reference"] = {"path": str(reference), "sha256": sha256_of(reference)}
     for name in spec.controllers:
         source = _law_file(find(name))
         if source is not None:
