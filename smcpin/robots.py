@@ -398,6 +398,21 @@ def gripper_joints(model: pin.Model) -> list[str]:
     return grippers if len(grippers) < len(moving) else []
 
 
+def default_locks(model: pin.Model, file_name: str, mimic: bool = False) -> tuple[str, ...]:
+    """The joints a URDF file of the user's locks by default: its :func:`gripper_joints`,
+    said in one :class:`~smcpin.errors.ModelWarning` (the model is not all the file says);
+    none where ``mimic`` keeps mimic joints (a mimic pair cannot be locked)."""
+    locks = () if mimic else tuple(gripper_joints(model))
+    if locks:
+        warnings.warn(
+            f"{file_name}: its gripper joints {', '.join(locks)} are locked at the start "
+            "configuration (lock_joints=[], --lock-joints none, keeps them)",
+            ModelWarning,
+            stacklevel=user_stacklevel(),
+        )
+    return locks
+
+
 def _erd_kind(name: str, loader: Any) -> str:
     if loader.free_flyer:
         return "robot, base welded to the world"
@@ -420,7 +435,7 @@ def load_urdf(
     package_dirs: Sequence[str | os.PathLike[str]] = (),
     mimic: bool = False,
     gravity: float = 9.81,
-    lock_joints: Sequence[str] = (),
+    lock_joints: Sequence[str] | None = (),
     q_start: FloatArray | None = None,
     end_effector: str | None = None,
     name: str | None = None,
@@ -434,7 +449,8 @@ def load_urdf(
         package_dirs: folders searched for ``package://`` mesh paths.
         mimic: keep ``<mimic>`` joints as mimic joints (needed for rotor models).
         gravity: magnitude [m/s^2] of gravity along ``-z``.
-        lock_joints: joint names fixed at ``q_start`` (e.g. grippers).
+        lock_joints: joint names fixed at ``q_start`` (e.g. grippers); None: the file's
+            gripper joints (:func:`default_locks`), none with ``mimic``.
         q_start: default configuration (full, before locking); neutral if None.
         end_effector: frame to trace; if None, the frame farthest down the arm, passing over
             frames past a gripper or finger joint (a tool frame past the last link wins).
@@ -472,11 +488,10 @@ def load_urdf(
     if q0.shape != (model.nq,):
         raise InputError(f"q_start has shape {q0.shape}, expected ({model.nq},) for {p.name}")
     mimics = {f: leader for f, leader in mimics.items() if model.existJointName(f)}  # the model's own
+    if lock_joints is None:
+        lock_joints = default_locks(model, p.name, mimic)
     if lock_joints and not mimic:  # a locked joint's followers, independent joints here, are locked with it
-        locked = list(lock_joints)
-        for follower in _followers(mimics, set(locked)):
-            locked.append(follower)
-        lock_joints = locked
+        lock_joints = [*lock_joints, *_followers(mimics, set(lock_joints))]
     if lock_joints:
         model, visual, collision, q0 = _lock(model, visual, collision, q0, lock_joints, p, mimics if mimic else {})
     _check_mass_matrix(model, q0, p)
@@ -722,30 +737,21 @@ def _load_by_name(
         return _load_erd(text, locks, package_dirs, gravity, chain)
     if text.endswith(".urdf") or os.sep in text or Path(text).exists():
         ee = None
-        if chain is not None or locks is None:  # the joints to lock follow from the model's
+        if chain is not None:  # the joints off the chain follow from the model's
             kinematic = None
             with contextlib.suppress(RuntimeError, ValueError, OSError), _captured_stderr():
                 kinematic = pin.buildModelFromUrdf(text, mimic=bool(mimic)) if Path(text).is_file() else None
             if kinematic is not None:  # (a file Pinocchio cannot read is refused below, in one line)
-                # a mimic pair cannot be locked: with mimic joints kept, the fingers stay free
                 if locks is None:
-                    locks = () if mimic else tuple(gripper_joints(kinematic))
-                    if locks:  # the model is not all the file says: said, with how to keep them
-                        warnings.warn(
-                            f"{Path(text).name}: its gripper joints {', '.join(locks)} are locked at the start "
-                            "configuration (lock_joints=[], --lock-joints none, keeps them)",
-                            ModelWarning,
-                            stacklevel=user_stacklevel(),
-                        )
-                if chain is not None:
-                    locks = tuple(sorted(set(locks) | set(off_chain_joints(kinematic, *chain))))
-                    ee = chain[1]
+                    locks = default_locks(kinematic, Path(text).name, bool(mimic))
+                locks = tuple(sorted(set(locks) | set(off_chain_joints(kinematic, *chain))))
+                ee = chain[1]
         return load_urdf(
             text,
             package_dirs=package_dirs,
             mimic=bool(mimic),
             gravity=9.81 if gravity is None else gravity,
-            lock_joints=locks or (),
+            lock_joints=locks,  # None: the file's gripper joints, found on the model load_urdf builds
             end_effector=ee,
         )
     choices = [*BUNDLED, "chain-N", "chain-N-spatial", *ERD_ARMS, "<path>.urdf"]
