@@ -1007,7 +1007,7 @@ def _print_table(result: Any) -> None:
     )
     rows = [(f"{key} [{result.metric_unit(key)}]", values) for key, values in metrics.items()]
     units = result.channel_units()
-    if "rad" in units:  # the angles' errors in degrees too (nan for a prismatic joint's)
+    if "rad" in units:  # the angles' errors in degrees too ("-" for a prismatic joint's)
         rows.append(
             (
                 "error_max [deg]",

@@ -52,7 +52,7 @@ from smcpin.outputs import JointOutput, Output, joint_units, unit_of
 from smcpin.plant import Disturbance, MixedIntegrators, Plant, PlantOptions
 from smcpin.references import Reference, ReferenceSamples
 from smcpin.result import Result
-from smcpin.robots import Robot, configuration, dof_names, initial_configuration, load_robot
+from smcpin.robots import Robot, configuration, dof_names, initial_configuration, load_robot, user_urdf
 from smcpin.uncertainty import Uncertainty, nominal_model, true_model
 
 if TYPE_CHECKING:
@@ -839,9 +839,7 @@ def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
 def _fingerprint(robot: Robot) -> str | None:
     """The sha256 of the user's URDF file as the robot was loaded from it (None for other
     robots): what the run ran on, even if the file was edited since the robot was loaded."""
-    from smcpin.robots import user_urdf
-
-    return robot.urdf_sha256 or None if user_urdf(robot) is not None else None
+    return (robot.urdf_sha256 or None) if user_urdf(robot) is not None else None
 
 
 def _raised_at(err: BaseException) -> str:
@@ -1078,8 +1076,8 @@ def _settings(
         "output": {
             **controller.output.to_dict(),
             "names": controller.output.names(robot.model),
-            "unit": unit_of(controller.output.units(robot.model)),
-            "units": controller.output.units(robot.model),
+            "unit": unit_of(units := controller.output.units(robot.model)),
+            "units": units,
             "continuous": controller.output.continuous(robot.model).tolist(),
         },
         "duration": duration,
