@@ -76,16 +76,13 @@ def quantity(result: Result, name: str) -> tuple[FloatArray, str, list[str]]:
 def _channel_units(result: Result, name: str, unit: str, n: int) -> list[str]:
     """Each channel's unit where a run records them (a prismatic joint's in m, its speed in
     m/s, its force in N), else the quantity's one unit."""
-    joints = result.settings.get("robot", {}).get("units")
-    per_joint = isinstance(joints, list) and len(joints) == n and all(isinstance(u, str) for u in joints)
+    joints = result.joint_units()
     if name in ("error", "output", "reference"):
         return result.channel_units()
-    if per_joint and name == "q":
-        return list(joints)
-    if per_joint and name == "v":
-        return [f"{u}/s" for u in joints]
-    if per_joint and (name == "torque" or (name == "command" and unit == "N m")):  # a prismatic joint's is a force
-        return ["N" if u == "m" else "N m" for u in joints]
+    if joints is not None and len(joints) == n and name in ("q", "v"):
+        return joints if name == "q" else [f"{u}/s" for u in joints]
+    if name == "torque" or (name == "command" and unit == "N m" and n == result.v.shape[1]):  # a rail's: a force
+        return result.torque_units()
     return [unit] * n
 
 

@@ -140,14 +140,23 @@ class Result:
             return [str(u) for u in units]
         return [str(output.get("unit", ""))] * self.error.shape[1]
 
+    def joint_units(self) -> list[str] | None:
+        """The unit of each joint coordinate (rad, m for a prismatic joint) as the run
+        recorded it; None for a file of an earlier version, which does not."""
+        units = self.settings.get("robot", {}).get("units")
+        return [str(u) for u in units] if isinstance(units, list) and len(units) == self.v.shape[1] else None
+
+    def torque_units(self) -> list[str]:
+        """The unit of each joint's torque: N m, N on a prismatic joint (N m throughout for
+        a file of an earlier version)."""
+        joints = self.joint_units()
+        return ["N" if u == "m" else "N m" for u in joints] if joints else ["N m"] * self.v.shape[1]
+
     def _torque_unit(self) -> str:
-        """N m, N on prismatic joints, "N m or N" on a mix (one unit for a table's row)."""
+        """One unit for a table's row of torques: N m, N, or "N or N m" on a mix."""
         from smcpin.outputs import unit_of
 
-        joints = self.settings.get("robot", {}).get("units")
-        if not isinstance(joints, list) or not joints:
-            return "N m"
-        return unit_of(["N" if u == "m" else "N m" for u in joints])
+        return unit_of(self.torque_units())
 
     def metric_unit(self, key: str) -> str:
         """The unit of metric ``key`` (see :meth:`metrics`): the output's unit for the error,
@@ -522,13 +531,14 @@ def _check_meta(meta: dict[str, Any], N: int, sizes: dict[str, int], bad: Any) -
             bad(f"settings robot.{key} = {str(robot[key])[:20]} but the arrays have {sizes[size]} columns")
     checks: tuple[tuple[str, Any, type, int], ...] = (
         ("robot.joints", robot.get("joints"), str, sizes["nv"]),
+        ("robot.units", robot.get("units"), str, sizes["nv"]),
         ("output.names", output["names"], str, sizes["m"]),
         ("output.continuous", output["continuous"], bool, sizes["m"]),
         ("output.units", output.get("units"), str, sizes["m"]),
     )
     for label, values, kind, count in checks:
         wrong = not isinstance(values, list) or len(values) != count or not all(isinstance(x, kind) for x in values)
-        if wrong and not (label in ("robot.joints", "output.units") and values is None):  # (not in older files)
+        if wrong and not (label in ("robot.joints", "robot.units", "output.units") and values is None):  # (older files)
             bad(f"settings {label} is not {count} {kind.__name__} values")
     controller_class = settings["controller"].get("class")
     if not isinstance(robot.get("spec", {}), dict) or not isinstance(controller_class, str | None):

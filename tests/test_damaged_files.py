@@ -78,6 +78,13 @@ def _damage(arrays, meta):
     yield "output flags short", arrays, m({**meta, "settings": {**meta["settings"], "output": output}}), "continuous"
     units = {**meta["settings"]["output"], "units": ["rad"]}
     yield "output units short", arrays, m({**meta, "settings": {**meta["settings"], "output": units}}), "output.units"
+    joint_units = {**meta["settings"]["robot"], "units": ["rad"]}
+    yield (
+        "joint units short",
+        arrays,
+        m({**meta, "settings": {**meta["settings"], "robot": joint_units}}),
+        "robot.units",
+    )
     robot = {**meta["settings"]["robot"], "nv": 7}
     yield "robot size disagrees", arrays, m({**meta, "settings": {**meta["settings"], "robot": robot}}), "robot.nv"
     yield "units not text", arrays, m({**meta, "signal_units": {"s": 3}}), "signal units"
