@@ -114,26 +114,27 @@ class DCMotors:
         self.torque_gain = self.gear * self.Km  # tau = N K_m i
         self.emf_gain = self.Ke * self.gear  # back EMF = K_e N qd
         self.inv_L = 1.0 / self.L
-        # the same as (n, 1) columns: the plant's state is rollout columns (n, B)
-        self._U, self._R = self.U[:, None], self.R[:, None]
-        self._torque_gain, self._emf_gain, self._inv_L = (
-            self.torque_gain[:, None],
-            self.emf_gain[:, None],
-            self.inv_L[:, None],
-        )
+        self._lay_out(columns=True)  # the plant's state is rollout columns (n, B)
+
+    #: the parameters the formulas read, as ``_name``: (n, 1) columns, or (n,) on vectors
+    _FORMULA_PARAMETERS = ("U", "R", "torque_gain", "emf_gain", "inv_L")
+    _U: FloatArray
+    _R: FloatArray
+    _torque_gain: FloatArray
+    _emf_gain: FloatArray
+    _inv_L: FloatArray
+
+    def _lay_out(self, *, columns: bool) -> None:
+        for name in self._FORMULA_PARAMETERS:
+            value = getattr(self, name)
+            setattr(self, f"_{name}", value[:, None] if columns else value)
 
     def on_vectors(self) -> DCMotors:
         """The same motors for one rollout's plain vectors ``(n,)`` instead of columns (the
         plant's lone-rollout RK4): the formulas of :meth:`torque`, :meth:`current_rate` and
         :meth:`voltage` with flat parameters."""
         flat = copy.copy(self)
-        flat._U, flat._R, flat._torque_gain, flat._emf_gain, flat._inv_L = (
-            self.U,
-            self.R,
-            self.torque_gain,
-            self.emf_gain,
-            self.inv_L,
-        )
+        flat._lay_out(columns=False)
         return flat
 
     def check(self, nv: int) -> None:
