@@ -532,10 +532,7 @@ class CompensatedInverseDynamics(Controller):
             sv = np.linalg.svd(L1, compute_uv=False)
             if sv[-1] <= 1e-9 * max(float(sv[0]), 1e-300):
                 rank = int(np.sum(sv > 1e-9 * sv[0]))
-                problem = (
-                    f"the output map is singular at the start (L1 = {np.round(L1, 4).tolist()} has rank {rank} < "
-                    f"{self.r})" + (f" (rollout {b})" if q0.shape[1] > 1 else "")
-                )
+                problem = self._singular(L1, rank, "at the start") + (f" (rollout {b})" if q0.shape[1] > 1 else "")
                 if self.needs_full_rank:
                     raise InputError(f"{problem}: start the arm away from the singularity, or track fewer axes")
                 _warn(
@@ -543,6 +540,10 @@ class CompensatedInverseDynamics(Controller):
                     "direction(s) uncontrolled, and its commands grow without bound near the singularity"
                 )
                 return
+
+    def _singular(self, L1: FloatArray, rank: int, where: str) -> str:
+        """What a singular output map is, in the words of both checks of it."""
+        return f"the output map is singular {where} (L1 = {np.round(L1, 4).tolist()} has rank {rank} < {self.r})"
 
     def setup_law(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         """Validate the law's own parameters and build its state."""
@@ -563,10 +564,8 @@ class CompensatedInverseDynamics(Controller):
             G_pinv = Gt @ np.linalg.inv(G @ Gt)
         except np.linalg.LinAlgError:
             first = L1 if L1.ndim == 2 else L1[0]
-            raise InputError(
-                f"the output map is singular here (L1 = {np.round(first, 4).tolist()} has rank "
-                f"{np.linalg.matrix_rank(first)} < {self.r}): start the arm away from the singularity"
-            ) from None
+            problem = self._singular(first, int(np.linalg.matrix_rank(first)), "here")
+            raise InputError(f"{problem}: start the arm away from the singularity") from None
         null = np.eye(self.n) - G_pinv @ G if self.r < self.n else None
         return G_pinv, null
 
