@@ -21,7 +21,7 @@ import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -398,11 +398,11 @@ def gripper_joints(model: pin.Model) -> list[str]:
     return grippers if len(grippers) < len(moving) else []
 
 
-def default_locks(model: pin.Model, file_name: str, mimic: bool = False) -> tuple[str, ...]:
+def default_locks(model: pin.Model, file_name: str) -> tuple[str, ...]:
     """The joints a URDF file of the user's locks by default: its :func:`gripper_joints`,
-    said in one :class:`~smcpin.errors.ModelWarning` (the model is not all the file says);
-    none where ``mimic`` keeps mimic joints (a mimic pair cannot be locked)."""
-    locks = () if mimic else tuple(gripper_joints(model))
+    said in one :class:`~smcpin.errors.ModelWarning` (the model is not all the file says).
+    Their mimic joints are locked with them (:func:`load_urdf`)."""
+    locks = tuple(gripper_joints(model))
     if locks:
         warnings.warn(
             f"{file_name}: its gripper joints {', '.join(locks)} are locked at the start "
@@ -450,7 +450,8 @@ def load_urdf(
         mimic: keep ``<mimic>`` joints as mimic joints (needed for rotor models).
         gravity: magnitude [m/s^2] of gravity along ``-z``.
         lock_joints: joint names fixed at ``q_start`` (e.g. grippers); None: the file's
-            gripper joints (:func:`default_locks`), none with ``mimic``.
+            gripper joints (:func:`default_locks`). A locked joint's ``<mimic>`` joints are
+            locked with it, where the file's relation puts them (multiplier * q + offset).
         q_start: default configuration (full, before locking); neutral if None.
         end_effector: frame to trace; if None, the frame farthest down the arm, passing over
             frames past a gripper or finger joint (a tool frame past the last link wins).
@@ -487,15 +488,20 @@ def load_urdf(
     q0 = pin.neutral(model) if q_start is None else np.asarray(q_start, dtype=float)
     if q0.shape != (model.nq,):
         raise InputError(f"q_start has shape {q0.shape}, expected ({model.nq},) for {p.name}")
-    mimics = {f: leader for f, leader in mimics.items() if model.existJointName(f)}  # the model's own
+    mimics = {f: m for f, m in mimics.items() if model.existJointName(f)}  # the model's own
     if lock_joints is None:
-        lock_joints = default_locks(model, p.name, mimic)
-    if lock_joints and not mimic:  # a locked joint's followers, independent joints here, are locked with it
-        lock_joints = [*lock_joints, *_followers(mimics, set(lock_joints))]
-    if lock_joints:
-        model, visual, collision, q0 = _lock(model, visual, collision, q0, lock_joints, p, mimics if mimic else {})
+        lock_joints = default_locks(model, p.name)
+    if lock_joints:  # a locked joint's followers are locked with it
+        if mimic:
+            _check_mimic_locks(lock_joints, mimics)
+        led = {j for j in lock_joints if j in mimics and mimics[j].leader in lock_joints}
+        followers = _followers(mimics, set(lock_joints) - led)  # each after its leader, listed or not
+        lock_joints = [*lock_joints, *(f for f in followers if f not in lock_joints)]
+        if not mimic:  # independent joints here: each put where its leader puts it
+            q0 = _follow(model, q0, mimics, followers)
+        model, visual, collision, q0 = _lock(model, visual, collision, q0, lock_joints, p)
     _check_mass_matrix(model, q0, p)
-    free = {f: leader for f, leader in mimics.items() if f not in lock_joints}
+    free = {f: m.leader for f, m in mimics.items() if f not in lock_joints}
     if free and not mimic:
         pairs = ", ".join(f"{f} follows {leader}" for f, leader in list(free.items())[:3])
         warnings.warn(
@@ -560,19 +566,13 @@ def _lock(
     q0: FloatArray,
     names: Sequence[str],
     path: Path,
-    mimicked: dict[str, str],
 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, FloatArray]:
-    """Fix the joints ``names`` at ``q0`` (Pinocchio's reduced model). ``mimicked`` maps each
-    mimic joint to the joint it follows: neither side of a mimic pair can be locked."""
+    """Fix the joints ``names`` at ``q0`` (Pinocchio's reduced model; a mimic joint of the
+    model is locked with the joint it follows, :func:`_check_mimic_locks`)."""
     ids = []
     for jname in names:
         if not model.existJointName(jname):
             raise UnknownNameError("joint", jname, list(model.names)[1:])
-        if jname in mimicked:
-            raise InputError(f"cannot lock {jname!r}: it is a mimic joint (it follows {mimicked[jname]!r})")
-        if jname in mimicked.values():
-            followers = ", ".join(k for k, v in mimicked.items() if v == jname)
-            raise InputError(f"cannot lock {jname!r}: the mimic joints {followers} follow it")
         ids.append(model.getJointId(jname))
     keep = list(range(model.nq))
     for jid in ids:
@@ -743,7 +743,7 @@ def _load_by_name(
                 kinematic = pin.buildModelFromUrdf(text, mimic=bool(mimic)) if Path(text).is_file() else None
             if kinematic is not None:  # (a file Pinocchio cannot read is refused below, in one line)
                 if locks is None:
-                    locks = default_locks(kinematic, Path(text).name, bool(mimic))
+                    locks = default_locks(kinematic, Path(text).name)
                 locks = tuple(sorted(set(locks) | set(off_chain_joints(kinematic, *chain))))
                 ee = chain[1]
         return load_urdf(
@@ -976,18 +976,56 @@ def _load_erd(
     )
 
 
-def _followers(mimics: dict[str, str], leaders: set[str]) -> list[str]:
-    """The joints that mimic one of ``leaders``, directly or through another follower, in
-    the file's order (``mimics``: follower -> the joint it follows)."""
+class _Mimic(NamedTuple):
+    """A URDF ``<mimic>`` element: the joint followed, and q = multiplier * q_leader + offset."""
+
+    leader: str
+    multiplier: float
+    offset: float
+
+
+def _followers(mimics: dict[str, _Mimic], leaders: set[str]) -> list[str]:
+    """The joints that mimic one of ``leaders``, directly or through another follower, each
+    after the joint it follows (``mimics``: follower -> its :class:`_Mimic`)."""
     found: list[str] = []
     grew = True
     while grew:
         grew = False
-        for follower, leader in mimics.items():
-            if follower not in leaders and follower not in found and (leader in leaders or leader in found):
+        for follower, m in mimics.items():
+            if follower not in leaders and follower not in found and (m.leader in leaders or m.leader in found):
                 found.append(follower)
                 grew = True
     return found
+
+
+def _check_mimic_locks(names: Sequence[str], mimics: dict[str, _Mimic]) -> None:
+    """A model that keeps mimic joints locks a follower only with the joint it follows."""
+    for name in names:
+        if name in mimics and mimics[name].leader not in names:
+            raise InputError(
+                f"cannot lock {name!r} alone: it is a mimic joint, it moves with {mimics[name].leader!r} "
+                "(lock that joint, and its mimic joints are locked with it)"
+            )
+
+
+def _follow(model: pin.Model, q: FloatArray, mimics: dict[str, _Mimic], followers: list[str]) -> FloatArray:
+    """``q`` with each of ``followers`` (independent joints of ``model``) where the file's
+    relation puts it: angle = multiplier * leader's angle + offset, for 1-coordinate and
+    continuous (cos, sin) joints alike."""
+    q = np.array(q, dtype=float)
+
+    def angle(j: int) -> float:
+        i = model.joints[j].idx_q
+        return float(math.atan2(q[i + 1], q[i])) if model.joints[j].nq == 2 else float(q[i])
+
+    for name in followers:
+        f, m = model.getJointId(name), mimics[name]
+        if not model.existJointName(m.leader) or model.joints[f].nq not in (1, 2):
+            continue
+        value = m.multiplier * angle(model.getJointId(m.leader)) + m.offset
+        i = model.joints[f].idx_q
+        q[i : i + model.joints[f].nq] = [math.cos(value), math.sin(value)] if model.joints[f].nq == 2 else [value]
+    return q
 
 
 def off_chain_joints(model: pin.Model, base: str, tip: str) -> list[str]:
@@ -1000,7 +1038,7 @@ def off_chain_joints(model: pin.Model, base: str, tip: str) -> list[str]:
     return [model.names[j] for j in range(1, model.njoints) if j not in path and model.joints[j].nv > 0]
 
 
-def _check_urdf_syntax(path: Path) -> dict[str, str]:
+def _check_urdf_syntax(path: Path) -> dict[str, _Mimic]:
     """Check the file before Pinocchio sees it, so a broken file gets a message that names
     the broken element (the C++ parser only says the model is invalid)."""
     import yourdfpy
@@ -1073,7 +1111,15 @@ def _check_urdf_syntax(path: Path) -> dict[str, str]:
         if joint.type in ("revolute", "continuous", "prismatic") and joint.axis is not None:
             if not np.linalg.norm(np.asarray(joint.axis, dtype=float)) > 1e-12:
                 raise URDFError(f"malformed URDF {path}: joint {joint.name!r} has a zero axis")
-    return {joint.name: joint.mimic.joint for joint in robot.joints if joint.mimic is not None}
+    return {
+        joint.name: _Mimic(
+            joint.mimic.joint,
+            1.0 if joint.mimic.multiplier is None else float(joint.mimic.multiplier),
+            0.0 if joint.mimic.offset is None else float(joint.mimic.offset),
+        )
+        for joint in robot.joints
+        if joint.mimic is not None
+    }
 
 
 @contextlib.contextmanager

@@ -124,7 +124,6 @@ def test_simulate_gains_reference_integrator(capsys):
         (["--q0", "0,0,0"], "q0 has shape"),
         (["--lock-joints", "joint1,joint2"], "without a movable joint"),
         (["--lock-joints", "elbow"], "unknown joint 'elbow'"),
-        (["--robot", "ferrara2007", "--lock-joints", "joint2"], "cannot lock 'joint2'"),
         (["--robot", "ferrara2007", "--lock-joints", "motor2_rotor_joint"], "is a mimic joint"),
         (["--package-dir", "/nonexistent/meshes"], "package directory not found"),
         (["--save", "/"], "is a folder"),

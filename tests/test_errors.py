@@ -95,9 +95,7 @@ def test_missing_mesh_is_a_warning_for_simulation(tmp_path):
 def test_locking_is_checked():
     with pytest.raises(smcpin.InputError, match="without a movable joint"):
         smcpin.load_robot("lee1991", lock_joints=["joint1", "joint2"])
-    with pytest.raises(smcpin.InputError, match="mimic joints motor2_rotor_joint follow it"):
-        smcpin.load_robot("ferrara2007", lock_joints=["joint2"])
-    with pytest.raises(smcpin.InputError, match="is a mimic joint"):
+    with pytest.raises(smcpin.InputError, match="cannot lock 'motor1_rotor_joint' alone: it is a mimic joint"):
         smcpin.load_robot("ferrara2007", lock_joints=["motor1_rotor_joint"])
     locked = smcpin.load_robot("lee1991", lock_joints=["joint2"])
     assert locked.nv == 1 and locked.joint_names == ["joint1"]

@@ -335,6 +335,52 @@ def test_a_urdfs_mimic_joints_are_coupled_locked_with_their_leader_or_said_to_mo
         smcpin.load_robot("panda", mimic=True)  # refused, not ignored
 
 
+def test_a_locked_mimic_joint_sits_where_its_leader_puts_it(tmp_path):
+    """A follower locked with its leader is placed by the file's relation (q = -1 * q_leader
+    + 0.01 here), with mimic joints kept (mimic=True) or not: M(q) about the arm's vertical
+    axis is its closed form, the links' izz plus each finger's m y^2 at that placement."""
+    from smcpin.errors import ModelWarning
+
+    parts = [_link("base"), _link("l1"), _link("left", 0.05), _link("right", 0.05)]
+    parts += [
+        _joint("j1", "revolute", "base", "l1"),
+        _joint("finger_left", "prismatic", "l1", "left", axis="0 1 0"),
+        _joint("finger_right", "prismatic", "l1", "right", axis="0 -1 0").replace(
+            "</joint>", '<mimic joint="finger_left" multiplier="-1" offset="0.01"/></joint>'
+        ),
+    ]
+    path = tmp_path / "gripper.urdf"
+    path.write_text('<robot name="gripper">' + "".join(parts) + "</robot>")
+    expected = 3 * 0.01 + 0.05 * (0.03**2 + 0.02**2)  # the left finger at 0.03, the right at -(-0.03) + 0.01
+    loads = {
+        "independent": {"q_start": np.array([0.0, 0.03, 0.03])},  # the follower's own 0.03 is not used
+        "mimic": {"q_start": np.array([0.0, 0.03]), "mimic": True},
+    }
+    for kind, options in loads.items():
+        with pytest.warns(ModelWarning, match="gripper joints finger_left"):
+            robot = smcpin.load_urdf(path, lock_joints=None, **options)
+        assert robot.nv == 1 and robot.spec["lock_joints"] == ["finger_left", "finger_right"], kind
+        M = pin.crba(robot.model, robot.model.createData(), np.zeros(1))
+        assert M[0, 0] == pytest.approx(expected, rel=1e-12), kind
+    with pytest.raises(smcpin.InputError, match="cannot lock 'finger_right' alone: it is a mimic joint"):
+        smcpin.load_urdf(path, lock_joints=["finger_right"], mimic=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert smcpin.load_urdf(path, lock_joints=["finger_right"]).nv == 2  # an independent joint here
+
+
+def test_a_locked_rotor_arm_keeps_the_rotor_of_its_locked_joint():
+    """ferrara2007 with joint2 locked: its rotor (a mimic joint) is locked with it, and the
+    1-joint arm's inertia is the full arm's M_11 at that joint's start."""
+    full = smcpin.load_robot("ferrara2007")
+    locked = smcpin.load_robot("ferrara2007", lock_joints=["joint2"])
+    assert locked.nv == 1 and locked.spec["lock_joints"] == ["joint2"]
+    q = full.q_start.copy()
+    M_full = pin.crba(full.model, full.model.createData(), q)
+    M = pin.crba(locked.model, locked.model.createData(), q[:1])
+    assert M[0, 0] == pytest.approx(M_full[0, 0], rel=1e-12)
+
+
 def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
     """Each channel has its unit: a prismatic joint's error and position in m, its speed in
     m/s, its force in N, a revolute joint's in rad, rad/s and N m; the table's degrees are
