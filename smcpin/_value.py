@@ -52,13 +52,15 @@ class ByValue:
         for method in ("__eq__", "__hash__"):  # the inherited ones, as the class's own: a later
             if method not in cls.__dict__:  # ``@dataclass`` (eq=True by default) keeps them
                 setattr(cls, method, getattr(cls, method))
-        own = cls.__dict__.get("__post_init__")
-        if getattr(own, "_freezes", False) or (own is None and hasattr(cls, "__post_init__")):
-            return  # its own already freezes, or it inherits one that does
+        # the __post_init__ a dataclass would call: its own, or one it inherits, from a record
+        # (which freezes already) or from a mixin of the user's (which does not)
+        run = cls.__dict__.get("__post_init__", getattr(cls, "__post_init__", None))
+        if getattr(run, "_freezes", False):
+            return
 
         def __post_init__(self: Any) -> None:
-            if own is not None:
-                own(self)
+            if run is not None:
+                run(self)
             for name, value in list(vars(self).items()):
                 if isinstance(value, np.ndarray):  # a copy: the caller's own array stays writable
                     fixed = value.copy()
@@ -66,7 +68,7 @@ class ByValue:
                     object.__setattr__(self, name, fixed)
 
         __post_init__._freezes = True  # type: ignore[attr-defined]
-        __post_init__.__doc__ = own.__doc__ if own is not None else None
+        __post_init__.__doc__ = run.__doc__ if run is not None else None
         cls.__post_init__ = __post_init__  # type: ignore[attr-defined]
 
     def _value(self) -> Any:

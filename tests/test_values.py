@@ -183,6 +183,28 @@ def test_a_users_gains_declared_as_documented_compare_by_value(monkeypatch):
     assert {a, b} == {a} and a.Kp.flags.writeable is False
 
 
+def test_gains_validated_by_a_mixin_are_frozen_too():
+    """A ``__post_init__`` inherited from a mixin of the user's (not a record) still runs,
+    and the arrays are frozen after it, as with one the class defines."""
+
+    class Positive:
+        def __post_init__(self) -> None:
+            if np.any(np.asarray(self.k) <= 0):  # type: ignore[attr-defined]
+                raise ValueError("k must be positive")
+
+    @dataclasses.dataclass(frozen=True)
+    class Gains(Positive, controllers.ControllerParams):
+        k: np.ndarray = dataclasses.field(default_factory=lambda: np.ones(2))
+
+    with pytest.raises(ValueError, match="k must be positive"):
+        Gains(k=np.array([1.0, -1.0]))
+    given = np.array([2.0, 3.0])
+    gains = Gains(k=given)
+    assert gains.k.flags.writeable is False and given.flags.writeable  # a frozen copy
+    with pytest.raises(ValueError, match="read-only"):
+        gains.k[0] = 5.0
+
+
 def test_a_record_that_defines_its_own_equality_keeps_it():
     """Only the inherited methods are pinned to a subclass: one that defines ``__eq__``
     keeps it, and so do its subclasses."""
