@@ -37,15 +37,11 @@ markdown_extensions:
   - tables
   - toc:
       permalink: true
-  - pymdownx.arithmatex:
+  - pymdownx.arithmatex:  # marks the equations; docs/hooks.py writes them as MathML
       generic: true
   - pymdownx.highlight
   - pymdownx.superfences
   - pymdownx.details
-
-extra_javascript:
-  - javascripts/mathjax.js
-  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
 
 plugins:
   - search

@@ -101,7 +101,7 @@ def _math_blocks(text: str) -> str:
             i += 1
         equations = "\n".join(b for b in body if b)
         if "&" in equations or "\\\\" in equations:
-            equations = f"\\begin{{aligned}}\n{equations}\n\\end{{aligned}}"
+            equations = f"\\begin{{align*}}\n{equations}\n\\end{{align*}}"
         out += [line[:indent] + "$$", *(line[:indent] + e for e in equations.splitlines()), line[:indent] + "$$", ""]
     return "\n".join(out)
 

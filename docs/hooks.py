@@ -8,12 +8,16 @@ is built, so that they cannot drift from it.
   ``<!-- smcpin: exports PACKAGE -->`` becomes :func:`exports_reference`, a table of every
   name of the package's ``__all__`` linked to the page that documents it, and the API
   reference of what the package defines itself.
+- The equations (``\\( ... \\)`` and ``\\[ ... \\]``, which ``pymdownx.arithmatex`` marks):
+  :func:`on_page_content` writes each as MathML when the site is built (latex2mathml), so a
+  page shows its equations with no script and no network (browsers render MathML).
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
+import html
 import importlib
 import inspect
 import re
@@ -30,6 +34,9 @@ EXPORTS = re.compile(r"<!-- smcpin: exports (?P<package>[\w.]+) -->")
 #: the width of the usage blocks (as argparse would wrap them on a terminal this wide)
 USAGE_WIDTH = 78
 
+#: an equation as pymdownx.arithmatex (generic mode) leaves it in the page's HTML
+MATH = re.compile(r'<(?P<tag>span|div) class="arithmatex">(?P<tex>.*?)</(?P=tag)>', re.S)
+
 _MARKDOWN_SPECIAL = str.maketrans({**{c: f"\\{c}" for c in "\\`*_[]|"}, "<": "&lt;", ">": "&gt;"})
 
 
@@ -38,6 +45,25 @@ def on_page_markdown(markdown: str, *, page: Any, config: Any, files: Any) -> st
     if MARKER in markdown:
         markdown = markdown.replace(MARKER, cli_reference())
     return EXPORTS.sub(lambda match: exports_reference(match["package"]), markdown)
+
+
+def on_page_content(content: str, *, page: Any, config: Any, files: Any) -> str:
+    """MkDocs event: each equation of the page's HTML as MathML (:func:`mathml`)."""
+    return MATH.sub(lambda match: mathml(html.unescape(match["tex"]), block=match["tag"] == "div"), content)
+
+
+def mathml(tex: str, block: bool = False) -> str:
+    """One equation, ``\\(x\\)`` or ``\\[x\\]`` (its TeX), as a MathML element. A formula
+    the converter cannot read fails the build with the page's TeX, not a page without it."""
+    from latex2mathml.converter import convert
+
+    body = tex.strip()
+    if body[:2] in ("\\(", "\\[") and body[-2:] in ("\\)", "\\]"):
+        body = body[2:-2]
+    try:
+        return str(convert(body, display="block" if block else "inline"))
+    except Exception as err:  # the converter raises its own exception kinds
+        raise ValueError(f"cannot write the equation {tex!r} as MathML: {err}") from err
 
 
 def exports_reference(package: str) -> str:

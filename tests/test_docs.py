@@ -165,6 +165,24 @@ def test_the_cli_reference_follows_the_parser(hooks):
     assert "- `--mode {a,b}`: how (required)" in text
 
 
+def test_the_equations_are_written_as_mathml_with_no_script(hooks):
+    """The site shows its equations as MathML written when it is built: an equation of a
+    page's HTML becomes a <math> element (a display one a block), the TeX's escapes read
+    back; a formula the converter cannot read fails the build naming it; and no page loads
+    a script from the network."""
+    inline = '<p>so <span class="arithmatex">\\(e = q_r - q\\)</span> and</p>'
+    text = hooks.on_page_content(inline, page=None, config=None, files=None)
+    assert 'class="arithmatex"' not in text and text.startswith("<p>so <math") and text.endswith("</math> and</p>")
+    assert 'display="inline"' in text and "<mi>e</mi>" in text and "<msub>" in text
+    block = '<div class="arithmatex">\\[\\begin{align*} a &amp;= b &amp;&amp; (1) \\end{align*}\\]</div>'
+    text = hooks.on_page_content(block, page=None, config=None, files=None)
+    assert 'display="block"' in text and "<mtable" in text and "&amp;" not in text  # aligned at the =
+    with pytest.raises(ValueError, match=r"cannot write the equation .*x\^"):
+        hooks.on_page_content('<span class="arithmatex">\\(x^\\)</span>', page=None, config=None, files=None)
+    config = (ROOT / "mkdocs.yml").read_text()
+    assert not re.findall(r"^\s*-\s*(?:https?:)?//", config, re.M), "a script or style sheet from the network"
+
+
 def test_the_export_tables_link_every_exported_name(hooks):
     for package in (smcpin, smcpin.controllers):
         text = hooks.exports_reference(package.__name__)
@@ -198,7 +216,7 @@ def test_the_griffe_extension_reads_the_laws_and_their_markup():
     base = package["controllers.base.Controller"]
     assert base.docstring is not None and "rollout columns" in base.docstring.value
     lee = package["controllers.lee_smc"].docstring.value
-    assert "$$" in lee and "\\begin{aligned}" in lee and ".. math::" not in lee  # a display equation
+    assert "$$" in lee and "\\begin{align*}" in lee and ".. math::" not in lee  # a display equation
     assert '<autoref identifier="smcpin.controllers.lee_smc.lemma1" optional>' in lee  # :func:`lemma1`
     assert ":func:" not in lee
     kp = package["controllers.lee_smc.LeeSMCParams.Kp"]
