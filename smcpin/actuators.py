@@ -13,8 +13,8 @@
   with ``N`` the gear ratio (motor speed ``N qd``). The rotor's inertia reflected through
   the gear, ``N^2 J_rotor``, is added to the joint as Pinocchio's ``armature`` (on the true
   and on the nominal model: it is catalogue data) unless the URDF already models the rotor
-  (leave ``rotor_inertia`` at 0 then, e.g. for mimic rotor joints). The plant measures the
-  current.
+  (leave ``rotor_inertia`` at 0 then, e.g. for mimic rotor joints:
+  :func:`smcpin.robots.rotor_joints`). The plant measures the current.
 
 Motor data come as one :class:`DCMotor` per joint, in code or from a JSON table (a list of
 objects with the field names of :class:`DCMotor`, or ``{"motors": [...]}``), see
@@ -236,16 +236,20 @@ def size_motors(
     current), and a rotor whose reflected inertia ``N^2 J_rotor = tau_max /
     rotor_acceleration`` (a geared servo's rotor dominates a light wrist's inertia).
     Joints without positive finite limits, or with placeholder limits (above 1e4 N m or
-    1e3 rad/s), take 100 N m and 3 rad/s. An arm whose URDF models its rotors (``<mimic>``
-    rotor joints) gets rotors without inertia here, not to count them twice. The motors
+    1e3 rad/s), take 100 N m and 3 rad/s. A joint whose rotor the URDF models (a
+    ``<mimic>`` rotor joint that follows it, :func:`smcpin.robots.rotor_joints`, loaded with
+    ``mimic=True``) gets a rotor without inertia here, not to count it twice; a finger that
+    mimics another finger is no rotor, and leaves the arm's rotors as they are. The motors
     follow the URDF's limits: a placeholder that is not caught gives oversized motors; pass
     a table for real data.
     """
     voltage = finite_float("voltage", voltage, positive=True)
     time_constant = finite_float("time_constant", time_constant, positive=True)
     gear = finite_float("gear", gear, positive=True)
-    has_rotors = any(model.joints[j].shortname() == "JointModelMimic" for j in range(1, model.njoints))
     from smcpin.outputs import joint_units
+    from smcpin.robots import rotor_joints
+
+    modelled = {int(model.joints[j].idx_v) for j in rotor_joints(model)}  # the joints the rotors follow
 
     units = joint_units(model)
     motors = []
@@ -271,7 +275,7 @@ def size_motors(
                 back_emf=k,
                 voltage_limit=voltage,
                 gear=gear,
-                rotor_inertia=0.0 if has_rotors else tau_max / (rotor_acceleration * gear**2),
+                rotor_inertia=0.0 if j in modelled else tau_max / (rotor_acceleration * gear**2),
                 name=f"sized for joint {j + 1}",
                 source=f"smcpin.size_motors from the URDF limits ({', '.join(taken)})",
             )

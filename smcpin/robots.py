@@ -263,10 +263,41 @@ def attach_inertia(model: pin.Model, frame: str, inertia: pin.Inertia) -> pin.Mo
 
 
 def link_joints(model: pin.Model) -> list[int]:
-    """Ids of the joints that carry a link: every joint but the universe and the mimic
-    joints (rotors that follow a link joint). The nominal model's per-link errors are
-    indexed in this order."""
-    return [j for j in range(1, model.njoints) if model.joints[j].shortname() != "JointModelMimic"]
+    """Ids of the joints that carry a link: every joint but the universe and the motor
+    rotors modelled as mimic joints (:func:`rotor_joints`); a finger that mimics another
+    finger carries a link. The nominal model's per-link errors are indexed in this order."""
+    rotors = set(rotor_joints(model))
+    return [j for j in range(1, model.njoints) if j not in rotors]
+
+
+def rotor_joints(model: pin.Model) -> list[int]:
+    """Ids of the mimic joints that model a motor's rotor (as ``ferrara2007``'s do): a mimic
+    joint that turns (revolute or continuous, not a slider), carries no joint (a rotor ends
+    its branch), and is not a gripper's: neither it, nor the joint it follows, nor a joint
+    above either of them has a word of :data:`GRIPPER_WORDS` in its name. Any other mimic
+    joint (a finger of a gripper whose fingers move together) carries a link."""
+    mimics = [j for j in range(1, model.njoints) if model.joints[j].shortname() == "JointModelMimic"]
+    if not mimics:
+        return []
+    carries = {int(model.parents[j]) for j in range(1, model.njoints)}
+    q = pin.neutral(model)
+
+    def on_gripper(j: int) -> bool:
+        return any(_words(str(model.names[k])) & GRIPPER_WORDS for k in model.supports[j] if k > 0)
+
+    rotors = []
+    for j in mimics:
+        joint = model.joints[j]
+        data = joint.createData()
+        joint.calc(data, q)
+        motion = np.asarray(data.S, dtype=float).reshape(6, -1)  # (linear, angular) per coordinate
+        turns = np.linalg.norm(motion[3:]) > 0 and np.linalg.norm(motion[:3]) <= 1e-12 * np.linalg.norm(motion[3:])
+        leaders = [k for k in range(1, model.njoints) if k not in mimics and model.joints[k].nv > 0]
+        leader = next((k for k in leaders if model.joints[k].idx_v == joint.idx_v), None)
+        gripper = on_gripper(j) or (leader is not None and on_gripper(leader))
+        if turns and j not in carries and not gripper:
+            rotors.append(j)
+    return rotors
 
 
 def continuous_mask(model: pin.Model) -> NDArray[np.bool_]:

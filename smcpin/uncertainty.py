@@ -77,8 +77,9 @@ class ModelError(ByValue):
     A positive error means the controller underestimates (Lee 1991's 10 % case with the
     default sign: nominal masses and lengths are 0.9 times the true ones). Each error is a
     scalar for every link or one value per link, in the order of
-    :func:`smcpin.robots.link_joints` (the joints that carry a link; rotors modelled as
-    mimic joints are motor data, known from a datasheet, and are not scaled).
+    :func:`smcpin.robots.link_joints` (the joints that carry a link, a finger that mimics
+    another included; rotors modelled as mimic joints, :func:`smcpin.robots.rotor_joints`,
+    are motor data, known from a datasheet, and are not scaled).
     ``ModelError.random`` draws seeded errors.
 
     Attributes:
@@ -115,7 +116,7 @@ class ModelError(ByValue):
 
     def scales(self, model: pin.Model) -> tuple[FloatArray, FloatArray]:
         """Multipliers ``(1 - mass_error, 1 - length_error)`` per joint id (0 for the universe;
-        1 for mimic rotors, which are not scaled)."""
+        1 for mimic rotors, :func:`smcpin.robots.rotor_joints`, which are not scaled)."""
         links = link_joints(model)
         out = []
         for name in ("mass", "length"):
@@ -189,8 +190,9 @@ def nominal_model(model: pin.Model, error: ModelError | None = None) -> pin.Mode
     For link ``i`` with mass scale ``a = 1 - mass_error[i]`` and length scale
     ``b = 1 - length_error[i]``: its mass becomes ``a m``, its centre of mass ``b c``, its
     rotational inertia about the centre of mass ``a b^2 I``; every joint and frame placed on
-    it moves to ``b`` times its offset. The base (universe) and mimic rotors keep their own
-    inertia (a rotor carried by a link still moves with that link's length).
+    it moves to ``b`` times its offset. The base (universe) and mimic rotors
+    (:func:`smcpin.robots.rotor_joints`) keep their own inertia (a rotor carried by a link
+    still moves with that link's length); a finger that mimics another is a link, scaled.
     """
     if not isinstance(model, pin.Model):
         raise InputError(f"nominal_model takes a pinocchio.Model (a Robot's .model), got {type(model).__name__}")

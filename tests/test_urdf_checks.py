@@ -1,0 +1,96 @@
+"""What a URDF file of the user's says, read as it means it: mimic fingers and rotors,
+sub-chains, malformed trees, starts outside the limits, gravity and inertias."""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+
+import smcpin
+from smcpin.robots import link_joints, rotor_joints
+from smcpin.uncertainty import ModelError, nominal_model
+
+
+def _link(name: str, mass: float = 1.0, inertia: str = 'ixx="0.01" iyy="0.01" izz="0.01"') -> str:
+    return (
+        f'<link name="{name}"><inertial><origin xyz="0 0 0.1"/><mass value="{mass}"/>'
+        f'<inertia {inertia} ixy="0" ixz="0" iyz="0"/></inertial></link>'
+    )
+
+
+def _joint(name: str, kind: str, parent: str, child: str, *, axis: str = "0 1 0", extra: str = "") -> str:
+    limit = '<limit lower="-3" upper="3" effort="50" velocity="3"/>' if kind in ("revolute", "prismatic") else ""
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="0 0 0.3"/><axis xyz="{axis}"/>{limit}{extra}</joint>'
+    )
+
+
+def _urdf(tmp_path, name: str, parts: list[str]) -> str:
+    path = tmp_path / f"{name}.urdf"
+    path.write_text(f'<robot name="{name}">' + "".join(parts) + "</robot>")
+    return str(path)
+
+
+def _gripper_arm(tmp_path, finger: str = "prismatic") -> str:
+    """A 2-link arm with two fingers, the right mimicking the left (q = -q_left + 0.01)."""
+    parts = [_link("base"), _link("l1", 2.0), _link("l2"), _link("lf", 0.05), _link("rf", 0.05)]
+    parts += [
+        _joint("j1", "revolute", "base", "l1"),
+        _joint("j2", "revolute", "l1", "l2"),
+        _joint("left_finger_joint", finger, "l2", "lf"),
+        _joint(
+            "right_finger_joint",
+            finger,
+            "l2",
+            "rf",
+            extra='<mimic joint="left_finger_joint" multiplier="-1" offset="0.01"/>',
+        ),
+    ]
+    return _urdf(tmp_path, f"gripper_{finger}", parts)
+
+
+@pytest.mark.parametrize("finger", ["prismatic", "revolute"])
+def test_a_finger_that_mimics_a_finger_is_a_link_not_a_rotor(tmp_path, finger):
+    """With mimic=True a gripper's follower finger is no motor rotor: the sized motors keep
+    their rotor inertia (tau_max / (200 N^2), as without the mimic joint), and a mass error
+    scales both fingers' inertia."""
+    path = _gripper_arm(tmp_path, finger)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the follower moving on its own, without mimic
+        coupled = smcpin.load_urdf(path, lock_joints=[], mimic=True)
+        independent = smcpin.load_urdf(path, lock_joints=[])
+    model = coupled.model
+    assert coupled.nv == 3 and rotor_joints(model) == []
+    assert [model.names[j] for j in link_joints(model)] == ["j1", "j2", "left_finger_joint", "right_finger_joint"]
+    sized = [m.rotor_inertia for m in smcpin.size_motors(model)]
+    assert sized == pytest.approx([50 / (200 * 100**2), 50 / (200 * 100**2), 50 / (200 * 100**2)], rel=1e-12)
+    assert sized == [m.rotor_inertia for m in smcpin.size_motors(independent.model)][:3]
+    nominal = nominal_model(model, ModelError(mass=0.5))
+    for name in ("left_finger_joint", "right_finger_joint"):
+        j = model.getJointId(name)
+        assert nominal.inertias[j].mass == pytest.approx(0.5 * 0.05, rel=1e-12), name
+
+
+def test_the_rotors_of_ferrara2007_are_still_rotors(ferrara):
+    """Its mimic rotor joints (revolute, ending their branch, following arm joints) are
+    rotors: no per-link error, and sized motors without rotor inertia (the URDF has it)."""
+    model = ferrara.model
+    assert sorted(model.names[j] for j in rotor_joints(model)) == ["motor1_rotor_joint", "motor2_rotor_joint"]
+    assert [model.names[j] for j in link_joints(model)] == ["joint1", "joint2"]
+    assert [m.rotor_inertia for m in smcpin.size_motors(model)] == [0.0, 0.0]
+
+
+def test_only_the_joint_a_modelled_rotor_follows_gets_a_motor_without_rotor_inertia(tmp_path):
+    """An arm whose URDF models the rotor of its first joint only: the second joint's sized
+    motor has its rotor inertia."""
+    parts = [_link("base"), _link("l1"), _link("l2"), _link("rotor1", 0.5)]
+    parts += [
+        _joint("j1", "revolute", "base", "l1"),
+        _joint("j2", "revolute", "l1", "l2"),
+        _joint("rotor1_joint", "revolute", "base", "rotor1", extra='<mimic joint="j1" multiplier="50"/>'),
+    ]
+    robot = smcpin.load_urdf(_urdf(tmp_path, "one_rotor", parts), mimic=True)
+    assert [robot.model.names[j] for j in rotor_joints(robot.model)] == ["rotor1_joint"]
+    assert [m.rotor_inertia for m in smcpin.size_motors(robot.model)] == [0.0, pytest.approx(50 / (200 * 100**2))]
