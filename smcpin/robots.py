@@ -668,8 +668,9 @@ def load_robot(
         lock_joints: joints to fix; None uses the robot's default (grippers and fingers,
             e.g. the Panda's, unless the robot is a hand).
         chain: ``(base_frame, tip_frame)``: keep only the joints between the two frames (the
-            others locked, ``tip_frame`` the end effector), e.g. the arm of a mobile
-            manipulator (example-robot-data robots and URDF files); also written into the
+            others locked, ``tip_frame`` the end effector; ``tip_frame`` below ``base_frame``,
+            not on another branch), e.g. the arm of a mobile manipulator (example-robot-data
+            robots and URDF files); also written into the
             name: ``"tiago@torso_lift_link:arm_tool_link"`` (wherever a robot is named).
         package_dirs: extra folders for ``package://`` meshes.
         mimic: override the robot's mimic setting (bundled robots know theirs).
@@ -1061,11 +1062,17 @@ def _follow(model: pin.Model, q: FloatArray, mimics: dict[str, _Mimic], follower
 
 def off_chain_joints(model: pin.Model, base: str, tip: str) -> list[str]:
     """The moving joints not on the kinematic path from frame ``base`` down to frame ``tip``
-    (lock them to keep only that sub-chain, e.g. a mobile manipulator's arm)."""
+    (lock them to keep only that sub-chain, e.g. a mobile manipulator's arm). ``tip`` must
+    be below ``base``: a frame of another branch of a tree is one :class:`InputError`."""
     b, t = (model.frames[frame_id(model, f)].parentJoint for f in (base, tip))
     path = set(model.supports[t]) - set(model.supports[b])
     if not path:
         raise InputError(f"frame {tip!r} is not below frame {base!r}: no joint between them")
+    if b not in model.supports[t]:  # base's joint does not carry tip: another branch
+        raise InputError(
+            f"frame {tip!r} is not below frame {base!r}: they are on different branches "
+            "(a chain runs from a frame down to a frame it carries)"
+        )
     return [model.names[j] for j in range(1, model.njoints) if j not in path and model.joints[j].nv > 0]
 
 

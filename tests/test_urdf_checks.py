@@ -94,3 +94,36 @@ def test_only_the_joint_a_modelled_rotor_follows_gets_a_motor_without_rotor_iner
     robot = smcpin.load_urdf(_urdf(tmp_path, "one_rotor", parts), mimic=True)
     assert [robot.model.names[j] for j in rotor_joints(robot.model)] == ["rotor1_joint"]
     assert [m.rotor_inertia for m in smcpin.size_motors(robot.model)] == [0.0, pytest.approx(50 / (200 * 100**2))]
+
+
+def _tree(tmp_path) -> str:
+    """A trunk ``tj`` and two branches, ``laj -> lbj`` and ``raj -> rbj``."""
+    parts = [_link(n) for n in ("base", "trunk", "la", "lb", "ra", "rb")]
+    parts += [_joint("tj", "revolute", "base", "trunk", axis="0 0 1")]
+    parts += [
+        _joint(f"{b}{k}j", "revolute", parent, f"{b}{k}")
+        for b in "lr"
+        for k, parent in (("a", "trunk"), ("b", f"{b}a"))
+    ]
+    return _urdf(tmp_path, "tree", parts)
+
+
+def test_a_chain_runs_down_one_branch_and_a_base_on_another_is_refused(tmp_path, capsys):
+    """``chain=(base, tip)`` keeps the joints from ``base`` down to ``tip``; a ``base`` on
+    another branch than ``tip`` (no joint of it carries ``tip``) is one InputError, from
+    Python, the command line and the NAME@BASE:TIP form of an example-robot-data robot."""
+    from smcpin.cli import main
+
+    path = _tree(tmp_path)
+    assert smcpin.load_robot(path, chain=("trunk", "rb")).joint_names == ["raj", "rbj"]
+    assert smcpin.load_robot(path, chain=("base", "lb")).joint_names == ["tj", "laj", "lbj"]
+    for base in ("la", "lb"):
+        with pytest.raises(smcpin.InputError, match=f"frame 'rb' is not below frame '{base}': they are on different"):
+            smcpin.load_robot(path, chain=(base, "rb"))
+    with pytest.raises(smcpin.InputError, match="frame 'ra' is not below frame 'rb': no joint between them"):
+        smcpin.load_robot(path, chain=("rb", "ra"))
+    assert main(["simulate", "--robot", path, "--chain", "la:rb", "--duration", "0.01"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "frame 'rb' is not below frame 'la'" in err and len(err.splitlines()) == 1
+    with pytest.raises(smcpin.InputError, match="'panda_rightfinger' is not below frame 'panda_leftfinger'"):
+        smcpin.load_robot("panda@panda_leftfinger:panda_rightfinger")
