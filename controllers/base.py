@@ -42,27 +42,65 @@ class ControllerParams(ByValue):
         return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self)}
 
 
-def _numeric_where_numbers(law: str, params: type[ControllerParams], overrides: dict[str, Any]) -> None:
-    """Refuse text for a gain whose default is a number or numbers (the command line passes
-    what does not parse as numbers as text, for named choices such as ``inertia=mean``), so
-    a user's law gets the same one line as the built-in ones, not its own ``float()`` error."""
+#: the words a gain whose default is true or false may be given as (any case)
+_TRUE = ("true", "yes", "on", "1")
+_FALSE = ("false", "no", "off", "0")
+
+
+def text_gains(params: type[ControllerParams]) -> set[str]:
+    """The gains of ``params`` whose default is text or true/false: the command line passes
+    their values as the text given (``mode=1`` stays ``"1"``, ``gravity=false`` is read as
+    false by the law), where it reads the other gains' values as numbers."""
+    return {f.name for f in dataclasses.fields(params) if isinstance(_default(f), bool | str)}
+
+
+def _default(field: dataclasses.Field[Any]) -> Any:
+    if field.default is not dataclasses.MISSING:
+        return field.default
+    if field.default_factory is not dataclasses.MISSING:
+        return field.default_factory()
+    return dataclasses.MISSING
+
+
+def _typed_gains(law: str, params: type[ControllerParams], overrides: dict[str, Any]) -> dict[str, Any]:
+    """The gains ``overrides`` read by their defaults' kinds: a gain whose default is true or
+    false takes a bool or one of the words true/false, yes/no, on/off, 1/0 (the command
+    line's text), as a bool; text is refused for a gain whose default is a number or numbers
+    (the command line passes what does not parse as numbers as text, for named choices such
+    as ``inertia=mean``), so a user's law gets the same one line as the built-in ones, not its
+    own ``float()`` error."""
+    out = dict(overrides)
     for field in dataclasses.fields(params):
-        value = overrides.get(field.name)
-        if not isinstance(value, str):
+        if field.name not in out:
             continue
-        if field.default is not dataclasses.MISSING:
-            default = field.default
-        elif field.default_factory is not dataclasses.MISSING:
-            default = field.default_factory()
-        else:
+        value = out[field.name]
+        default = _default(field)
+        if isinstance(default, bool):
+            out[field.name] = _as_bool(law, field.name, value)
+            continue
+        if not isinstance(value, str) or default is dataclasses.MISSING:
             continue
         try:
-            numeric = default is not None and not isinstance(default, bool | str)
+            numeric = default is not None and not isinstance(default, str)
             numeric = numeric and np.asarray(default, dtype=float).size > 0
         except (TypeError, ValueError):
             numeric = False
         if numeric:
             raise GainError(f"controller {law!r}: gain {field.name} must be numeric (default {default}), got {value!r}")
+    return out
+
+
+def _as_bool(law: str, name: str, value: Any) -> bool:
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in _TRUE + _FALSE:
+        return value.strip().lower() in _TRUE
+    if isinstance(value, numbers.Real) and value in (0, 1):
+        return bool(value)
+    raise GainError(
+        f"controller {law!r}: gain {name} is true or false: expected one of "
+        f"{', '.join(f'{t}/{f}' for t, f in zip(_TRUE, _FALSE, strict=True))} (any case), got {value!r}"
+    )
 
 
 class Controller(ABC):
@@ -126,7 +164,7 @@ class Controller(ABC):
                     f"controller {self.name!r} has no parameter {', '.join(unknown)}; "
                     f"expected: {', '.join(sorted(names))}"
                 )
-            _numeric_where_numbers(self.name, self.Params, overrides)
+            overrides = _typed_gains(self.name, self.Params, overrides)
             try:
                 params = self.Params(**overrides)
             except SmcpinError:

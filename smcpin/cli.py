@@ -13,7 +13,7 @@ import os
 import sys
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -53,12 +53,18 @@ def _numbers(text: str) -> float | list[float]:
     return values[0] if len(values) == 1 else values
 
 
-def _key_values(items: Sequence[str], what: str) -> dict[str, Any]:
+def _key_values(items: Sequence[str], what: str, text: Collection[str] = ()) -> dict[str, Any]:
+    """``NAME=VALUE`` items as a mapping: each value a number or numbers where it parses as
+    them, else its text; the names in ``text`` keep the text as given (a law's gains whose
+    default is text or true/false, :func:`smcpin.controllers.base.text_gains`)."""
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise InputError(f"{what} {item!r} is not of the form NAME=VALUE")
+        if key in text:
+            out[key] = value
+            continue
         try:
             out[key] = _numbers(value)
         except argparse.ArgumentTypeError:
@@ -636,11 +642,12 @@ def _simulate(args: argparse.Namespace) -> int:
     if shown and robot.geometry_error:
         option = "--html" if args.html is not None else "--play"
         raise InputError(f"{option}: {robot.geometry_error}; give the mesh folders with --package-dir")
-    params = _key_values(args.gain, "gain")
-    if args.output is not None:
-        from smcpin.controllers import find
+    from smcpin.controllers import find
+    from smcpin.controllers.base import text_gains
 
-        cls = find(args.controller)
+    cls = find(args.controller)
+    params = _key_values(args.gain, "gain", text_gains(cls.Params))
+    if args.output is not None:
         if "output" not in {f.name for f in dataclasses.fields(cls.Params)}:
             raise InputError(f"controller {args.controller!r} tracks the joints only: it takes no --output")
         params["output"] = args.output
@@ -864,7 +871,11 @@ def _sweep_gains(
 ) -> dict[str, dict[str, Any]]:
     """``--gain K=V`` for every controller, ``--gain CONTROLLER.K=V`` for one, over the named
     gain set ``--gains SET`` of every controller."""
+    from smcpin.controllers import find
+    from smcpin.controllers.base import text_gains
+
     gains: dict[str, dict[str, Any]] = {c: {"gains": gain_set} for c in controllers} if gain_set else {}
+    texts = {c: text_gains(find(c).Params) for c in controllers} if items else {}
     for item in items:
         key, sep, _ = item.partition("=")
         owner, dot, name = key.rpartition(".")
@@ -873,9 +884,9 @@ def _sweep_gains(
             raise InputError(
                 f"--gain {item}: {owner!r} is not a --controller of this {what} ({', '.join(controllers)})"
             )
-        value = _key_values([f"{name}={item.partition('=')[2]}" if sep else item], "gain")
+        given = f"{name}={item.partition('=')[2]}" if sep else item
         for target in targets:
-            gains.setdefault(target, {}).update(value)
+            gains.setdefault(target, {}).update(_key_values([given], "gain", texts[target]))
     return gains
 
 

@@ -1,0 +1,152 @@
+"""A user's law on the command line and through the API: its gains' kinds, how it is made,
+what a run records of it, and its failures, each one line (status 2) or the run's failure."""
+
+from __future__ import annotations
+
+import sys
+import textwrap
+
+import pytest
+
+from smcpin.cli import main
+from smcpin.controllers import make_controller
+from smcpin.errors import GainError
+
+LAWS = textwrap.dedent(
+    """
+    import dataclasses
+    import os
+
+    from smcpin.controllers import Controller, ControllerParams
+
+
+    class PD(Controller):
+        name = "pd"
+
+        def setup(self, nominal, q0, v0, reference):
+            pass
+
+        def compute(self, t, q, v, r, rd, rdd):
+            return 100 * (r - q) + 10 * (rd - v) + self.nominal.gravity(q)
+
+
+    @dataclasses.dataclass(frozen=True, eq=False)
+    class SwitchParams(ControllerParams):
+        gravity: bool = True
+        mode: str = "a"
+        Kp: float = 100.0
+
+
+    class Switch(PD):
+        Params = SwitchParams
+        seen = []
+
+        def setup(self, nominal, q0, v0, reference):
+            Switch.seen.append((self.params.gravity, self.params.mode, self.params.Kp))
+
+
+    class NeedsFrame(PD):
+        def __init__(self, frame, **kw):
+            super().__init__(**kw)
+
+
+    class Thing:
+        pass
+
+
+    class Recorded:
+        def to_dict(self):
+            return {"kind": "recorded", "value": 3}
+
+
+    @dataclasses.dataclass(frozen=True, eq=False)
+    class ThingParams(ControllerParams):
+        thing: object = dataclasses.field(default_factory=Thing)
+
+
+    class HoldsThing(PD):
+        Params = ThingParams
+
+
+    @dataclasses.dataclass(frozen=True, eq=False)
+    class RecordedParams(ControllerParams):
+        thing: object = dataclasses.field(default_factory=Recorded)
+
+
+    class HoldsRecorded(PD):
+        Params = RecordedParams
+
+
+    @dataclasses.dataclass(frozen=True, eq=False)
+    class GainsParams(ControllerParams):
+        gains: float = 1.0
+
+
+    class NamedGains(PD):
+        Params = GainsParams
+
+
+    class Broke(PD):
+        def compute(self, t, q, v, r, rd, rdd):
+            if t >= 0.3:
+                raise ValueError("my law broke")
+            return super().compute(t, q, v, r, rd, rdd)
+
+
+    class Exits(PD):
+        def compute(self, t, q, v, r, rd, rdd):
+            if t >= 0.1:
+                raise SystemExit(3)
+            return super().compute(t, q, v, r, rd, rdd)
+
+
+    class Dies(PD):
+        def compute(self, t, q, v, r, rd, rdd):
+            if t >= 0.1:
+                os._exit(1)
+            return super().compute(t, q, v, r, rd, rdd)
+    """
+)
+
+
+@pytest.fixture
+def laws(tmp_path, monkeypatch):
+    """The module ``userlaws`` of the laws above, importable (also by worker processes)."""
+    (tmp_path / "userlaws.py").write_text(LAWS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "userlaws", raising=False)
+    import userlaws
+
+    yield userlaws
+    sys.modules.pop("userlaws", None)
+
+
+def _simulate(*args: str) -> list[str]:
+    return ["simulate", "--robot", "lee1991", "--duration", "0.05", "-q", *args]
+
+
+def test_a_bool_gain_is_read_as_true_or_false_and_a_text_gain_keeps_its_text(laws, capsys):
+    for given, expected in [("false", False), ("ON", True)]:
+        laws.Switch.seen.clear()
+        assert main(_simulate("--controller", "userlaws:Switch", "--gain", f"gravity={given}", "--gain", "mode=1")) == 0
+        assert laws.Switch.seen == [(expected, "1", 100.0)]
+    assert main(_simulate("--controller", "userlaws:Switch", "--gain", "gravity=maybe")) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("smcpin simulate: error: ") and "gravity" in err and "true/false" in err and "\n" not in err
+    # the API reads the same words the same way, and refuses the same
+    for given, expected in [("false", False), ("OFF", False), ("0", False), ("No", False), ("yes", True), (1, True)]:
+        assert make_controller("userlaws:Switch", gravity=given).params.gravity is expected
+    with pytest.raises(GainError, match="gravity"):
+        make_controller("userlaws:Switch", gravity="sometimes")
+    with pytest.raises(GainError, match="gravity"):
+        make_controller("userlaws:Switch", gravity=2)
+    with pytest.raises(GainError, match="Kp must be numeric"):
+        make_controller("userlaws:Switch", Kp="high")
+
+
+def test_sweep_gains_keep_a_text_gain_per_law(laws):
+    from smcpin.cli import _sweep_gains
+
+    gains = _sweep_gains(["userlaws:Switch.mode=2", "gravity=off"], ["userlaws:Switch"])
+    assert gains == {"userlaws:Switch": {"mode": "2", "gravity": "off"}}
+    assert _sweep_gains(["Kp=2"], ["userlaws:Switch", "ctm"]) == {"userlaws:Switch": {"Kp": 2.0}, "ctm": {"Kp": 2.0}}
