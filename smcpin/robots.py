@@ -1106,23 +1106,43 @@ def _check_urdf_syntax(path: Path) -> dict[str, _Mimic]:
     robot = urdf.robot
     links = {link.name for link in robot.links}
     joints = {joint.name for joint in robot.joints}
-    children = set()
+    parent_joint: dict[str, Any] = {}  # link -> the joint it hangs from
     for joint in robot.joints:
         for role, link in (("parent", joint.parent), ("child", joint.child)):
             if link not in links:
                 raise URDFError(
                     f"malformed URDF {path}: joint {joint.name!r} has {role} link {link!r}, which is not defined"
                 )
-        children.add(joint.child)
+        if joint.parent == joint.child:
+            raise URDFError(
+                f"malformed URDF {path}: joint {joint.name!r} has link {joint.child!r} as both parent and child"
+            )
+        if joint.child in parent_joint:
+            raise URDFError(
+                f"malformed URDF {path}: link {joint.child!r} is the child of two joints, "
+                f"{parent_joint[joint.child].name!r} and {joint.name!r} (a closed loop; smcpin simulates trees)"
+            )
+        parent_joint[joint.child] = joint
         if joint.mimic is not None and joint.mimic.joint not in joints:
             raise URDFError(
                 f"malformed URDF {path}: joint {joint.name!r} mimics the undefined joint {joint.mimic.joint!r}"
             )
-    roots = sorted(links - children)
+    roots = sorted(links - set(parent_joint))
     if len(roots) != 1:
         raise URDFError(f"malformed URDF {path}: expected one root link, found {roots or 'none'}")
+    for link in robot.links:  # up from every link to the root: a cycle of joints never gets there
+        above: list[str] = []
+        at = link.name
+        while at in parent_joint and at not in above:
+            above.append(at)
+            at = parent_joint[at].parent
+        if at in above:
+            loop = ", ".join(repr(parent_joint[k].name) for k in reversed(above[above.index(at) :]))
+            raise URDFError(
+                f"malformed URDF {path}: joints {loop} form a cycle "
+                f"(link {at!r} hangs below itself, not from the root {roots[0]!r}; smcpin simulates trees)"
+            )
     # links welded to the root (fixed joints all the way up) never move: their inertia is moot
-    parent_joint = {joint.child: joint for joint in robot.joints}
     welded = set(roots)
     for link in links:
         chain: list[str] = []

@@ -9,6 +9,20 @@ import smcpin
 from smcpin.controllers import make_controller
 from smcpin.plant import PlantOptions
 
+_LINKS = "".join(
+    f'<link name="{n}"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+    "</inertial></link>"
+    for n in "abc"
+)
+
+
+def _j(name: str, parent: str, child: str) -> str:
+    return (
+        f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 0 1"/>'
+        '<limit effort="1" velocity="1" lower="-1" upper="1"/></joint>'
+    )
+
+
 MALFORMED = {
     "not xml": "this is not a URDF <robot",
     "missing link": """<robot name="r"><link name="a"/>
@@ -39,6 +53,14 @@ MALFORMED = {
         <limit effort="1" velocity="1" lower="-1" upper="1"/></joint>
         <joint name="k" type="revolute"><parent link="c"/><child link="d"/><axis xyz="0 0 1"/>
         <limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>""",
+    "joint on one link": f"""<robot name="r"><link name="base"/>{_LINKS}
+        {_j("j1", "base", "a")}{_j("j2", "b", "b")}</robot>""",
+    "link of two joints": f"""<robot name="r"><link name="base"/>{_LINKS}
+        {_j("j1", "base", "a")}{_j("j2", "a", "b")}{_j("j3", "b", "c")}{_j("j4", "a", "c")}</robot>""",
+    "loop to the root's child": f"""<robot name="r"><link name="base"/>{_LINKS}
+        {_j("j1", "base", "a")}{_j("j2", "a", "b")}{_j("j3", "b", "a")}</robot>""",
+    "cycle off the root": f"""<robot name="r"><link name="base"/>{_LINKS}
+        {_j("j1", "base", "a")}{_j("j2", "b", "c")}{_j("j3", "c", "b")}</robot>""",
 }
 EXPECTED = {
     "not xml": "not well-formed XML",
@@ -50,6 +72,10 @@ EXPECTED = {
     "zero axis": "joint 'j' has a zero axis",
     "massless moving link": "mass matrix is singular",
     "two roots": "expected one root link",
+    "joint on one link": "joint 'j2' has link 'b' as both parent and child",
+    "link of two joints": "link 'c' is the child of two joints, 'j3' and 'j4' (a closed loop; smcpin simulates trees)",
+    "loop to the root's child": "link 'a' is the child of two joints, 'j1' and 'j3'",
+    "cycle off the root": "joints 'j2', 'j3' form a cycle (link 'b' hangs below itself, not from the root 'base'",
 }
 
 
@@ -69,7 +95,7 @@ def test_malformed_urdf(tmp_path, kind):
     path.write_text(MALFORMED[kind])
     with pytest.raises(smcpin.URDFError) as info:
         smcpin.load_robot(str(path))
-    assert EXPECTED[kind] in str(info.value)
+    assert EXPECTED[kind] in str(info.value) and "\n" not in str(info.value)
 
 
 def test_missing_mesh_is_a_warning_for_simulation(tmp_path):
