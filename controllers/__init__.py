@@ -12,11 +12,13 @@ columns. It is found by
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+import inspect
 from importlib import metadata
 from typing import Any
 
-from smcpin.controllers.base import Controller, ControllerParams
+from smcpin.controllers.base import RESERVED_GAINS, Controller, ControllerParams
 from smcpin.controllers.computed_torque import ComputedTorque, ComputedTorqueParams
 from smcpin.controllers.ferrara import (
     FerraraParams,
@@ -30,7 +32,7 @@ from smcpin.controllers.ferrara import (
 )
 from smcpin.controllers.jezernik import DecentralizedVSC, LinearObserverVSC, PIObserverVSC, PIParams, VSCParams
 from smcpin.controllers.lee_smc import LeeSMCParams, LeeSMCTheorem1, LeeSMCTheorem2
-from smcpin.errors import InputError, UnknownNameError
+from smcpin.errors import InputError, SmcpinError, UnknownNameError
 
 #: the entry point group an installed package registers its laws in
 ENTRY_POINT_GROUP = "smcpin.controllers"
@@ -138,6 +140,14 @@ def _check_law(cls: Any, what: str) -> None:
     if abstract:
         missing = ", ".join(sorted(abstract))
         raise InputError(f"controller {what} does not implement {missing}")
+    params = getattr(cls, "Params", None)
+    if isinstance(params, type) and dataclasses.is_dataclass(params):
+        taken = [f.name for f in dataclasses.fields(params) if f.name in RESERVED_GAINS]
+        if taken:
+            raise InputError(
+                f"controller {what}: its Params field {taken[0]!r} has a name a law is made with "
+                f"({', '.join(RESERVED_GAINS)} are make_controller's and Controller's own arguments): rename the field"
+            )
 
 
 def import_path(cls: type[Controller] | Controller) -> str:
@@ -159,11 +169,32 @@ def list_controllers() -> dict[str, str]:
     return out
 
 
-def make_controller(spec: str | type[Controller], gains: str | None = None, **params: Any) -> Controller:
+def make_controller(spec: str | type[Controller], /, gains: str | None = None, **params: Any) -> Controller:
     """A law by registered name, entry point or ``module:Class``, with keyword gains
     (validated) over a named gain set (``gains``: ``"designed"``, the default, or one of the
-    law's :attr:`~Controller.gain_sets`, e.g. ``"paper"``)."""
-    return find(spec)(gains=gains, **params)
+    law's :attr:`~Controller.gain_sets`, e.g. ``"paper"``).
+
+    A law is made from its gains alone: a class whose ``__init__`` requires another
+    argument is refused in one line naming it; no gain may be named ``gains``, ``params``
+    or ``self`` (:data:`~smcpin.controllers.base.RESERVED_GAINS`)."""
+    cls = find(spec)
+    path = import_path(cls)
+    what = repr(path) if not isinstance(spec, str) or spec == path else f"{spec!r} ({path})"
+    try:
+        inspect.signature(cls).bind(gains=gains, **params)
+    except TypeError as err:
+        raise InputError(
+            f"controller {what} cannot be made from its gains: {err}; a law is made "
+            "with keyword gains alone, so its __init__ may require no other argument"
+        ) from None
+    except ValueError:  # no signature to read: the call below says what is wrong
+        pass
+    try:
+        return cls(gains=gains, **params)
+    except SmcpinError:
+        raise
+    except TypeError as err:  # raised by the law's own __init__
+        raise InputError(f"controller {what}: making it failed: TypeError: {err}") from err
 
 
 def law_class(name: str, path: str | None = None) -> type[Controller] | None:

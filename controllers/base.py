@@ -42,6 +42,10 @@ class ControllerParams(ByValue):
         return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self)}
 
 
+#: names a law's Params may not use: the arguments :func:`smcpin.controllers.make_controller`
+#: and :class:`Controller` take for themselves (a gain set, a Params object)
+RESERVED_GAINS = ("gains", "params", "self")
+
 #: the words a gain whose default is true or false may be given as (any case)
 _TRUE = ("true", "yes", "on", "1")
 _FALSE = ("false", "no", "off", "0")

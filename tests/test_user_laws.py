@@ -8,9 +8,10 @@ import textwrap
 
 import pytest
 
+import smcpin
 from smcpin.cli import main
 from smcpin.controllers import make_controller
-from smcpin.errors import GainError
+from smcpin.errors import GainError, InputError
 
 LAWS = textwrap.dedent(
     """
@@ -150,3 +151,22 @@ def test_sweep_gains_keep_a_text_gain_per_law(laws):
     gains = _sweep_gains(["userlaws:Switch.mode=2", "gravity=off"], ["userlaws:Switch"])
     assert gains == {"userlaws:Switch": {"mode": "2", "gravity": "off"}}
     assert _sweep_gains(["Kp=2"], ["userlaws:Switch", "ctm"]) == {"userlaws:Switch": {"Kp": 2.0}, "ctm": {"Kp": 2.0}}
+
+
+def test_a_law_that_requires_a_constructor_argument_is_one_line(laws, capsys):
+    assert main(_simulate("--controller", "userlaws:NeedsFrame")) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("smcpin simulate: error: controller 'userlaws:NeedsFrame'") and "'frame'" in err
+    with pytest.raises(InputError, match=r"NeedsFrame.*'frame'"):
+        make_controller(laws.NeedsFrame)
+
+
+def test_a_gain_named_like_make_controllers_own_arguments_is_refused_in_one_line(laws, capsys):
+    assert main(_simulate("--controller", "userlaws:NamedGains", "--gain", "gains=200,20")) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "field 'gains'" in err and "rename the field" in err
+    with pytest.raises(InputError, match="field 'gains'"):
+        make_controller("userlaws:NamedGains")
+    with pytest.raises(InputError, match="field 'gains'"):
+        smcpin.controllers.register(laws.NamedGains)
