@@ -384,9 +384,11 @@ def _build(
     if not the_plant.saturates:  # the actuators give any torque asked (--no-saturation)
         nominal.effort_limit = np.full((robot.nv, 1), np.inf)
     samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
+    for name in ("time", "position", "velocity", "acceleration", "jerk"):  # the law reads them,
+        getattr(samples, name).setflags(write=False)  # never rewrites the run's reference
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
     q, v = np.repeat(qi[:, None], B, axis=1), np.repeat(vi[:, None], B, axis=1)
-    _reset(controller, nominal, control_dt, *the_plant.measure(q, v), samples)
+    _reset(controller, nominal, control_dt, *the_plant.measure(q.copy(), v.copy()), samples)
     # the law's signals are known now: the whole run's estimate, before its logs are made
     channels = sum(int(buf.shape[0]) for buf in controller.signals.values())
     channels += robot.nv * (2 * isinstance(the_actuator, DCMotors) + (load is not None))
@@ -547,7 +549,7 @@ def _settle(run: _Run) -> _State:
     (not logged); keep the ``n_delay`` last commands (in flight at ``t = 0``). A rollout
     whose state leaves its bounds here is frozen and reported as diverged before the run."""
     controller, plant = run.controller, run.plant
-    q, v = run.q, run.v
+    q, v = run.q.copy(), run.v.copy()  # run.q stays the initial state (a frozen rollout's)
     state = _State(q, v, np.zeros(run.B, dtype=bool), [None] * run.B)
     sense, advance = _sensor(run), _advance(run)
     sense()
@@ -555,6 +557,8 @@ def _settle(run: _Run) -> _State:
         return state
     r0 = run.samples.position[0][:, None].copy()
     zero = np.zeros_like(r0)
+    r0.setflags(write=False)
+    zero.setflags(write=False)
     # the commands in flight: the first (standing in for those before the settling began)
     # and the n_delay + 1 latest; the settling may be long, its commands are not all kept
     first: FloatArray | None = None
@@ -564,7 +568,7 @@ def _settle(run: _Run) -> _State:
         for k in range(run.n_settle):
             t = (k - run.n_settle) * run.control_dt
             try:
-                u = np.array(controller.compute(t, *plant.measure(q, v), r0, zero, zero))
+                u = np.array(controller.compute(t, *plant.measure(q.copy(), v.copy()), r0, zero, zero))
                 if u.shape != shape:
                     _bad_command(controller, u, shape)
             except Exception as err:  # reported by the loop, with what diverged before it
@@ -683,7 +687,8 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                 V[k] = v
                 t = k * dt
                 u = compute(t, *measure(q, v), r, rd, rdd) if noisy else compute(t, q, v, r, rd, rdd)
-                if k == 0 and getattr(u, "shape", None) != shape:
+                q, v = Q[k], V[k]  # the state as logged before the law ran: a law writing into its q moves no arm
+                if getattr(u, "shape", None) != shape:  # at every sample: a column short reads past it
                     _bad_command(controller, u, shape)
                 U[k] = u
                 for name, log, buf, size in pairs:
@@ -691,6 +696,8 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                     if value is not buf and getattr(value, "shape", None) != size:
                         _bad_signal(controller, name, value, size)
                     log[k] = value
+                if k == 0 and (controller.signals is not law_signals or len(law_signals) != len(pairs)):
+                    _undeclared_signal(controller, [name for name, _, _, _ in pairs])  # at once, not later
                 if n_delay:
                     applied = U[k - n_delay] if k >= n_delay else (early[k] if early else U[0])
                 else:
@@ -830,6 +837,8 @@ def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
         error = SimulationError(f"simulation stopped at t = {out.failed_at:.6g} s: {err}")
     else:
         where = _raised_at(err)
+        if isinstance(err, ValueError) and "read-only" in str(err):
+            where += ": the state and reference a law is given are read-only (e = r - q, not e = r; e -= q)"
         error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {type(err).__name__}: {err}{where}")
     error.results, error.result = results, results[0]
     error.__cause__ = err

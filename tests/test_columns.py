@@ -197,8 +197,8 @@ def test_a_law_that_replaces_its_signal_is_logged_and_a_wrong_shape_is_an_error(
             self.signals["late"] = np.zeros((1, 1))
             return super().compute(t, q, v, r, rd, rdd)
 
-    with pytest.raises(smcpin.SimulationError, match=r"added the signal\(s\) late while running; declare"):
-        smcpin.simulate(robot, Late(), duration=0.1)
+    with pytest.raises(smcpin.SimulationError, match=r"t = 0 s: .*added the signal\(s\) late while running; declare"):
+        smcpin.simulate(robot, Late(), duration=0.1)  # found at the sample that added it
 
 
 def test_a_law_is_found_by_name_import_path_register_and_entry_point(tmp_path, monkeypatch):
@@ -375,6 +375,15 @@ class _Broken:
                     u[0] = np.inf
                 if kind == "dict":
                     self.signals = {"x": np.zeros((1, self.size))}
+                if kind == "narrow" and t > 0:  # one column after the first sample, for every rollout
+                    return u[:, :1]
+                if kind == "scalar" and t > 0:
+                    return float(u[0, 0])
+                if kind == "filters-v":  # a slip: "filtering" the measured velocity in place
+                    v *= 0.5
+                if kind == "aliases-r":  # a slip: e = r; e -= q
+                    e = r
+                    e -= q
                 return u
 
         return Law()
@@ -404,6 +413,27 @@ def test_laws_that_break_the_interface_are_named_in_one_line():
     with pytest.raises(smcpin.SimulationDiverged, match="command of joint1 = inf is not finite") as err:
         smcpin.simulate(robot, _Broken.make("inf"), duration=0.2)
     assert err.value.time == pytest.approx(0.05) and len(err.value.result.time) == 50
+
+
+def test_a_law_cannot_change_its_command_shape_or_write_into_the_plant_or_reference():
+    """The command's shape is checked at every sample (a column short after the first
+    would have Pinocchio read past it, a scalar be applied to every joint). A law that
+    writes into the state it is given changes its own copy, never the arm's; the tabulated
+    reference is read-only: a slip that writes into it stops the run at once, naming the
+    law's line, instead of rewriting the recorded reference."""
+    robot = smcpin.load_robot("lee1991")
+    with pytest.raises(smcpin.SimulationError, match=r"command of shape \(2, 1\); expected \(2, 3\)") as err:
+        smcpin.simulate_many(robot, _Broken.make("narrow"), uncertainties=[None] * 3, duration=0.05)
+    assert "t = 0.001 s" in str(err.value)
+    with pytest.raises(smcpin.SimulationError, match=r"command of a float; expected \(2, 1\)"):
+        smcpin.simulate(robot, _Broken.make("scalar"), duration=0.05)
+    with pytest.raises(smcpin.SimulationError, match=r"t = 0 s: .*read-only.*test_columns.py:\d+ in compute"):
+        smcpin.simulate(robot, _Broken.make("aliases-r"), duration=0.05)
+    for options in ({}, {"settle": 0.01}, {"plant": smcpin.PlantOptions(noise_v=1e-3, seed=1)}):
+        filtering = smcpin.simulate(robot, _Broken.make("filters-v"), duration=0.05, **options)
+        plain = smcpin.simulate(robot, make_controller("ctm"), duration=0.05, **options)
+        np.testing.assert_array_equal(filtering.q, plain.q)  # halving its v moved no arm
+        np.testing.assert_array_equal(filtering.v, plain.v)
 
 
 def test_a_failing_law_fails_its_sweep_rows_not_the_sweep(monkeypatch):
