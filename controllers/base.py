@@ -14,6 +14,7 @@ must depend on column ``b`` of the inputs alone (the rollouts do not interact).
 from __future__ import annotations
 
 import dataclasses
+import json
 import numbers
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
@@ -37,9 +38,19 @@ class ControllerParams(ByValue):
     """Base of every controller's parameter dataclass (frozen, validated in ``__post_init__``)."""
 
     def to_dict(self) -> dict[str, Any]:
-        """Every field as plain JSON values (arrays as lists): the ``params`` a run's settings
+        """Every field as plain JSON values (arrays as lists, an object with a ``to_dict()``
+        method, such as an output map, as what it returns): the ``params`` a run's settings
         record for its controller."""
-        return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in dataclasses.fields(self)}
+        return {f.name: recorded(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+
+def recorded(value: Any) -> Any:
+    """A gain's value as a run's settings record it: what its ``to_dict()`` returns for an
+    object that has one, else its numbers (or text) as plain lists."""
+    to_dict = getattr(value, "to_dict", None)
+    if callable(to_dict) and not isinstance(value, type):
+        return to_dict()
+    return np.asarray(value).tolist()
 
 
 #: names a law's Params may not use: the arguments :func:`smcpin.controllers.make_controller`
@@ -105,6 +116,21 @@ def _as_bool(law: str, name: str, value: Any) -> bool:
         f"controller {law!r}: gain {name} is true or false: expected one of "
         f"{', '.join(f'{t}/{f}' for t, f in zip(_TRUE, _FALSE, strict=True))} (any case), got {value!r}"
     )
+
+
+def _recordable(law: str, params: ControllerParams) -> None:
+    """Refuse gains a run's settings cannot record (``--json``, ``--save``), before the run
+    rather than after it: an object without a ``to_dict()`` method."""
+    for field in dataclasses.fields(params):
+        value = getattr(params, field.name)
+        try:
+            json.dumps(recorded(value), allow_nan=True)
+        except (TypeError, ValueError) as err:
+            raise GainError(
+                f"controller {law!r}: gain {field.name} holds a {type(value).__name__}, which a run's settings "
+                f"cannot record ({err}): give its class a to_dict() method returning plain JSON values, "
+                "or hold numbers, text or true/false"
+            ) from None
 
 
 class Controller(ABC):
@@ -177,6 +203,7 @@ class Controller(ABC):
                 raise InputError(f"controller {self.name!r}: bad parameters: {type(err).__name__}: {err}") from err
         elif not isinstance(params, self.Params):
             raise InputError(f"controller {self.name!r} takes {self.Params.__name__}, got {type(params).__name__}")
+        _recordable(self.name, params)
         self.params = params
         self.signals: dict[str, FloatArray] = {}
         self.signal_units: dict[str, str] = {}

@@ -3,6 +3,7 @@ what a run records of it, and its failures, each one line (status 2) or the run'
 
 from __future__ import annotations
 
+import json
 import sys
 import textwrap
 
@@ -160,6 +161,27 @@ def test_a_law_that_requires_a_constructor_argument_is_one_line(laws, capsys):
     assert err.startswith("smcpin simulate: error: controller 'userlaws:NeedsFrame'") and "'frame'" in err
     with pytest.raises(InputError, match=r"NeedsFrame.*'frame'"):
         make_controller(laws.NeedsFrame)
+
+
+def test_a_gain_holding_an_object_is_recorded_by_its_to_dict_or_refused_before_the_run(laws, tmp_path, capsys):
+    out = tmp_path / "run.json"
+    # an object without to_dict(): refused when the law is made, before the run, in one line
+    assert main(_simulate("--controller", "userlaws:HoldsThing", "--save", str(tmp_path / "run.npz"))) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "gain thing holds a Thing" in err and "to_dict()" in err
+    assert not (tmp_path / "run.npz").exists()
+    with pytest.raises(GainError, match="gain thing holds a Thing"):
+        make_controller("userlaws:HoldsThing")
+    # an object with to_dict(): recorded as what it returns, in --json and in a saved result that loads
+    npz = tmp_path / "rec.npz"
+    assert main(_simulate("--controller", "userlaws:HoldsRecorded", "--json", str(out), "--save", str(npz))) == 0
+    (run,) = json.loads(out.read_text())["runs"]
+    assert run["settings"]["controller"]["params"]["thing"] == {"kind": "recorded", "value": 3}
+    loaded = smcpin.load_result(npz)
+    assert loaded.settings["controller"]["params"]["thing"] == {"kind": "recorded", "value": 3}
+    # the built-in output map is recorded the same way as before
+    fosmc = make_controller("fosmc", output="frame:tip:xz")
+    assert fosmc.params.to_dict()["output"] == fosmc.params.output.to_dict()
 
 
 def test_a_gain_named_like_make_controllers_own_arguments_is_refused_in_one_line(laws, capsys):
