@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import inspect
+import warnings
 from importlib import metadata
 from typing import Any
 
@@ -72,9 +73,37 @@ def register(cls: type[Controller], name: str | None = None) -> type[Controller]
     return cls
 
 
+class ShadowedLawWarning(UserWarning):
+    """An installed package's entry point has the name of a registered law (a built-in
+    one, e.g. ``ctm``): the name finds the registered law, never the entry point's; its
+    ``module:Class`` still finds it."""
+
+
+#: the (name, entry point) pairs already warned of as hidden, so each is said once
+_SHADOWED: set[tuple[str, str]] = set()
+#: whether this process has looked for entry points hidden by registered laws
+_SHADOWS_CHECKED = False
+
+
 def entry_points() -> dict[str, Any]:
-    """The laws installed packages declare (group ``smcpin.controllers``): name -> entry point."""
-    return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+    """The laws installed packages declare (group ``smcpin.controllers``): name -> entry
+    point (one named like a registered law is hidden by it, with a
+    :class:`ShadowedLawWarning`, once)."""
+    global _SHADOWS_CHECKED
+    points = {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+    _SHADOWS_CHECKED = True
+    for name, ep in points.items():
+        if name in REGISTRY and (name, ep.value) not in _SHADOWED:
+            _SHADOWED.add((name, ep.value))
+            dist = getattr(getattr(ep, "dist", None), "name", None) or "an installed package"
+            warnings.warn(
+                f"the entry point {name!r} of {dist} ({ep.value}) is hidden by the registered law {name!r} "
+                f"({import_path(REGISTRY[name])}): the name {name!r} runs the registered one; name that law "
+                f"by its import path {ep.value}, or rename its entry point",
+                ShadowedLawWarning,
+                stacklevel=3,
+            )
+    return points
 
 
 def available() -> dict[str, str]:
@@ -95,6 +124,8 @@ def find(spec: str | type[Controller]) -> type[Controller]:
     if not isinstance(spec, str) or not spec:
         raise InputError(f"a controller is a registered name or module:Class, got {spec!r}")
     if spec in REGISTRY:
+        if not _SHADOWS_CHECKED:  # said once per process, where a name might mean another law
+            entry_points()
         return REGISTRY[spec]
     if ":" in spec:
         return _import(spec)
@@ -236,6 +267,7 @@ __all__ = [
     "PIObserverVSC",
     "PIParams",
     "SOSMCParams",
+    "ShadowedLawWarning",
     "SmoothFOSMCParams",
     "SmoothFirstOrderSMC",
     "SubOptimalSOSMC",

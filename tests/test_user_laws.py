@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import sys
 import textwrap
+import warnings
 
 import pytest
 
@@ -192,3 +193,33 @@ def test_a_gain_named_like_make_controllers_own_arguments_is_refused_in_one_line
         make_controller("userlaws:NamedGains")
     with pytest.raises(InputError, match="field 'gains'"):
         smcpin.controllers.register(laws.NamedGains)
+
+
+ENTRY_POINTS = """[smcpin.controllers]
+ctm = userlaws:PD
+pd-user = userlaws:PD
+"""
+
+
+def test_an_entry_point_named_like_a_built_in_law_is_said_once(laws, tmp_path, monkeypatch, capsys):
+    from smcpin import controllers
+
+    info = tmp_path / "userlaws_dist-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: userlaws-dist\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(ENTRY_POINTS)
+    monkeypatch.setattr(controllers, "_SHADOWED", set())
+    monkeypatch.setattr(controllers, "_SHADOWS_CHECKED", False)
+    with pytest.warns(controllers.ShadowedLawWarning, match=r"'ctm' of userlaws-dist .*hidden") as caught:
+        assert controllers.find("ctm") is controllers.ComputedTorque
+        controllers.find("ctm")
+        controllers.available()
+    assert len(caught) == 1
+    assert controllers.find("pd-user") is laws.PD  # the others are found as before
+    monkeypatch.setattr(controllers, "_SHADOWED", set())
+    with pytest.warns(controllers.ShadowedLawWarning, match="userlaws-dist") as caught:
+        assert main(["controllers"]) == 0
+    assert len(caught) == 1 and "pd-user" in capsys.readouterr().out
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        controllers.find("ctm")  # said once per process
