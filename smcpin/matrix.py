@@ -150,7 +150,8 @@ def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, An
         cell["robust"] = bool(law.robust)
         uncertainties, plants = rollouts(robot, sc)
         warned: list[str] = []
-        results = _simulate(robot, law, uncertainties, plants, sc, declared(robot, sc), warned)
+        failed: list[str] = []
+        results = _simulate(robot, law, uncertainties, plants, sc, declared(robot, sc), warned, failed)
         if warned:  # the law's design could not meet its condition here: what it said, once
             cell["design_warning"] = warned[0]
     except SmcpinError as err:
@@ -159,6 +160,8 @@ def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, An
         cell.update(status="failed", message=f"{type(err).__name__}: {err}".splitlines()[0])
     else:
         cell.update(_reduce(robot, law, results))
+        if failed and not cell.get("message"):  # what the law raised, as simulate and sweep say it
+            cell["message"] = failed[0].splitlines()[0] if failed[0] else "the run failed"
     cell["pass"] = bool(
         cell.get("status") == "completed" and cell["error_max"] < ERROR_LIMIT and cell["torque_use"] <= 1.0
     )
@@ -206,9 +209,11 @@ def _simulate(
     sc: Scenario,
     bounds: Any = None,
     design_warnings: list[str] | None = None,
+    failures: list[str] | None = None,
 ) -> list[Any]:
     """The cell's rollouts; the law's design warnings (its condition met only barely or not)
-    are collected in ``design_warnings``, not shown."""
+    are collected in ``design_warnings``, not shown, and the message of a run that failed
+    part way (the law's exception, where it was raised) in ``failures``."""
     import warnings
 
     from smcpin.errors import DesignWarning, SimulationError, StiffnessWarning
@@ -230,6 +235,8 @@ def _simulate(
         except SimulationError as err:  # the law failed: what it ran before counts as diverged
             if not err.results:
                 raise
+            if failures is not None:
+                failures.append(str(getattr(err, "where", None) or err))
             return list(err.results)
         finally:
             if design_warnings is not None:

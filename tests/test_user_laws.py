@@ -223,3 +223,16 @@ def test_an_entry_point_named_like_a_built_in_law_is_said_once(laws, tmp_path, m
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         controllers.find("ctm")  # said once per process
+
+
+def test_a_matrix_cell_whose_law_raises_keeps_the_laws_message(laws, tmp_path):
+    from smcpin import matrix
+
+    report = matrix.run(["lee1991"], ["userlaws:Broke"], "nominal")
+    (cell,) = report["cells"]
+    assert cell["status"] == "failed" and not cell["pass"]
+    assert "ValueError: my law broke (userlaws.py:" in cell["message"] and "in compute)" in cell["message"]
+    assert "my law broke" in matrix.table(report)
+    matrix.write_json(report, tmp_path / "m.json")
+    (written,) = json.loads((tmp_path / "m.json").read_text())["cells"]
+    assert written["message"] == cell["message"]
