@@ -183,8 +183,10 @@ class Robot:
         joint moves 0.3 (rad or m), up and down on alternate joints, or the other way where
         that leaves its limits; a joint whose range is narrower moves 0.4 of the way to its
         farther limit, so the motion stays inside the limits. A joint that starts outside
-        its limits (a posture given in another turn of a revolute joint's range) starts there
-        still, and moves 0.3 towards its range.
+        its limits (a posture given in another turn of a revolute joint's range; loading
+        warns of one no turn brings inside) starts there still, and moves towards its range:
+        0.3, or as far as the range's middle where that is nearer, so it never crosses the
+        range and leaves it on the other side.
         """
         if self.spec.get("kind") == "bundled" and self.name in ("lee1991", "lee1991-midmass"):
             return Cycloidal(start=[0.0, 0.0], end=[math.radians(60), math.radians(-60)], duration=2.0)
@@ -204,7 +206,9 @@ class Robot:
                 np.where((other >= lo) & (other <= hi), other, start + 0.4 * (farther - start)),
             )
         outside = (start < lo) | (start > hi)  # (an SRDF posture in another turn of a joint's limits)
-        end = np.where(outside, start + 0.3 * np.where(start < lo, 1.0, -1.0), end)  # towards the range
+        with np.errstate(invalid="ignore"):  # (no limit on either side: not outside)
+            step = np.minimum(0.3, np.abs(0.5 * (lo + hi) - start))  # at most to the middle of the range
+        end = np.where(outside, start + step * np.where(start < lo, 1.0, -1.0), end)  # towards the range
         return Quintic(start=start, end=end, duration=max(duration / 2, 0.1))
 
 
@@ -373,6 +377,33 @@ def joint_coordinates_limits(model: pin.Model) -> FloatArray:
     return np.vstack([lo, hi])
 
 
+def _warn_outside_limits(model: pin.Model, q: FloatArray, label: str) -> None:
+    """One :class:`~smcpin.errors.ModelWarning` naming the joints whose start ``q`` lies
+    outside their limits, where no whole turn of a revolute joint's angle brings it inside
+    (a posture given in another turn, as example-robot-data's Kinova's, is the same
+    posture: it says nothing)."""
+    from smcpin.outputs import joint_units
+
+    lo, hi = joint_coordinates_limits(model)
+    x = joint_coordinates(model, q)
+    said = []
+    for k, (name, unit) in enumerate(zip(dof_names(model), joint_units(model), strict=True)):
+        if lo[k] <= x[k] <= hi[k]:
+            continue
+        if unit == "rad" and np.isfinite(lo[k]) and np.isfinite(hi[k]):
+            turns = math.ceil((lo[k] - x[k]) / (2 * math.pi))  # the fewest turns up to the lower limit
+            if x[k] + 2 * math.pi * turns <= hi[k]:
+                continue
+        said.append(f"joint {name} starts at {x[k]:.4g} outside its limits [{lo[k]:.4g}, {hi[k]:.4g}]")
+    if said:
+        shown = "; ".join(said[:3]) + ("; ..." if len(said) > 3 else "")
+        warnings.warn(
+            f"{label}: {shown} (a run starts there; the default reference moves it towards its limits)",
+            ModelWarning,
+            stacklevel=user_stacklevel(),
+        )
+
+
 def list_robots() -> dict[str, str]:
     """Bundled robots and every example-robot-data robot, name -> one-line description
     (with the DOF it loads with, or why it cannot be used)."""
@@ -532,6 +563,7 @@ def load_urdf(
             q0 = _follow(model, q0, mimics, followers)
         model, visual, collision, q0 = _lock(model, visual, collision, q0, lock_joints, p)
     _check_mass_matrix(model, q0, p)
+    _warn_outside_limits(model, q0, p.name)
     free = {f: m.leader for f, m in mimics.items() if f not in lock_joints}
     if free and not mimic:
         pairs = ", ".join(f"{f} follows {leader}" for f, leader in list(free.items())[:3])
@@ -842,6 +874,7 @@ def robot_from_model(
             q_start = wrapper.q0
     q0 = pin.neutral(model) if q_start is None else vector("q_start", q_start, model.nq, broadcast=False)
     _check_mass_matrix(model, q0, Path(label))
+    _warn_outside_limits(model, q0, f"model {label!r}")
     ee = end_effector or _tool_frame(model)
     frame_id(model, ee)
     geometry = visual_model is not None

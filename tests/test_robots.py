@@ -290,7 +290,8 @@ def test_the_default_reference_lies_inside_the_joint_limits(tmp_path):
     ]
     path = tmp_path / "limited.urdf"
     path.write_text('<robot name="limited">' + "".join(parts) + "</robot>")
-    robot = smcpin.load_robot(str(path))
+    with pytest.warns(smcpin.errors.ModelWarning, match=r"joint offset starts at 0 outside its limits \[0.5, 1\]"):
+        robot = smcpin.load_robot(str(path))
     reference = robot.default_reference(2.0)
     assert np.allclose(reference.start, [0.0, 0.0, 0.0]) and np.allclose(reference.end, [0.3, 0.08, 0.3])
     samples = reference.evaluate(np.linspace(0.0, 2.0, 201)).position
@@ -298,7 +299,9 @@ def test_the_default_reference_lies_inside_the_joint_limits(tmp_path):
     assert np.all(np.diff(samples[:, 2]) >= 0)  # the joint outside its range only moves towards it
     unlimited = path.read_text().replace('lower="-0.2" upper="0.2"', 'lower="0" upper="0"')
     (tmp_path / "unlimited.urdf").write_text(unlimited)
-    assert smcpin.load_robot(str(tmp_path / "unlimited.urdf")).default_reference(2.0).end[1] == pytest.approx(-0.3)
+    with pytest.warns(smcpin.errors.ModelWarning, match="joint offset starts at 0"):
+        unlimited_robot = smcpin.load_robot(str(tmp_path / "unlimited.urdf"))
+    assert unlimited_robot.default_reference(2.0).end[1] == pytest.approx(-0.3)
 
 
 def test_a_urdfs_mimic_joints_are_coupled_locked_with_their_leader_or_said_to_move_alone(tmp_path):

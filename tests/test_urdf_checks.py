@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import warnings
 
+import numpy as np
 import pytest
 
 import smcpin
@@ -127,3 +128,44 @@ def test_a_chain_runs_down_one_branch_and_a_base_on_another_is_refused(tmp_path,
     assert "frame 'rb' is not below frame 'la'" in err and len(err.splitlines()) == 1
     with pytest.raises(smcpin.InputError, match="'panda_rightfinger' is not below frame 'panda_leftfinger'"):
         smcpin.load_robot("panda@panda_leftfinger:panda_rightfinger")
+
+
+def _limited(tmp_path, limits: dict[str, tuple[float, float]], kinds: dict[str, str] | None = None) -> str:
+    names = list(limits)
+    parts = [_link("base")] + [_link(f"l{k}") for k in range(len(names))]
+    for k, name in enumerate(names):
+        joint = _joint(name, (kinds or {}).get(name, "revolute"), "base" if k == 0 else f"l{k - 1}", f"l{k}")
+        lo, hi = limits[name]
+        parts.append(joint.replace('lower="-3" upper="3"', f'lower="{lo}" upper="{hi}"'))
+    return _urdf(tmp_path, "limited", parts)
+
+
+def test_a_start_outside_the_limits_is_said_once_and_its_reference_ends_inside_them(tmp_path):
+    """A joint starting at 0 below its range [0.05, 0.25]: one ModelWarning at load naming
+    it, none when references are built; its default reference moves towards the range and
+    stops at the range's middle, 0.15, where 0.3 would cross the range and leave it (it
+    moves 0.3 where the middle is farther); a posture in another turn of a revolute joint's
+    range, as example-robot-data's Kinova's, says nothing."""
+    path = _limited(tmp_path, {"wj1": (-0.1, 0.1), "wj2": (0.05, 0.25), "far": (1.0, 1.2)})
+    with pytest.warns(smcpin.errors.ModelWarning) as caught:
+        robot = smcpin.load_urdf(path)
+    said = [str(w.message) for w in caught if w.category is smcpin.errors.ModelWarning]
+    assert len(said) == 1 and said[0].startswith(
+        "limited.urdf: joint wj2 starts at 0 outside its limits [0.05, 0.25]; "
+        "joint far starts at 0 outside its limits [1, 1.2]"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        reference = robot.default_reference(2.0)
+        robot.default_reference(1.0)
+    assert reference.end == pytest.approx([0.04, 0.15, 0.3], rel=1e-12)
+    samples = reference.evaluate(np.linspace(0.0, 2.0, 201)).position
+    assert np.all(samples[:, :2] >= [-0.1, 0.0]) and np.all(samples[:, :2] <= [0.1, 0.25])
+    turned = _limited(tmp_path, {"j1": (0.5, 6.0), "slide": (0.1, 0.2)}, {"slide": "prismatic"})
+    with pytest.warns(smcpin.errors.ModelWarning) as caught:  # -pi/2 is 3 pi/2 (inside) a turn on
+        smcpin.load_urdf(turned, q_start=np.array([-np.pi / 2, 0.0]))
+    said = [str(w.message) for w in caught if w.category is smcpin.errors.ModelWarning]
+    assert len(said) == 1 and "joint j1" not in said[0] and "joint slide starts at 0 outside" in said[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        smcpin.load_robot("kinova")
