@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smcpin import chain as _chain
 from smcpin._io import sha256_of
-from smcpin._validate import floats, vector
+from smcpin._validate import finite_float, floats, vector
 from smcpin.errors import (
     GeometryWarning,
     InputError,
@@ -510,7 +510,8 @@ def load_urdf(
         path: the ``.urdf`` file.
         package_dirs: folders searched for ``package://`` mesh paths.
         mimic: keep ``<mimic>`` joints as mimic joints (needed for rotor models).
-        gravity: magnitude [m/s^2] of gravity along ``-z``.
+        gravity: magnitude [m/s^2] of gravity along ``-z`` (finite; else one
+            :class:`InputError`).
         lock_joints: joint names fixed at ``q_start`` (e.g. grippers); None: the file's
             gripper joints (:func:`default_locks`). A locked joint's ``<mimic>`` joints are
             locked with it, where the file's relation puts them (multiplier * q + offset).
@@ -522,6 +523,7 @@ def load_urdf(
         URDFError: the file is missing or malformed, or the model has a floating base.
         UnknownNameError: a joint to lock or the end-effector frame does not exist.
     """
+    gravity = finite_float("gravity", gravity)  # [m/s^2]: a non-finite one would show as a divergence
     p = Path(path)
     if not p.is_file():
         raise URDFError(f"URDF file not found: {p}" if not p.exists() else f"URDF {p} is not a regular file")
@@ -706,7 +708,7 @@ def load_robot(
             name: ``"tiago@torso_lift_link:arm_tool_link"`` (wherever a robot is named).
         package_dirs: extra folders for ``package://`` meshes.
         mimic: override the robot's mimic setting (bundled robots know theirs).
-        gravity: override gravity magnitude [m/s^2].
+        gravity: override gravity magnitude [m/s^2] (finite).
 
     Raises:
         UnknownNameError: ``spec`` is neither a known name nor an existing file.

@@ -169,3 +169,19 @@ def test_a_start_outside_the_limits_is_said_once_and_its_reference_ends_inside_t
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         smcpin.load_robot("kinova")
+
+
+@pytest.mark.parametrize("gravity", [float("nan"), float("inf"), -float("inf"), "heavy"])
+def test_gravity_that_is_not_a_finite_number_is_refused_at_load(tmp_path, gravity):
+    """One InputError when the robot is loaded (a URDF file, a bundled robot, an
+    example-robot-data arm), not a divergence later."""
+    path = _gripper_arm(tmp_path)
+    for load in (
+        lambda: smcpin.load_urdf(path, gravity=gravity),
+        lambda: smcpin.load_robot(path, gravity=gravity),
+        lambda: smcpin.load_robot("lee1991", gravity=gravity),
+        lambda: smcpin.load_robot("ur5", gravity=gravity),
+    ):
+        with pytest.raises(smcpin.InputError, match="gravity must be") as info:
+            load()
+        assert "\n" not in str(info.value)
