@@ -158,6 +158,8 @@ def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, An
         cell.update(status="failed", message=str(err).splitlines()[0])
     except Exception as err:  # a law's own bug fails its cell
         cell.update(status="failed", message=f"{type(err).__name__}: {err}".splitlines()[0])
+    except SystemExit as err:  # a law may not end the program: it fails its cell
+        cell.update(status="failed", message=f"the law raised SystemExit({err.code!r}): a law may not end the program")
     else:
         cell.update(_reduce(robot, law, results))
         if failed and not cell.get("message"):  # what the law raised, as simulate and sweep say it

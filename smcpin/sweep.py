@@ -352,8 +352,11 @@ def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job], threads: int
             threads=threads,
             bounds=declared(spec),
         )
-    except Exception as err:  # a failing task fails its rows, never the sweep
-        message = str(err) if isinstance(err, SmcpinError) else f"{type(err).__name__}: {err}"
+    except (Exception, SystemExit) as err:  # a failing task fails its rows, never the sweep
+        if isinstance(err, SystemExit):  # a law may not end the program: its samples fail
+            message = f"the law raised SystemExit({err.code!r}): a law may not end the program"
+        else:
+            message = str(err) if isinstance(err, SmcpinError) else f"{type(err).__name__}: {err}"
         partial = getattr(err, "results", None) or [None] * len(rows)
         for row, result in zip(rows, partial, strict=True):
             row.update(status="failed", message=message)

@@ -236,3 +236,16 @@ def test_a_matrix_cell_whose_law_raises_keeps_the_laws_message(laws, tmp_path):
     matrix.write_json(report, tmp_path / "m.json")
     (written,) = json.loads((tmp_path / "m.json").read_text())["cells"]
     assert written["message"] == cell["message"]
+
+
+def test_a_law_that_raises_systemexit_fails_its_samples_not_the_sweep(laws, tmp_path):
+    from smcpin import matrix, sweep
+
+    spec = sweep.SweepSpec(robot="lee1991", controllers=("userlaws:PD", "userlaws:Exits"), duration=0.2)
+    result = sweep.run(spec, folder=tmp_path / "s")
+    by = {r["controller"]: r for r in result.rows}
+    assert by["userlaws:PD"]["status"] == "completed"
+    assert by["userlaws:Exits"]["status"] == "failed" and "SystemExit(3)" in by["userlaws:Exits"]["message"]
+    assert len((tmp_path / "s" / sweep.JOURNAL).read_text().splitlines()) == 2
+    (cell,) = matrix.run(["lee1991"], ["userlaws:Exits"], "nominal")["cells"]
+    assert cell["status"] == "failed" and "SystemExit(3)" in cell["message"]
