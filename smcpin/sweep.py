@@ -48,7 +48,7 @@ import numpy as np
 from smcpin._io import make_folder, parse_json, read_json, sha256_of, write_text_atomic
 from smcpin._validate import check_seed, finite_float, is_number, multiple
 from smcpin.columns import check_threads
-from smcpin.errors import InputError, SmcpinError, user_stacklevel
+from smcpin.errors import InputError, SimulationError, SmcpinError, user_stacklevel
 
 JOURNAL = "samples.jsonl"
 SPEC_FILE = "sweep.json"
@@ -852,6 +852,8 @@ def run(
                     record(run_chunk(described, task, None, threads))
             else:
                 _run_processes(described, tasks, paths, workers, record, threads)
+    except WorkerDied as err:  # named with the folder that keeps the finished samples
+        raise WorkerDied(err.unfinished, out.folder) from None
     finally:
         if journal is not None:
             journal.close()
@@ -874,6 +876,7 @@ def _run_processes(
     import multiprocessing as mp
     import signal
     import threading
+    from concurrent.futures.process import BrokenProcessPool
 
     from smcpin._process import die_with_parent
 
@@ -891,9 +894,17 @@ def _run_processes(
 
         previous = signal.signal(signal.SIGTERM, interrupted)
     try:
-        futures = [pool.submit(run_chunk, described, task, paths, threads) for task in tasks]
+        futures = {pool.submit(run_chunk, described, task, paths, threads): task for task in tasks}
+        lost: list[list[dict[str, Any]]] = []
         for future in cf.as_completed(futures):
-            record(future.result())
+            try:
+                done = future.result()
+            except BrokenProcessPool:  # a worker died: every unfinished task is lost with it
+                lost.append(futures[future])
+                continue
+            record(done)  # the tasks that finished before the pool broke are kept, whatever their order
+        if lost:
+            raise WorkerDied(sorted(f"{j['controller']}/p{j['payload_index']}/s{j['sample']}" for t in lost for j in t))
     except BaseException:
         # stop now: the finished tasks are on disk, the running ones are lost with their workers
         processes = list(getattr(pool, "_processes", {}).values())
@@ -905,6 +916,28 @@ def _run_processes(
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     pool.shutdown()
+
+
+class WorkerDied(SimulationError):
+    """A worker process of a sweep died (ended by a signal, or by ``os._exit`` in a law),
+    which takes every task that had not finished with it: the finished ones are kept.
+
+    Attributes:
+        unfinished: the ids of the samples that did not finish.
+    """
+
+    def __init__(self, unfinished: list[str], folder: Path | None = None) -> None:
+        self.unfinished = unfinished
+        shown = ", ".join(unfinished[:3]) + (f", ... ({len(unfinished)} in all)" if len(unfinished) > 3 else "")
+        kept = (
+            f"the finished samples are kept in {folder / JOURNAL}: the same command runs the rest"
+            if folder is not None
+            else "the finished samples are kept"
+        )
+        super().__init__(
+            f"a worker process died (killed, or ended by os._exit or a crash in a law) before these samples "
+            f"finished: {shown}; {kept}"
+        )
 
 
 def local_cluster(workers: int) -> Any:

@@ -19,6 +19,7 @@ LAWS = textwrap.dedent(
     """
     import dataclasses
     import os
+    import time
 
     from smcpin.controllers import Controller, ControllerParams
 
@@ -104,6 +105,9 @@ LAWS = textwrap.dedent(
 
 
     class Dies(PD):
+        def setup(self, nominal, q0, v0, reference):
+            time.sleep(1.0)  # the other law's samples finish first
+
         def compute(self, t, q, v, r, rd, rdd):
             if t >= 0.1:
                 os._exit(1)
@@ -249,3 +253,18 @@ def test_a_law_that_raises_systemexit_fails_its_samples_not_the_sweep(laws, tmp_
     assert len((tmp_path / "s" / sweep.JOURNAL).read_text().splitlines()) == 2
     (cell,) = matrix.run(["lee1991"], ["userlaws:Exits"], "nominal")["cells"]
     assert cell["status"] == "failed" and "SystemExit(3)" in cell["message"]
+
+
+def test_a_worker_that_dies_keeps_the_finished_samples_and_says_so_in_one_line(laws, tmp_path, capsys):
+    from smcpin import sweep
+
+    out = tmp_path / "s"
+    argv = ["sweep", "--robot", "lee1991", "--controller", "userlaws:PD", "--controller", "userlaws:Dies"]
+    argv += ["--payload", "0,1", "--duration", "0.2", "--workers", "2", "--out", str(out), "-q"]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and "a worker process died" in err
+    assert "userlaws:Dies/p0/s0" in err and "the same command runs the rest" in err
+    rows = [json.loads(line) for line in (out / sweep.JOURNAL).read_text().splitlines()]
+    assert sorted(r["id"] for r in rows) == ["userlaws:PD/p0/s0", "userlaws:PD/p1/s0"]
+    assert all(r["status"] == "completed" for r in rows)
