@@ -520,7 +520,8 @@ def load_urdf(
             frames past a gripper or finger joint (a tool frame past the last link wins).
 
     Raises:
-        URDFError: the file is missing or malformed, or the model has a floating base.
+        URDFError: the file is missing or malformed, or the model has a floating or planar
+            joint (a moving base, or such a joint in the arm).
         UnknownNameError: a joint to lock or the end-effector frame does not exist.
     """
     gravity = finite_float("gravity", gravity)  # [m/s^2]: a non-finite one would show as a divergence
@@ -545,9 +546,11 @@ def load_urdf(
     visual, collision, geometry_error = _load_geometry(model, p, dirs)
     if model.nv == 0:
         raise URDFError(f"{p} has no movable joint")
-    for j in range(1, model.njoints):
-        if model.joints[j].shortname() in ("JointModelFreeFlyer", "JointModelPlanar"):
-            raise URDFError(f"{p}: joint {model.names[j]!r} is a floating base; smcpin simulates fixed-base arms")
+    unsupported = _moving_base(model)
+    if unsupported:
+        raise URDFError(
+            f"{p}: {unsupported}; smcpin simulates fixed-base arms of revolute, continuous and prismatic joints"
+        )
     model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
     q0 = pin.neutral(model) if q_start is None else np.asarray(q_start, dtype=float)
     if q0.shape != (model.nq,):
@@ -599,6 +602,22 @@ def load_urdf(
         geometry_error=geometry_error,
         urdf_sha256=digest,
     )
+
+
+def _moving_base(model: pin.Model) -> str:
+    """What the first floating (free-flyer) or planar joint of ``model`` is, in words: a
+    floating base (from the world), a planar base, or such a joint between two links; ""
+    where there is none."""
+    kinds = {
+        "JointModelFreeFlyer": ("a floating joint", "6 degrees of freedom"),
+        "JointModelPlanar": ("a planar joint", "3 degrees of freedom in a plane"),
+    }
+    for j in range(1, model.njoints):
+        kind = kinds.get(model.joints[j].shortname())
+        if kind is not None:
+            where = "a moving base" if model.parents[j] == 0 else f"after joint {model.names[model.parents[j]]!r}"
+            return f"joint {model.names[j]!r} is {kind[0]} ({kind[1]}, {where})"
+    return ""
 
 
 def _load_geometry(model: pin.Model, path: Path, dirs: list[str]) -> tuple[pin.GeometryModel, pin.GeometryModel, str]:
@@ -863,11 +882,11 @@ def robot_from_model(
     check("dof", model.nv, f"model {label!r} has {model.nv} joints")
     if model.nv == 0:
         raise URDFError(f"model {label!r} has no movable joint")
-    for j in range(1, model.njoints):
-        if model.joints[j].shortname() in ("JointModelFreeFlyer", "JointModelPlanar"):
-            raise URDFError(
-                f"model {label!r}: joint {model.names[j]!r} is a floating base; smcpin simulates fixed-base arms"
-            )
+    unsupported = _moving_base(model)
+    if unsupported:
+        raise URDFError(
+            f"model {label!r}: {unsupported}; smcpin simulates fixed-base arms, without floating or planar joints"
+        )
     model = model.copy()
     if wrapper is not None:
         visual_model = visual_model or wrapper.visual_model

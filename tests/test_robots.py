@@ -176,7 +176,9 @@ def test_a_loaded_robot_is_taken_as_it_is_and_options_it_cannot_honour_are_refus
 def test_pinocchio_objects_that_cannot_be_robots_say_why():
     import pinocchio as pin
 
-    with pytest.raises(smcpin.URDFError, match="floating base"):
+    with pytest.raises(
+        smcpin.URDFError, match=r"'root_joint' is a floating joint \(6 degrees of freedom, a moving base\)"
+    ):
         smcpin.load_robot(pin.buildSampleModelHumanoid())
     with pytest.raises(smcpin.URDFError, match="no movable joint"):
         smcpin.load_robot(pin.Model())

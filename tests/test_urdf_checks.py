@@ -185,3 +185,26 @@ def test_gravity_that_is_not_a_finite_number_is_refused_at_load(tmp_path, gravit
         with pytest.raises(smcpin.InputError, match="gravity must be") as info:
             load()
         assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("kind", "parent", "said"),
+    [
+        ("planar", "base", "joint 'odd' is a planar joint (3 degrees of freedom in a plane, a moving base)"),
+        ("floating", "base", "joint 'odd' is a floating joint (6 degrees of freedom, a moving base)"),
+        ("floating", "l1", "joint 'odd' is a floating joint (6 degrees of freedom, after joint 'j1')"),
+    ],
+)
+def test_a_planar_or_floating_joint_is_named_for_what_it_is(tmp_path, kind, parent, said):
+    """A planar joint, and a floating joint in the middle of the arm, are not called a
+    floating base: the message says what the joint is, and which joints smcpin simulates."""
+    parts = [_link("base"), _link("l1"), _link("l2")]
+    if parent == "base":
+        parts += [_joint("odd", kind, "base", "l1"), _joint("j1", "revolute", "l1", "l2")]
+    else:
+        parts += [_joint("j1", "revolute", "base", "l1"), _joint("odd", kind, "l1", "l2")]
+    with pytest.raises(smcpin.URDFError) as info:
+        smcpin.load_urdf(_urdf(tmp_path, f"{kind}_{parent}", parts))
+    message = str(info.value)
+    assert f"{said}; smcpin simulates fixed-base arms of revolute, continuous and prismatic joints" in message
+    assert "floating base" not in message and "\n" not in message
