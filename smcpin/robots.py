@@ -335,8 +335,9 @@ def user_urdf(robot: Any) -> Path | None:
 def initial_configuration(model: pin.Model, q0: ArrayLike, name: str = "q0") -> FloatArray:
     """A configuration given by the user: ``nq`` values, or where continuous joints make
     ``nq != nv`` also ``nv`` joint angles (each continuous joint's angle turned into its
-    ``(cos, sin)``). A continuous joint's pair must lie near the unit circle (it is then
-    normalised); ``(0, 0)`` is no rotation. Anything else is one :class:`InputError`."""
+    ``(cos, sin)``). A continuous joint's pair must lie near the unit circle (a norm within
+    1 % of 1; it is then normalised): ``(1, 0)`` is no rotation, and ``(0, 0)``, which is no
+    angle, is refused as any pair off the circle. Anything else is one :class:`InputError`."""
     arr = floats(name, q0)
     if model.nq != model.nv and arr.shape == (model.nv,):
         return configuration(model, vector(name, arr, model.nv, broadcast=False))
@@ -354,7 +355,8 @@ def initial_configuration(model: pin.Model, q0: ArrayLike, name: str = "q0") -> 
             if not 0.99 < norm < 1.01:
                 raise InputError(
                     f"{name}: the continuous joint {model.names[j]!r} takes (cos, sin) of its angle, got "
-                    f"{q[joint.idx_q : joint.idx_q + 2].tolist()} (norm {norm:.3g}); or give {model.nv} joint angles"
+                    f"{q[joint.idx_q : joint.idx_q + 2].tolist()} (norm {norm:.3g}), a pair on the unit circle "
+                    f"((1, 0) is no rotation); or give {model.nv} joint angles"
                 )
     return np.asarray(pin.normalize(model, q))
 

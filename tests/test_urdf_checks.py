@@ -208,3 +208,28 @@ def test_a_planar_or_floating_joint_is_named_for_what_it_is(tmp_path, kind, pare
     message = str(info.value)
     assert f"{said}; smcpin simulates fixed-base arms of revolute, continuous and prismatic joints" in message
     assert "floating base" not in message and "\n" not in message
+
+
+def test_a_continuous_joints_pair_off_the_unit_circle_is_refused_and_1_0_is_no_rotation(tmp_path, capsys):
+    """q0 with (cos, sin) per continuous joint: (1, 0) is the angle 0, a pair near the
+    circle is normalised, and (0, 0) is refused (it is no angle), saying that (1, 0) is no
+    rotation; in Python and on the command line."""
+    from smcpin.cli import main
+    from smcpin.robots import initial_configuration, joint_coordinates
+
+    parts = [_link("base"), _link("l1"), _link("l2")]
+    parts += [_joint("spin", "continuous", "base", "l1", axis="0 0 1"), _joint("j2", "revolute", "l1", "l2")]
+    path = _urdf(tmp_path, "spinner", parts)
+    model = smcpin.load_urdf(path).model
+    assert model.nq == 3 and model.nv == 2
+    assert joint_coordinates(model, initial_configuration(model, [1.0, 0.0, 0.2])) == pytest.approx([0.0, 0.2])
+    q = initial_configuration(model, [0.0, 1.005, 0.2])
+    assert q[:2] == pytest.approx([0.0, 1.0]) and joint_coordinates(model, q)[0] == pytest.approx(np.pi / 2)
+    with pytest.raises(
+        smcpin.InputError, match=r"got \[0.0, 0.0\] \(norm 0\), a pair on the unit circle \(\(1, 0\) is"
+    ):
+        initial_configuration(model, [0.0, 0.0, 0.2])
+    assert main(["simulate", "--robot", path, "--q0=0,0,0.2", "--duration", "0.01"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "(1, 0) is no rotation" in err and len(err.splitlines()) == 1
+    assert "``(1, 0)`` is no rotation" in initial_configuration.__doc__
