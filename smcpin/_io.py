@@ -7,6 +7,11 @@ to the file it points at (the link stays a link); a device or a FIFO (``/dev/nul
 would replace the device; a folder or a socket is refused. The path ``-`` is the standard
 output (the command line's convention).
 
+What smcpin writes as JSON (``--json``, a sweep's journal, a matrix report) is strict
+JSON, which any parser reads (JavaScript's ``JSON.parse`` refuses ``NaN`` and ``Infinity``):
+a figure that is not finite is written as ``null`` (:func:`strict_json`), and read back as
+NaN where a number was (:func:`nan_for_null`).
+
 A JSON file (a motor table, a sweep's description and journal, a result's metadata) is
 read by :func:`read_json` / :func:`parse_json`: an unreadable, oversized, non-UTF-8,
 malformed or too deeply nested file is one :class:`~smcpin.errors.InputError`, never a
@@ -17,6 +22,8 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
+import numbers
 import os
 import stat
 import sys
@@ -149,6 +156,49 @@ def make_folder(path: str | os.PathLike[str]) -> Path:
         raise InputError(f"cannot create {folder}: folder {parent} does not exist")
     folder.mkdir(exist_ok=True)
     return folder
+
+
+def plain_json(x: Any) -> Any:
+    """``x`` as plain JSON values, value by value: mappings, lists, tuples and arrays as
+    dicts and lists, numbers as ints and floats, and a float that is not finite (NaN, an
+    infinity) as None, so that the JSON written is strict; text keeps its words ("NaN")."""
+    if isinstance(x, dict):
+        return {k: plain_json(v) for k, v in x.items()}
+    if isinstance(x, np.ndarray):
+        return plain_json(x.tolist())
+    if isinstance(x, list | tuple):
+        return [plain_json(v) for v in x]
+    if isinstance(x, bool | np.bool_):
+        return bool(x)
+    if isinstance(x, str) or x is None:
+        return x
+    if isinstance(x, numbers.Integral):
+        return int(x)
+    if isinstance(x, numbers.Real):
+        return float(x) if math.isfinite(x) else None
+    return x
+
+
+def strict_json(x: Any, **options: Any) -> str:
+    """``x`` as strict JSON text (:func:`plain_json`: a figure that is not finite is null);
+    ``options`` as for :func:`json.dumps`."""
+    return json.dumps(plain_json(x), allow_nan=False, **options)
+
+
+def nan_for_null(row: dict[str, Any], numbers_only: Any = None) -> dict[str, Any]:
+    """A row read back from strict JSON: a null where a number was (a field's value, or an
+    item of a list of numbers) as NaN again, so that what reads it (a sweep's resume and
+    table) sees what was written. ``numbers_only``: the fields to restore (default: every
+    field, for a row whose fields are all numbers, text or lists of numbers)."""
+    out = dict(row)
+    for key, value in row.items():
+        if numbers_only is not None and key not in numbers_only:
+            continue
+        if value is None:
+            out[key] = math.nan
+        elif isinstance(value, list) and any(v is None for v in value):
+            out[key] = [math.nan if v is None else v for v in value]
+    return out
 
 
 #: the largest JSON file read (a motor table or a sweep description is a few kB)

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from smcpin._console import CONSOLE
-from smcpin._io import make_folder
+from smcpin._io import make_folder, plain_json, strict_json
 from smcpin.errors import GeometryWarning, InputError, SimulationDiverged, SimulationError, SmcpinError
 
 
@@ -712,12 +712,12 @@ def _simulate(args: argparse.Namespace) -> int:
             if args.json:
                 run = partial.to_json_run(partial.controller)
                 run["error"] = getattr(err, "where", str(err))
-                write_json(args.json, [run])
+                write_json(args.json, [plain_json(run)])
                 CONSOLE.note(f"partial metrics written to {args.json}")
         raise
     _print_table(result)
     if args.json:
-        size = write_json(args.json, [result.to_json_run(result.controller)])
+        size = write_json(args.json, [plain_json(result.to_json_run(result.controller))])
         _wrote(args.json, size)
     if args.save:
         path = result.save(args.save)
@@ -848,7 +848,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             if "case" in result.settings:
                 doc["case"] = result.settings["case"]
             docs.append(doc)
-        size = write_json(args.json, docs)
+        size = write_json(args.json, plain_json(docs))
         _wrote(args.json, size)
     if html is not None:
         path, size = module.recording(rep, html)
@@ -891,8 +891,6 @@ def _sweep_gains(
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    import json
-
     from smcpin import sweep
     from smcpin._io import write_text_atomic
 
@@ -934,7 +932,7 @@ def _sweep(args: argparse.Namespace) -> int:
     figure = result.figure(out / "error_vs_payload.png")
     say(f"samples in {out / sweep.JOURNAL}; figure {figure}")
     if args.json:
-        size = write_text_atomic(args.json, json.dumps(result.to_json(), indent=1))
+        size = write_text_atomic(args.json, strict_json(result.to_json(), indent=1))
         _wrote(args.json, size)
     return 0
 
@@ -955,9 +953,7 @@ def _bench(args: argparse.Namespace) -> int:
         report = bench.run(quick=args.quick, progress=bar.step, peers=args.peers)
     say(bench.table(report))
     if args.json:
-        import json
-
-        size = write_text_atomic(args.json, json.dumps(report, indent=2))
+        size = write_text_atomic(args.json, strict_json(report, indent=2))
         _wrote(args.json, size)
     failures = bench.peer_failures(report)
     for line in failures:  # the timing ran; the comparison with MuJoCo did not hold

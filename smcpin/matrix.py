@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import json
 import math
-import numbers
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -38,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from smcpin._io import write_text_atomic
+from smcpin._io import strict_json, write_text_atomic
 from smcpin.errors import InputError, SmcpinError
 
 #: [rad] (output unit) the largest tracking error a passing cell may have
@@ -420,22 +419,8 @@ def _num(x: Any, fmt: str = ".2e") -> str:
 def write_json(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
     """The report as JSON, atomically (figures that are not finite as null; a message that
     says "NaN" keeps its words)."""
-    write_text_atomic(path, json.dumps(_plain(report), indent=1, sort_keys=True, allow_nan=False) + "\n")
+    write_text_atomic(path, strict_json(report, indent=1, sort_keys=True) + "\n")
     return Path(path)
-
-
-def _plain(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_plain(v) for v in x]
-    if isinstance(x, bool | str) or x is None:
-        return x
-    if isinstance(x, numbers.Integral):
-        return int(x)
-    if isinstance(x, numbers.Real):
-        return float(x) if math.isfinite(x) else None
-    return x
 
 
 def heat_map(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from smcpin._io import make_folder, parse_json, read_json, sha256_of, write_text_atomic
+from smcpin._io import make_folder, nan_for_null, parse_json, read_json, sha256_of, strict_json, write_text_atomic
 from smcpin._validate import check_seed, finite_float, is_number, multiple
 from smcpin.columns import check_threads
 from smcpin.errors import InputError, SimulationError, SmcpinError, user_stacklevel
@@ -678,6 +678,8 @@ def _read_journal(folder: Path, spec: SweepSpec, inputs: dict[str, dict[str, str
             continue
         try:
             row = parse_json(line, "a journal row")
+            if isinstance(row, dict):  # a figure that was not finite was written as null
+                row = nan_for_null(row)
             check_row(row, jobs)
         except InputError:
             # the last line may have been cut short by a kill: that sample runs again, silently
@@ -831,7 +833,7 @@ def run(
         for row in rows:
             finished[row["id"]] = row
             if journal is not None:
-                journal.write(json.dumps(row) + "\n")  # one call per line; flushed below
+                journal.write(strict_json(row) + "\n")  # one call per line; flushed below
         if journal is not None:
             journal.flush()
             os.fsync(journal.fileno())

@@ -104,6 +104,21 @@ LAWS = textwrap.dedent(
             return super().compute(t, q, v, r, rd, rdd)
 
 
+    class NanCommand(PD):
+        def compute(self, t, q, v, r, rd, rdd):
+            u = super().compute(t, q, v, r, rd, rdd)
+            return u * float("nan") if t >= 0.02 else u
+
+
+    class NanSignal(PD):
+        def setup(self, nominal, q0, v0, reference):
+            self.s = self.add_signal("s", 1, "rad/s")
+
+        def compute(self, t, q, v, r, rd, rdd):
+            self.s[:] = float("nan")
+            return super().compute(t, q, v, r, rd, rdd)
+
+
     class Dies(PD):
         def setup(self, nominal, q0, v0, reference):
             time.sleep(1.0)  # the other law's samples finish first
@@ -268,3 +283,35 @@ def test_a_worker_that_dies_keeps_the_finished_samples_and_says_so_in_one_line(l
     rows = [json.loads(line) for line in (out / sweep.JOURNAL).read_text().splitlines()]
     assert sorted(r["id"] for r in rows) == ["userlaws:PD/p0/s0", "userlaws:PD/p1/s0"]
     assert all(r["status"] == "completed" for r in rows)
+
+
+def _strict(text: str) -> object:
+    """JSON as a strict parser (JavaScript's JSON.parse) reads it: NaN and Infinity refused."""
+
+    def refuse(token: str) -> None:
+        raise AssertionError(f"{token} is not JSON")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_json_outputs_and_the_sweep_journal_are_strict_json_and_resume_to_the_same_table(laws, tmp_path):
+    from smcpin import sweep
+
+    out = tmp_path / "run.json"
+    assert main(_simulate("--controller", "userlaws:NanCommand", "--json", str(out))) == 1  # diverged
+    (run,) = _strict(out.read_text())["runs"]
+    assert run["divergence"]["quantity"] == "command" and run["divergence"]["value"] is None
+    spec = sweep.SweepSpec(robot="lee1991", controllers=("userlaws:NanSignal",), payloads=(0.0, 1.0), duration=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a signal that is NaN throughout may be said
+        first = sweep.run(spec, folder=tmp_path / "s")
+        again = sweep.run(spec, folder=tmp_path / "s")
+    lines = (tmp_path / "s" / sweep.JOURNAL).read_text().splitlines()
+    rows = [_strict(line) for line in lines]
+    assert len(rows) == 2 and all(r["status"] == "completed" and r["s_max"] is None for r in rows)
+    assert again.skipped == 2 and again.table() == first.table()
+    assert all(r["s_max"] != r["s_max"] for r in again.rows)  # NaN again, as it was computed
+    argv = ["sweep", "--robot", "lee1991", "--controller", "userlaws:NanSignal", "--duration", "0.05", "-q"]
+    assert main([*argv, "--payload", "0,1", "--out", str(tmp_path / "s"), "--json", str(tmp_path / "s.json")]) == 0
+    doc = _strict((tmp_path / "s.json").read_text())
+    assert [r["s_max"] for r in doc["rows"]] == [None, None]
