@@ -551,11 +551,10 @@ class Sweep:
             f"sweep on {s.robot}: payloads {s.payloads[0]:g}..{s.payloads[-1]:g} kg ({len(s.payloads)}), "
             f"{s.samples} draw(s) of mass error {s.mass_error:g}, length error {s.length_error:g}, "
             f"friction {s.friction:g}; {s.duration:g} s, seed {s.seed}. Over the completed samples: median [p10 - p90]",
-            f"{'controller':<{width}}{'done':>6}{'div.':>6}{'fail':>6}"
-            f"{'error_rms [output]':>38}{'error_max [output]':>38}{'control_tv [command/s]':>40}",
         ]
         from smcpin.controllers import find
 
+        rows = []
         for name, e in self.summary().items():
             cells = []
             for key in ("error_rms", "error_max", "control_tv"):
@@ -565,10 +564,21 @@ class Sweep:
             cells[0] += f" {unit}" if e["error_rms"] else ""
             cells[1] += f" {unit}" if e["error_max"] else ""
             cells[2] += f" {find(name).command_unit}/s" if e["control_tv"] else ""
-            lines.append(
-                f"{name:<{width}}{e['completed']:>6}{e['diverged']:>6}{e['failed']:>6}"
-                + "".join(f"{c:>{w}}" for c, w in zip(cells, (38, 38, 40), strict=True))
-            )
+            rows.append((f"{name:<{width}}{e['completed']:>6}{e['diverged']:>6}{e['failed']:>6}", cells))
+        # each column as wide as its header and its widest cell, two spaces apart at least
+        widths = [max(w, *(len(c[k]) + 2 for _, c in rows)) for k, w in enumerate((38, 38, 40))]
+        headers = ("error_rms [output]", "error_max [output]", "control_tv [command/s]")
+        lines.append(
+            f"{'controller':<{width}}{'done':>6}{'div.':>6}{'fail':>6}"
+            + "".join(f"{h:>{w}}" for h, w in zip(headers, widths, strict=True))
+        )
+        for counts, cells in rows:
+            lines.append(counts + "".join(f"{c:>{w}}" for c, w in zip(cells, widths, strict=True)))
+        failed = [r for r in self.rows if r["status"] == "failed"]
+        if failed:  # why, in the words of the first failure (the rows hold every message)
+            message = " ".join(str(failed[0].get("message") or "no message").split())
+            message = message if len(message) <= 200 else message[:197] + "..."
+            lines.append(f"first failure ({len(failed)} failed): {failed[0]['id']}: {message}")
         return "\n".join(lines)
 
     def _error_unit(self, controller: str) -> str:
@@ -602,7 +612,8 @@ class Sweep:
             yscale="log",
             title=f"sweep on {self.spec.robot}: {self.spec.samples} draw(s) per payload",
         )
-        ax.legend(fontsize="small")
+        if ax.get_lines():  # no legend (and no matplotlib warning) where no law completed a sample
+            ax.legend(fontsize="small")
         return save_figure(fig, path)
 
     def to_json(self) -> dict[str, Any]:
@@ -628,6 +639,24 @@ def _lock(folder: Path) -> Any:
         fh.close()
         raise InputError(f"another sweep is writing to {folder}: wait for it, or use another --out folder") from None
     return fh
+
+
+def _a_sweeps_folder(folder: Path) -> None:
+    """Refuse an existing folder that holds files and is not a sweep's (no ``sweep.json``):
+    the sweep would replace a file of the user's (its figure, ``error_vs_payload.png``) and
+    add its own among them. A new or empty folder is made a sweep's; a sweep's resumes."""
+    if not folder.is_dir() or (folder / SPEC_FILE).exists() or (folder / JOURNAL).exists():
+        return  # (a journal without its description is refused when it is read)
+    try:
+        found = sorted(p.name for p in folder.iterdir() if p.name != ".lock")
+    except OSError as err:
+        raise InputError(f"cannot read the folder {folder}: {err.strerror or err}") from None
+    if found:
+        shown = ", ".join(found[:3]) + (", ..." if len(found) > 3 else "")
+        raise InputError(
+            f"--out {folder} is a folder of other files ({shown}), not a sweep's (it has no {SPEC_FILE}): "
+            "give a new or empty folder, or the folder of this sweep to resume it"
+        )
 
 
 def _own_files(folder: Path) -> None:
@@ -807,6 +836,7 @@ def run(
     done: dict[str, dict[str, Any]] = {}
     ids = {j.id for j in spec.jobs()}
     if folder is not None:
+        _a_sweeps_folder(Path(folder))
         out.folder = make_folder(Path(folder))
         lock = _lock(out.folder)
         try:  # a folder that cannot be taken up releases its lock at once

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import warnings
 
 import numpy as np
@@ -372,3 +373,60 @@ def test_a_robot_loaded_from_another_version_of_its_file_is_loaded_again(tmp_pat
     stale = sweep.describe(spec, {"robot": {**inputs["robot"], "sha256": "0" * 64}})
     with pytest.raises(smcpin.InputError, match="changed while the sweep ran"):
         sweep.run_chunk(stale, [{"controller": "ctm", "payload_index": 0, "sample": 0, "payload": 0.0}])
+
+
+SCARA = """<?xml version="1.0"?>
+<robot name="rp">
+  <link name="base"/>
+  <link name="l1">
+    <inertial><origin xyz="0.2 0 0"/><mass value="3"/>
+      <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="l2">
+    <inertial><origin xyz="0 0 -0.1"/><mass value="0.5"/>
+      <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/><limit lower="-2.5" upper="2.5" effort="100" velocity="5"/>
+  </joint>
+  <joint name="j2" type="prismatic">
+    <parent link="l1"/><child link="l2"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 0 -1"/><limit lower="0" upper="0.2" effort="200" velocity="5"/>
+  </joint>
+</robot>
+"""
+
+
+def test_the_table_keeps_its_columns_apart_on_an_arm_of_mixed_units(tmp_path):
+    urdf = tmp_path / "rp.urdf"
+    urdf.write_text(SCARA)
+    spec = sweep.SweepSpec(
+        robot=str(urdf), controllers=("ctm", "smc-thm1"), payloads=(0.0, 0.5, 1.0), samples=2, duration=0.1
+    )
+    table = sweep.run(spec).table()
+    assert "rad or m" in table
+    header, *rows = table.splitlines()[1:]
+    ends = [m.end() for m in re.finditer(r"\]", header)]  # where each column ends
+    for row in rows:
+        assert "rad or m" in row and not re.search(r"rad or m\S", row)
+        cells = re.split(r"\s{2,}", row.strip())
+        assert len(cells) == 7, row  # name, 3 counts, 3 figures: two spaces apart at least
+        assert [m.end() for m in re.finditer(r"\S+(?: \S+)*", row)][-3:] == ends  # under their headers
+
+
+def test_a_folder_of_other_files_is_not_taken_for_a_sweeps(tmp_path, capsys):
+    theirs = tmp_path / "mine"
+    theirs.mkdir()
+    (theirs / "error_vs_payload.png").write_bytes(b"my own figure")
+    argv = ["sweep", "--robot", "lee1991", "--controller", "ctm", "--duration", "0.05", "-q", "--out"]
+    assert main([*argv, str(theirs)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a sweep's" in err and "error_vs_payload.png" in err
+    assert sorted(p.name for p in theirs.iterdir()) == ["error_vs_payload.png"]
+    assert (theirs / "error_vs_payload.png").read_bytes() == b"my own figure"
+    (tmp_path / "empty").mkdir()
+    assert main([*argv, str(tmp_path / "empty")]) == 0  # an empty folder is made a sweep's
+    capsys.readouterr()
+    assert main([*argv[:-2], "--out", str(tmp_path / "empty")]) == 0  # and resumes
+    assert "resumed: 1 samples" in capsys.readouterr().out
