@@ -1009,7 +1009,7 @@ def _erd_model(name: str) -> tuple[pin.Model, Any, str, str]:
     urdf = os.path.join(model_path, sub)
     if not os.path.isfile(urdf):
         raise URDFError(f"its URDF {sub} is not a file in the installed example-robot-data")
-    _check_urdf_syntax(Path(urdf))
+    _check_urdf_syntax(Path(urdf), warn=False)  # (loading it checks it again, and warns)
     try:
         with _captured_stderr():
             model = pin.buildModelFromUrdf(urdf)
@@ -1132,9 +1132,34 @@ def off_chain_joints(model: pin.Model, base: str, tip: str) -> list[str]:
     return [model.names[j] for j in range(1, model.njoints) if j not in path and model.joints[j].nv > 0]
 
 
-def _check_urdf_syntax(path: Path) -> dict[str, _Mimic]:
+#: how far (relative to the trace) the largest principal moment of a URDF link's inertia
+#: may exceed the sum of the other two before loading warns (a CAD export's rounding)
+INERTIA_RTOL = 1e-6
+#: [kg m^2] an excess below this is numerical noise, whatever the trace (a link's inertia
+#: written as 1e-20-sized values is a zero inertia)
+INERTIA_ATOL = 1e-12
+
+
+def triangle_excess(inertia: ArrayLike) -> tuple[FloatArray, float]:
+    """The principal moments (ascending) of a 3x3 rotational inertia, and how far the
+    largest exceeds the sum of the other two, ``I3 - I1 - I2`` [kg m^2], relative to the sum
+    of the moments' sizes (0 for a zero inertia): a rigid body's moments satisfy
+    ``I1 + I2 >= I3``, an excess <= 0."""
+    matrix = np.asarray(inertia, dtype=float)
+    moments = np.linalg.eigvalsh(0.5 * (matrix + matrix.T))
+    size = float(np.sum(np.abs(moments)))
+    gap = float(moments[2] - moments[0] - moments[1])
+    return moments, (gap / size if gap > INERTIA_ATOL else 0.0)
+
+
+def _check_urdf_syntax(path: Path, *, warn: bool = True) -> dict[str, _Mimic]:
     """Check the file before Pinocchio sees it, so a broken file gets a message that names
-    the broken element (the C++ parser only says the model is invalid)."""
+    the broken element (the C++ parser only says the model is invalid). With ``warn``, one
+    :class:`~smcpin.errors.ModelWarning` names the moving links whose inertia no rigid body
+    has (principal moments breaking ``I1 + I2 >= I3`` by more than :data:`INERTIA_RTOL` of
+    their sum and :data:`INERTIA_ATOL`); an inertia about one axis only (the two other
+    moments 0, a rotor of a planar model such as ``ferrara2007``'s) is taken as the model of
+    that rotation alone."""
     import yourdfpy
     from lxml import etree
 
@@ -1208,6 +1233,7 @@ def _check_urdf_syntax(path: Path) -> dict[str, _Mimic]:
             at = parent_joint[at].parent
         if at in welded:
             welded.update(chain)
+    impossible: list[str] = []
     for link in robot.links:
         inertial = link.inertial
         if inertial is None or link.name in welded:
@@ -1221,6 +1247,19 @@ def _check_urdf_syntax(path: Path) -> dict[str, _Mimic]:
                     f"malformed URDF {path}: link {link.name!r} has an inertia that is not positive "
                     f"semi-definite: {inertia.tolist()}"
                 )
+            moments, excess = triangle_excess(inertia)
+            one_axis = moments[1] <= 1e-12 * moments[2]  # about one axis only: a planar model's rotor
+            if excess > INERTIA_RTOL and not one_axis:
+                impossible.append(f"{link.name!r} ({', '.join(f'{m:.4g}' for m in moments)})")
+    if impossible and warn:
+        shown = ", ".join(impossible[:3]) + (f" and {len(impossible) - 3} more" if len(impossible) > 3 else "")
+        one = len(impossible) == 1
+        warnings.warn(
+            f"{path.name}: {'link' if one else 'links'} {shown} {'has' if one else 'have'} principal moments of "
+            "inertia that no rigid body has (I1 + I2 < I3); it simulates as the file says",
+            ModelWarning,
+            stacklevel=user_stacklevel(),
+        )
     for joint in robot.joints:
         if joint.type in ("revolute", "continuous", "prismatic") and joint.axis is not None:
             if not np.linalg.norm(np.asarray(joint.axis, dtype=float)) > 1e-12:

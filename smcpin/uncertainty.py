@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from smcpin._validate import check_seed, finite_float, floats, vector
 from smcpin._value import ByValue
 from smcpin.errors import InputError, ShapeError
-from smcpin.robots import attach_inertia, link_joints
+from smcpin.robots import attach_inertia, link_joints, triangle_excess
 
 FloatArray = NDArray[np.float64]
 
@@ -32,7 +32,8 @@ class Payload(ByValue):
         frame: name of the frame it is attached to (None: the robot's end effector).
         offset: [m] position of the payload's centre of mass in that frame.
         inertia: [kg m^2] 3x3 rotational inertia about its centre of mass, in the frame's
-            axes; None (the default) is a point mass.
+            axes: symmetric, positive semi-definite, with principal moments that a rigid body
+            has (``I1 + I2 >= I3``); None (the default) is a point mass.
     """
 
     mass: float
@@ -53,6 +54,12 @@ class Payload(ByValue):
                 raise InputError("payload inertia must be a finite symmetric 3x3 matrix")
             if np.linalg.eigvalsh(inertia).min() < 0:
                 raise InputError("payload inertia must be positive semi-definite")
+            moments, excess = triangle_excess(inertia)
+            if excess > 1e-9:  # (beyond rounding: a flat disk's I1 + I2 = I3 is a body)
+                raise InputError(
+                    f"payload inertia has principal moments {', '.join(f'{m:.4g}' for m in moments)}, which no "
+                    f"rigid body has: expected I1 + I2 >= I3, got {moments[0] + moments[1]:.4g} < {moments[2]:.4g}"
+                )
             object.__setattr__(self, "inertia", inertia)
 
     def spatial_inertia(self) -> pin.Inertia:

@@ -121,6 +121,20 @@ def test_ferrara_errors_scale_links_not_rotors(ferrara):
         nominal_model(ferrara.model, ModelError(mass=[0.1, 0.1, 0.1, 0.1]))
 
 
+def test_a_payload_inertia_that_no_rigid_body_has_is_refused(lee):
+    """Principal moments must meet I1 + I2 >= I3: diag(0.1, 0.1, 0.5) is refused, and so is
+    the same inertia turned (the block [[a, b], [b, a]] has the moments a - b and a + b:
+    a = 0.3, b = 0.2 gives 0.1 and 0.5); a flat disk (I1 + I2 = I3) and a rod are bodies."""
+    turned = np.array([[0.3, 0.2, 0.0], [0.2, 0.3, 0.0], [0.0, 0.0, 0.1]])
+    assert np.linalg.eigvalsh(turned) == pytest.approx([0.1, 0.1, 0.5], rel=1e-12)  # the closed form
+    for inertia in (np.diag([0.1, 0.1, 0.5]), turned):
+        with pytest.raises(smcpin.InputError, match=r"principal moments 0.1, 0.1, 0.5, which no rigid body has"):
+            Payload(1.0, "tip", inertia=inertia)
+    disk = Payload(1.0, "tip", inertia=np.array([[0.15, 0.05, 0.0], [0.05, 0.15, 0.0], [0.0, 0.0, 0.3]]))
+    assert np.trace(disk.inertia) == pytest.approx(0.6)
+    assert Payload(1.0, "tip", inertia=np.diag([0.0, 0.1, 0.1])).inertia[2, 2] == 0.1
+
+
 def test_payload_without_frame_goes_to_the_end_effector(lee):
     unc = smcpin.Uncertainty(payloads=(Payload(0.5),)).resolved(lee.end_effector)
     assert unc.payloads[0].frame == "tip"

@@ -14,9 +14,10 @@ from smcpin.uncertainty import ModelError, nominal_model
 
 
 def _link(name: str, mass: float = 1.0, inertia: str = 'ixx="0.01" iyy="0.01" izz="0.01"') -> str:
+    off = "" if "ixy" in inertia else ' ixy="0" ixz="0" iyz="0"'
     return (
         f'<link name="{name}"><inertial><origin xyz="0 0 0.1"/><mass value="{mass}"/>'
-        f'<inertia {inertia} ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        f"<inertia {inertia}{off}/></inertial></link>"
     )
 
 
@@ -233,3 +234,37 @@ def test_a_continuous_joints_pair_off_the_unit_circle_is_refused_and_1_0_is_no_r
     err = capsys.readouterr().err.strip()
     assert "(1, 0) is no rotation" in err and len(err.splitlines()) == 1
     assert "``(1, 0)`` is no rotation" in initial_configuration.__doc__
+
+
+def test_a_links_inertia_that_no_rigid_body_has_is_said_once_naming_the_link(tmp_path):
+    """Principal moments breaking I1 + I2 >= I3: the block [[a, b], [b, a]] has the moments
+    a - b and a + b, so ixx = iyy = 0.05, ixy = 0.049, izz = 0.002 has 0.001, 0.002 and
+    0.099 (0.003 < 0.099): one ModelWarning naming the link and its moments; a breach within
+    1e-6 of the trace (a CAD export's rounding), a body that meets it, and an inertia about
+    one axis only (ferrara2007's rotors) say nothing; a fixed link welded to the base is
+    not read."""
+    rotated = 'ixx="0.05" iyy="0.05" izz="0.002" ixy="0.049" ixz="0" iyz="0"'
+    moments = np.linalg.eigvalsh([[0.05, 0.049, 0], [0.049, 0.05, 0], [0, 0, 0.002]])
+    assert moments == pytest.approx([0.05 - 0.049, 0.002, 0.05 + 0.049], rel=1e-9)  # the closed form
+
+    def arm(name: str, inertia: str, welded: str = 'ixx="0.01" iyy="0.01" izz="0.01"') -> str:
+        parts = [_link("base"), _link("l1"), _link("l2", inertia=inertia), _link("plate", inertia=welded)]
+        parts += [_joint("j1", "revolute", "base", "l1"), _joint("j2", "revolute", "l1", "l2")]
+        parts += [_joint("plate_joint", "fixed", "base", "plate")]
+        return _urdf(tmp_path, name, parts)
+
+    with pytest.warns(smcpin.errors.ModelWarning) as caught:
+        smcpin.load_urdf(arm("rotated", rotated))
+    said = [str(w.message) for w in caught if w.category is smcpin.errors.ModelWarning]
+    assert said == [
+        "rotated.urdf: link 'l2' (0.001, 0.002, 0.099) has principal moments of inertia that no rigid body has "
+        "(I1 + I2 < I3); it simulates as the file says"
+    ]
+    with pytest.warns(smcpin.errors.ModelWarning, match="'l2' \\(0.01, 0.01, 0.02\\) has principal moments"):
+        smcpin.load_urdf(arm("beyond", 'ixx="0.01" iyy="0.01" izz="0.0200002"'))  # 5e-6 of the trace
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        smcpin.load_urdf(arm("rounded", 'ixx="0.01" iyy="0.01" izz="0.02000002"'))  # 5e-7 of the trace
+        smcpin.load_urdf(arm("body", 'ixx="0.05" iyy="0.05" izz="0.05" ixy="0.01" ixz="0" iyz="0"'))
+        smcpin.load_urdf(arm("welded", 'ixx="0.01" iyy="0.01" izz="0.01"', welded='ixx="0.001" iyy="0.001" izz="0.1"'))
+        smcpin.load_robot("ferrara2007")
