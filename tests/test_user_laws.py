@@ -315,3 +315,17 @@ def test_json_outputs_and_the_sweep_journal_are_strict_json_and_resume_to_the_sa
     assert main([*argv, "--payload", "0,1", "--out", str(tmp_path / "s"), "--json", str(tmp_path / "s.json")]) == 0
     doc = _strict((tmp_path / "s.json").read_text())
     assert [r["s_max"] for r in doc["rows"]] == [None, None]
+
+
+def test_a_sweeps_table_says_its_first_failure_and_its_figure_draws_no_empty_legend(laws, tmp_path):
+    from smcpin import sweep
+
+    spec = sweep.SweepSpec(robot="lee1991", controllers=("userlaws:Broke",), payloads=(0.0, 1.0), duration=0.4)
+    result = sweep.run(spec)
+    table = result.table()
+    last = table.splitlines()[-1]
+    assert last.startswith("first failure (2 failed): userlaws:Broke/p0/s0: ")
+    assert "ValueError: my law broke (userlaws.py:" in last
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # matplotlib's "No artists with labels found to put in legend"
+        assert result.figure(tmp_path / "f.png").stat().st_size > 0
