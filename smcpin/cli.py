@@ -714,6 +714,11 @@ def _simulate(args: argparse.Namespace) -> int:
                 run["error"] = getattr(err, "where", str(err))
                 write_json(args.json, [plain_json(run)])
                 CONSOLE.note(f"partial metrics written to {args.json}")
+            if args.html:
+                from smcpin.viewer import record_html
+
+                path, size = record_html(partial, args.html)
+                CONSOLE.note(f"partial recording ({len(partial.time)} samples) written to {path} ({size / 1e6:.1f} MB)")
         raise
     _print_table(result)
     if args.json:

@@ -390,3 +390,13 @@ def test_a_task_space_runs_table_puts_each_row_under_its_own_names(capsys):
     joints = next(k for k, line in enumerate(lines) if line.split()[:3] == ["metric", "joint1", "joint2"])
     assert lines[joints - 1].startswith("nu2_tail_max") and lines[joints + 1].startswith("control_max")
     assert not any(line.startswith(("control_", "torque_")) for line in lines[:joints])
+
+
+def test_a_diverged_run_writes_its_partial_recording_as_save_writes_its_partial_result(tmp_path, capsys):
+    html, npz = tmp_path / "d.html", tmp_path / "d.npz"
+    argv = ["simulate", "--robot", "lee1991", "--controller", "ctm", "--duration", "0.5", "--gain", "Kv=2050"]
+    assert main([*argv, "--no-saturation", "--save", str(npz), "--html", str(html)]) == 1
+    err = capsys.readouterr().err
+    assert "simulation diverged" in err and f"partial recording (412 samples) written to {html}" in err
+    assert html.stat().st_size > 0 and "<html" in html.read_text()[:2000].lower()
+    assert len(smcpin.load_result(npz).time) == 412
