@@ -307,8 +307,9 @@ class Controller(ABC):
         return 0 if self.nominal is None else self.nominal.nv
 
     def add_signal(self, name: str, size: int, unit: str) -> FloatArray:
-        """Declare a logged signal of ``size`` channels and return its zeroed ``(size, B)``
-        buffer (one column per rollout)."""
+        """Declare a logged signal of ``size`` channels and return its ``(size, B)`` buffer
+        (one column per rollout). It starts as NaN, so a buffer the law never writes into
+        is logged as NaN, and said in one :class:`~smcpin.errors.SignalWarning`, not as zeros."""
         if not isinstance(name, str) or not name or ":" in name:
             raise InputError(f"a signal name must be a non-empty string without ':', got {name!r}")
         taken = reserved_signal(name)
@@ -322,7 +323,7 @@ class Controller(ABC):
                 f"signal {name!r} of {int(size):.4g} channels x {self.size} rollout(s) alone is above the limit of "
                 f"{top} GiB of logs; set SMCPIN_MAX_LOG_GIB to raise it"
             )
-        buf = np.zeros((int(size), self.size))
+        buf = np.full((int(size), self.size), np.nan)
         self.signals[name] = buf
         self.signal_units[name] = unit
         return buf

@@ -87,9 +87,31 @@ class ModelWarning(UserWarning):
     URDF file, with them unlocked), or the file edited since a saved run was made on it."""
 
 
+class SignalWarning(UserWarning):
+    """A law's logged signal holds values that are not finite in a run that completed: a
+    buffer never written (a law that rebinds its attribute, ``self._e = e``, instead of
+    writing into the buffer ``add_signal`` returned, ``self._e[:] = e``), or a NaN computed."""
+
+
 class ReferenceWarning(UserWarning):
     """A run ends before its reference's motion does: the rest of the motion is not
     simulated (a longer ``duration`` simulates it)."""
+
+
+def raised_at(err: BaseException) -> str:
+    """Where ``err`` was raised, as `` (file.py:line in function)``: the innermost frame
+    outside NumPy and Pinocchio (a user's law, most often), by file name only."""
+    import traceback
+
+    def library(filename: str) -> bool:
+        parts = os.path.normpath(filename).split(os.sep)
+        return "numpy" in parts or "pinocchio" in parts
+
+    frames = [f for f in traceback.extract_tb(err.__traceback__) if not library(f.filename)]
+    if not frames:
+        return ""
+    frame = frames[-1]
+    return f" ({os.path.basename(frame.filename)}:{frame.lineno} in {frame.name})"
 
 
 def user_stacklevel() -> int:

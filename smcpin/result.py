@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from smcpin._io import atomic_write, parse_json, read_npz, write_text_atomic
 from smcpin._validate import is_number, periods
-from smcpin.errors import InputError
+from smcpin.errors import InputError, raised_at
 from smcpin.metrics import compute_metrics, reserved_signal
 
 if TYPE_CHECKING:
@@ -119,7 +119,7 @@ class Result:
 
         cls = self.law or law_class(self.controller, self.settings.get("controller", {}).get("class"))
         if cls is not None:
-            out.update(cls.derived_metrics(self.signals))
+            out.update(_derived_metrics(cls, self.signals, out))
         return out
 
     def check_samples(self, doing: str) -> None:
@@ -331,6 +331,43 @@ class Result:
 def _short(name: str, limit: int = 40) -> str:
     """A name for a one-line summary: quoted, escaped, cut to ``limit`` characters."""
     return repr(name if len(name) <= limit else name[: limit - 3] + "...")
+
+
+def _derived_metrics(cls: Any, signals: dict[str, FloatArray], taken: dict[str, Any]) -> dict[str, list[float]]:
+    """A law's own metrics (``derived_metrics``), checked: each a number or one number per
+    channel, under a name the run's own metrics (``taken``) do not use."""
+    law = getattr(cls, "name", "") or cls.__name__
+    try:
+        derived = cls.derived_metrics(signals)
+    except Exception as err:
+        raise InputError(
+            f"controller {law!r}: its derived_metrics failed: {type(err).__name__}: {err}{raised_at(err)}"
+        ) from err
+    if not isinstance(derived, dict):
+        raise InputError(
+            f"controller {law!r}: derived_metrics returned a {type(derived).__name__}; "
+            "expected a dict of metric name -> one number per channel"
+        )
+    out: dict[str, list[float]] = {}
+    for name, values in derived.items():
+        if not isinstance(name, str) or not name:
+            raise InputError(f"controller {law!r}: a derived metric's name must be a non-empty string, got {name!r}")
+        if name in taken:
+            raise InputError(
+                f"controller {law!r}: derived metric {name!r} is taken by the run's own metric of that name; "
+                "choose another"
+            )
+        try:
+            array = np.asarray(values, dtype=float)
+        except (TypeError, ValueError):
+            array = np.zeros(0)
+        if array.ndim > 1 or array.size == 0:
+            got = f"an array of shape {array.shape}" if array.ndim > 1 else " ".join(f"{values!r:.60}".split())
+            raise InputError(
+                f"controller {law!r}: derived metric {name!r} is {got}; expected a number or one number per channel"
+            )
+        out[name] = [float(x) for x in np.atleast_1d(array)]
+    return out
 
 
 def _same(a: Any, b: Any) -> bool:

@@ -23,7 +23,6 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -40,8 +39,10 @@ from smcpin.errors import (
     InputError,
     ReferenceWarning,
     ShapeError,
+    SignalWarning,
     SimulationDiverged,
     SimulationError,
+    raised_at,
     user_stacklevel,
 )
 from smcpin.loads import LoadTorque
@@ -825,8 +826,85 @@ def _check(run: _Run, out: _Outcome, dead: NDArray[np.bool_], k0: int, k1: int) 
 
 # -- results -------------------------------------------------------------------------------
 def _results(run: _Run, out: _Outcome) -> list[Result]:
-    """One result per rollout, cut at its divergence or failure."""
-    return [_result(run, out, b) for b in range(run.B)]
+    """One result per rollout, cut at its divergence or failure, with the law's evaluation
+    signals. A law whose evaluation fails fails the run, its results kept without them."""
+    results = [_result(run, out, b) for b in range(run.B)]
+    _warn_non_finite_signals(run, out)
+    try:
+        for b, result in enumerate(results):
+            _evaluate(run.controller, result, b)
+    except InputError as err:
+        for result in results:
+            result.signals = {k: v for k, v in result.signals.items() if k in out.logs.signals}
+            result.signal_units = {k: v for k, v in result.signal_units.items() if k in out.logs.signals}
+        if out.failure is not None:  # the run's own failure is the one to report
+            return results
+        error = SimulationError(f"simulation stopped after the run: {err}")
+        error.results, error.result = results, results[0]
+        raise error from err
+    return results
+
+
+def _warn_non_finite_signals(run: _Run, out: _Outcome) -> None:
+    """One :class:`~smcpin.errors.SignalWarning` per law signal that is not finite in a
+    completed rollout: where it first is, and whether the law ever wrote it (its buffer
+    starts as NaN, so a buffer the law stopped writing into is seen, not logged as zeros)."""
+    controller = run.controller
+    done = [b for b in range(run.B) if out.status[b] == "completed"]
+    for name in controller.signals:
+        if name not in out.logs.signals:  # a signal added while running (refused)
+            continue
+        log = out.logs.signals[name]
+        for b in done:
+            bad = ~np.isfinite(log[: out.steps[b], :, b])
+            if not bad.any():
+                continue
+            k, channel = (int(i) for i in np.argwhere(bad)[0])
+            where = f"rollout {b}, " if run.B > 1 else ""
+            if bad.all():
+                what = (
+                    "was never written: write into the buffer add_signal returned (buf[:] = x) "
+                    f"or assign an array of its shape to self.signals[{name!r}]"
+                )
+            else:
+                what = f"is {log[k, channel, b]} from t = {k * run.control_dt:.6g} s ({where}channel {channel})"
+            warnings.warn(f"controller {controller.name!r}: its signal {name!r} {what}", SignalWarning, stacklevel=4)
+            break
+
+
+def _evaluate(controller: Controller, result: Result, b: int) -> None:
+    """Add the law's evaluation signals of rollout ``b`` to its ``result``, checked: each a
+    ``(N, k)`` array of the run's N samples and a unit, under a name of its own."""
+    try:
+        extra = controller.evaluation_signals(result, b)
+    except Exception as err:
+        raise InputError(
+            f"controller {controller.name!r}: its evaluation_signals failed: {type(err).__name__}: {err}"
+            + raised_at(err)
+        ) from err
+    if not isinstance(extra, dict):
+        raise InputError(
+            f"controller {controller.name!r}: evaluation_signals returned a {type(extra).__name__}; "
+            "expected a dict of name -> (values (N, k), unit)"
+        )
+    n = len(result.time)
+    for name, item in extra.items():
+        taken = reserved_signal(name) or ("the law's logged signal of that name" if name in result.signals else "")
+        if taken:
+            raise InputError(f"{controller.name}: evaluation signal {name!r} is taken by {taken}; choose another")
+        values = item[0] if isinstance(item, tuple) and len(item) == 2 and isinstance(item[1], str) else None
+        try:
+            values = None if values is None else np.asarray(values, dtype=float)
+        except (TypeError, ValueError):
+            values = None
+        if values is None or values.ndim != 2 or values.shape[0] != n:
+            got = f"values of shape {values.shape}" if values is not None else f"{type(item).__name__} {item!r:.60}"
+            raise InputError(
+                f"controller {controller.name!r}: evaluation signal {name!r} is {got}; expected (values ({n}, k), "
+                "unit): one row per sample of the run"
+            )
+        result.signals[name] = values
+        result.signal_units[name] = item[1]
 
 
 def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
@@ -836,7 +914,7 @@ def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
     if isinstance(err, InputError):  # the law broke the interface: our message says how
         error = SimulationError(f"simulation stopped at t = {out.failed_at:.6g} s: {err}")
     else:
-        where = _raised_at(err)
+        where = raised_at(err)
         if isinstance(err, ValueError) and "read-only" in str(err):
             where += ": the state and reference a law is given are read-only (e = r - q, not e = r; e -= q)"
         error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {type(err).__name__}: {err}{where}")
@@ -849,23 +927,6 @@ def _fingerprint(robot: Robot) -> str | None:
     """The sha256 of the user's URDF file as the robot was loaded from it (None for other
     robots): what the run ran on, even if the file was edited since the robot was loaded."""
     return (robot.urdf_sha256 or None) if user_urdf(robot) is not None else None
-
-
-def _raised_at(err: BaseException) -> str:
-    """Where ``err`` was raised, as `` (file.py:line in function)``: the innermost frame
-    outside NumPy and Pinocchio (a user's law, most often), by file name only."""
-    import traceback
-
-    frames = [f for f in traceback.extract_tb(err.__traceback__) if not _library(f.filename)]
-    if not frames:
-        return ""
-    frame = frames[-1]
-    return f" ({Path(frame.filename).name}:{frame.lineno} in {frame.name})"
-
-
-def _library(filename: str) -> bool:
-    parts = Path(filename).parts
-    return "numpy" in parts or "pinocchio" in parts
 
 
 def _result(run: _Run, out: _Outcome, b: int) -> Result:
@@ -889,12 +950,6 @@ def _result(run: _Run, out: _Outcome, b: int) -> Result:
         divergence=out.divergence[b],
         law=type(controller),
     )
-    for name, (values, unit) in controller.evaluation_signals(result, b).items():
-        taken = reserved_signal(name) or ("the law's logged signal of that name" if name in result.signals else "")
-        if taken:
-            raise InputError(f"{controller.name}: evaluation signal {name!r} is taken by {taken}; choose another")
-        result.signals[name] = values
-        result.signal_units[name] = unit
     return result
 
 

@@ -368,6 +368,7 @@ class _Broken:
 
             def compute(self, t, q, v, r, rd, rdd):
                 u = super().compute(t, q, v, r, rd, rdd)
+                self.signals["x"][:] = t
                 if kind == "vector":
                     return u[:, 0]
                 if kind == "inf" and t >= 0.05:
@@ -402,7 +403,9 @@ def test_laws_that_break_the_interface_are_named_in_one_line():
             smcpin.InputError, match=f"signal name '{name}' is taken by the (run's own|tail metric of signal 's')"
         ):
             smcpin.simulate(robot, _Broken.make(name), duration=0.05)
-    with pytest.raises(smcpin.InputError, match="evaluation signal 'error' is taken by the run's own"):
+    with pytest.raises(
+        smcpin.SimulationError, match="after the run: .*evaluation signal 'error' is taken by the run's own"
+    ):
         smcpin.simulate(robot, _Broken.make("evaluation"), duration=0.05)
     for size in (0, -1, 2.5, True, "3"):
         with pytest.raises(smcpin.InputError, match=r"signal 'wide': its size must be a positive whole number"):
@@ -434,6 +437,92 @@ def test_a_law_cannot_change_its_command_shape_or_write_into_the_plant_or_refere
         plain = smcpin.simulate(robot, make_controller("ctm"), duration=0.05, **options)
         np.testing.assert_array_equal(filtering.q, plain.q)  # halving its v moved no arm
         np.testing.assert_array_equal(filtering.v, plain.v)
+
+
+def test_a_laws_own_metrics_and_evaluation_signals_are_checked():
+    """A law's derived metrics cannot replace the run's own (a law reporting error_max = 0
+    would pass any matrix cell), are numbers or one per channel (a scalar is one), and a
+    failing one is one line naming its line; evaluation signals have one row per sample,
+    and a failing one stops the run keeping its results."""
+    from smcpin.controllers import ComputedTorque
+
+    robot = smcpin.load_robot("lee1991")
+
+    def law(metrics=None, evaluation=None):
+        class Law(ComputedTorque):
+            name = "probe"
+
+            @classmethod
+            def derived_metrics(cls, signals):
+                return metrics(signals) if metrics else {}
+
+            def evaluation_signals(self, result, rollout=0):
+                return evaluation(result) if evaluation else {}
+
+        return Law()
+
+    run = smcpin.simulate(robot, law(lambda s: {"peak": 2.5, "per_joint": np.array([1.0, 2.0])}), duration=0.05)
+    assert run.metrics()["peak"] == [2.5] and run.metrics()["per_joint"] == [1.0, 2.0]
+    cases = [
+        (lambda s: {"error_max": [0.0, 0.0]}, r"derived metric 'error_max' is taken by the run's own metric"),
+        (lambda s: {"peak": "high"}, r"derived metric 'peak' is 'high'; expected a number or one number per channel"),
+        (
+            lambda s: {"peak": np.zeros((2, 2))},
+            r"derived metric 'peak' is an array of shape \(2, 2\); expected a number",
+        ),
+        (lambda s: [1.0], r"derived_metrics returned a list; expected a dict"),
+        (
+            lambda s: s["missing"],
+            r"its derived_metrics failed: KeyError: 'missing' \(test_columns.py:\d+ in <lambda>\)",
+        ),
+    ]
+    for metrics, message in cases:
+        with pytest.raises(smcpin.InputError, match=message):
+            smcpin.simulate(robot, law(metrics), duration=0.05).metrics()
+
+    def rows(k):
+        return lambda result: {"true_d": (np.zeros((k, 2)), "N m")}
+
+    assert smcpin.simulate(robot, law(evaluation=rows(51)), duration=0.05).signals["true_d"].shape == (51, 2)
+    with pytest.raises(
+        smcpin.SimulationError, match=r"'true_d' is values of shape \(3, 2\); expected \(values \(51, k\)"
+    ):
+        smcpin.simulate(robot, law(evaluation=rows(3)), duration=0.05)
+    with pytest.raises(smcpin.SimulationError, match=r"evaluation_signals failed: ZeroDivisionError") as err:
+        smcpin.simulate(robot, law(evaluation=lambda result: {"x": (1 / 0, "1")}), duration=0.05)
+    assert len(err.value.result.time) == 51 and err.value.result.status == "completed"
+
+
+def test_a_signal_never_written_or_not_finite_is_said_not_logged_as_zeros():
+    """A law that rebinds its attribute (self._e = e) instead of writing into the buffer
+    add_signal returned leaves the buffer unwritten: it is logged as NaN, not zeros, and one
+    SignalWarning says so; a NaN it computes later is said with its time."""
+    from custom_law import PDGravity
+
+    from smcpin.controllers import ComputedTorque
+    from smcpin.errors import SignalWarning
+
+    class Rebinds(ComputedTorque):
+        def setup(self, nominal, q0, v0, reference):
+            super().setup(nominal, q0, v0, reference)
+            self._e = self.add_signal("e", nominal.nv, "rad")
+
+        def compute(self, t, q, v, r, rd, rdd):
+            self._e = r - q  # not self._e[:] = r - q: the logged buffer is left behind
+            return super().compute(t, q, v, r, rd, rdd)
+
+    class TurnsNaN(PDGravity):
+        def compute(self, t, q, v, r, rd, rdd):
+            u = super().compute(t, q, v, r, rd, rdd)
+            if t >= 0.02:
+                self._e[1] = np.nan
+            return u
+
+    with pytest.warns(SignalWarning, match=r"its signal 'e' was never written: write into the buffer"):
+        run = smcpin.simulate("lee1991", Rebinds(), duration=0.05)
+    assert np.isnan(run.signals["e"]).all()
+    with pytest.warns(SignalWarning, match=r"its signal 'e' is nan from t = 0.02 s \(channel 1\)"):
+        smcpin.simulate("lee1991", TurnsNaN(), duration=0.05)
 
 
 def test_a_failing_law_fails_its_sweep_rows_not_the_sweep(monkeypatch):
