@@ -404,7 +404,7 @@ def test_laws_that_break_the_interface_are_named_in_one_line():
         ):
             smcpin.simulate(robot, _Broken.make(name), duration=0.05)
     with pytest.raises(
-        smcpin.SimulationError, match="after the run: .*evaluation signal 'error' is taken by the run's own"
+        smcpin.SimulationError, match=r"after the run: .*evaluation signal 'error' is taken by the run's own"
     ):
         smcpin.simulate(robot, _Broken.make("evaluation"), duration=0.05)
     for size in (0, -1, 2.5, True, "3"):
