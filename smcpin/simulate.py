@@ -431,8 +431,8 @@ def _reset(controller: Controller, nominal: NominalModel, dt: float, q: Any, v: 
         controller.reset(nominal, dt, q, v, samples)
     except SmcpinError:
         raise
-    except Exception as err:
-        raise InputError(f"controller {controller.name!r}: its setup failed: {type(err).__name__}: {err}") from err
+    except (Exception, SystemExit) as err:  # (a law may not end the program)
+        raise InputError(f"controller {controller.name!r}: its setup failed: {_what(err)}") from err
 
 
 def _models(robot: Robot, uncertainties: list[Uncertainty], actuator: Actuator) -> tuple[list[Any], list[Any]]:
@@ -510,7 +510,7 @@ class _Outcome:
     status: list[str]
     divergence: list[dict[str, Any] | None]
     loop_s: float
-    failure: Exception | None = None
+    failure: BaseException | None = None
     failed_at: float = 0.0
 
 
@@ -541,7 +541,7 @@ class _State:
     v: FloatArray
     dead: NDArray[np.bool_]
     divergence: list[dict[str, Any] | None]
-    failure: Exception | None = None
+    failure: BaseException | None = None
     failed_at: float = 0.0
 
 
@@ -572,7 +572,7 @@ def _settle(run: _Run) -> _State:
                 u = np.array(controller.compute(t, *plant.measure(q.copy(), v.copy()), r0, zero, zero))
                 if u.shape != shape:
                     _bad_command(controller, u, shape)
-            except Exception as err:  # reported by the loop, with what diverged before it
+            except (Exception, SystemExit) as err:  # reported by the loop, with what diverged before it
                 state.failure, state.failed_at = err, t
                 break
             recent.append(u)
@@ -733,7 +733,7 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                     checked = k
                     if dead.all():
                         break
-        except Exception as err:
+        except (Exception, SystemExit) as err:  # (a law may not end the program)
             out.failure, out.failed_at = err, k * dt
             U[k] = 0.0  # its state is logged, its command is not: the check reads the state
             done = k
@@ -877,11 +877,8 @@ def _evaluate(controller: Controller, result: Result, b: int) -> None:
     ``(N, k)`` array of the run's N samples and a unit, under a name of its own."""
     try:
         extra = controller.evaluation_signals(result, b)
-    except Exception as err:
-        raise InputError(
-            f"controller {controller.name!r}: its evaluation_signals failed: {type(err).__name__}: {err}"
-            + raised_at(err)
-        ) from err
+    except (Exception, SystemExit) as err:
+        raise InputError(f"controller {controller.name!r}: its evaluation_signals failed: {_what(err)}") from err
     if not isinstance(extra, dict):
         raise InputError(
             f"controller {controller.name!r}: evaluation_signals returned a {type(extra).__name__}; "
@@ -914,13 +911,20 @@ def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
     if isinstance(err, InputError):  # the law broke the interface: our message says how
         error = SimulationError(f"simulation stopped at t = {out.failed_at:.6g} s: {err}")
     else:
-        where = raised_at(err)
-        if isinstance(err, ValueError) and "read-only" in str(err):
-            where += ": the state and reference a law is given are read-only (e = r - q, not e = r; e -= q)"
-        error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {type(err).__name__}: {err}{where}")
+        error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {_what(err)}")
     error.results, error.result = results, results[0]
     error.__cause__ = err
     return error
+
+
+def _what(err: BaseException) -> str:
+    """A law's exception in one line: its kind, its message, where it was raised."""
+    where = raised_at(err)
+    if isinstance(err, SystemExit):
+        return f"the law raised SystemExit({err.code!r}), and a law may not end the program{where}"
+    if isinstance(err, ValueError) and "read-only" in str(err):
+        where += ": the state and reference a law is given are read-only (e = r - q, not e = r; e -= q)"
+    return f"{type(err).__name__}: {err}{where}"
 
 
 def _fingerprint(robot: Robot) -> str | None:

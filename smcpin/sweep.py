@@ -371,7 +371,10 @@ def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job], threads: int
                 t_diverged=result.divergence["time"],
                 where=f"{result.divergence['quantity']} of {result.divergence['joint']}",
             )
-        _reduce(row, result.metrics() if len(result.time) > 1 else {})
+        try:
+            _reduce(row, result.metrics() if len(result.time) > 1 else {})
+        except SmcpinError as err:  # the law's own metrics failed (derived_metrics): its row fails
+            row.update(status="failed", message=str(err))
         row.update(
             steps=int(result.timing["steps"]), loop_s=float(result.timing["loop_s"]) / len(jobs), rollouts=len(jobs)
         )

@@ -119,6 +119,12 @@ LAWS = textwrap.dedent(
             return super().compute(t, q, v, r, rd, rdd)
 
 
+    class BadMetrics(PD):
+        @classmethod
+        def derived_metrics(cls, signals):
+            return signals["missing"]
+
+
     class Dies(PD):
         def setup(self, nominal, q0, v0, reference):
             time.sleep(1.0)  # the other law's samples finish first
@@ -268,6 +274,22 @@ def test_a_law_that_raises_systemexit_fails_its_samples_not_the_sweep(laws, tmp_
     assert len((tmp_path / "s" / sweep.JOURNAL).read_text().splitlines()) == 2
     (cell,) = matrix.run(["lee1991"], ["userlaws:Exits"], "nominal")["cells"]
     assert cell["status"] == "failed" and "SystemExit(3)" in cell["message"]
+
+
+def test_a_law_that_raises_systemexit_fails_its_run_and_its_own_metrics_fail_their_rows(laws, tmp_path, capsys):
+    """SystemExit in a law is the run's failure, with the samples before it, in simulate as
+    in a sweep; a law whose derived_metrics fail fails its sweep rows, not the sweep."""
+    from smcpin import sweep
+
+    with pytest.raises(smcpin.SimulationError, match=r"t = 0.1 s: the law raised SystemExit\(3\), and a law") as err:
+        smcpin.simulate("lee1991", make_controller("userlaws:Exits"), duration=0.2)
+    assert len(err.value.result.time) == 100
+    assert main(["simulate", "--controller", "userlaws:Exits", "--duration", "0.2", "-q"]) == 1
+    assert "SystemExit(3)" in capsys.readouterr().err
+    spec = sweep.SweepSpec(robot="lee1991", controllers=("userlaws:PD", "userlaws:BadMetrics"), duration=0.1)
+    by = {r["controller"]: r for r in sweep.run(spec, folder=tmp_path / "s").rows}
+    assert by["userlaws:PD"]["status"] == "completed" and by["userlaws:BadMetrics"]["status"] == "failed"
+    assert "derived_metrics failed: KeyError: 'missing'" in by["userlaws:BadMetrics"]["message"]
 
 
 def test_a_worker_that_dies_keeps_the_finished_samples_and_says_so_in_one_line(laws, tmp_path, capsys):
