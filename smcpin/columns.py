@@ -24,7 +24,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dposv
 
-from smcpin.errors import InputError, ShapeError
+from smcpin.errors import GainError, InputError, ShapeError
 
 FloatArray = NDArray[np.float64]
 Dynamics = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
@@ -32,8 +32,10 @@ Dynamics = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
 
 def column(name: str, value: ArrayLike, n: int) -> FloatArray:
     """A scalar or per-channel vector as an ``(n, 1)`` column (a gain that broadcasts
-    over the rollouts)."""
+    over the rollouts); a value that is not finite is refused naming the gain."""
     x = np.asarray(value, dtype=float)
+    if not np.isfinite(x).all():
+        raise GainError(f"gain {name} must be finite, got {x.tolist()}")
     if x.ndim == 0:
         return np.full((n, 1), float(x))
     if x.shape in ((n,), (n, 1)):

@@ -525,6 +525,16 @@ def test_a_signal_never_written_or_not_finite_is_said_not_logged_as_zeros():
         smcpin.simulate("lee1991", TurnsNaN(), duration=0.05)
 
 
+def test_a_gain_column_that_is_not_finite_is_refused_naming_the_gain():
+    """smcpin.columns.column, which a user's law makes its gains with (the example does),
+    refuses NaN and infinity before the run, as the built-in laws' own checks do."""
+    from custom_law import PDGravity
+
+    for value in (np.nan, np.inf, [100.0, -np.inf]):
+        with pytest.raises(smcpin.GainError, match=r"gain Kp must be finite, got"):
+            smcpin.simulate("lee1991", PDGravity(Kp=value), duration=0.01)
+
+
 def test_a_failing_law_fails_its_sweep_rows_not_the_sweep(monkeypatch):
     from smcpin import controllers, sweep
 
