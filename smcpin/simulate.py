@@ -352,7 +352,7 @@ def _build(
         raise InputError(f"delay = {delay:g} s must be shorter than the run ({duration:g} s)")
     size = {"N": n_steps + 1, "B": B, "nq": robot.nq, "nv": robot.nv, "m": controller.output.dim(robot.model)}
     _check_memory({**size, "nu": robot.nv, "channels": 0}, duration, control_dt)  # before the reference is tabulated
-    given = reference is not None  # the robot's default motion may be cut short: it is not the user's
+    given = reference is not None
     if reference is None:
         reference = _default_reference(robot, controller.output, duration, q0)
     if not isinstance(reference, Reference):
@@ -365,8 +365,7 @@ def _build(
             f"{size['m']} ({controller.output.kind} of {robot.name})"
         )
         raise ShapeError("reference", f"{size['m']} channels", reference.dim, message)
-    if given:
-        _warn_if_cut(reference, duration)
+    _warn_if_cut(reference, duration, "" if given else f"{robot.name}'s default reference")
     if actuator is None and controller.command_kind == "voltage":
         actuator = "dc-motor"  # a voltage law drives motors
     if actuator == "dc-motor" and motors is None:
@@ -1084,12 +1083,13 @@ def _law(controller: Any) -> Controller:
     return controller
 
 
-def _warn_if_cut(reference: Reference, duration: float) -> None:
-    """Warn when ``duration`` ends the run before the reference's motion does."""
+def _warn_if_cut(reference: Reference, duration: float, which: str = "") -> None:
+    """Warn when ``duration`` ends the run before the reference's motion does (``which``
+    names a reference the user did not give: the robot's default one)."""
     stops_at = reference.stops_at
     if stops_at is not None and duration < stops_at - 1e-9 * stops_at:
         warnings.warn(
-            f"the reference moves until {stops_at:g} s but the run lasts {duration:g} s: the last "
+            f"{which or 'the reference'} moves until {stops_at:g} s but the run lasts {duration:g} s: the last "
             f"{stops_at - duration:g} s of its motion are not simulated",
             ReferenceWarning,
             stacklevel=user_stacklevel(),

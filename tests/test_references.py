@@ -269,6 +269,17 @@ def test_a_run_lasts_its_references_motion_unless_told_and_warns_when_told_to_cu
     assert [x.filename for x in w] == [__file__]  # the warning names the user's line, not the toolkit's
 
 
+def test_a_robots_default_reference_cut_short_is_said_too(recwarn):
+    """The robot's own reference (lee1991's 2 s cycloid of eq. 47) cut by a short duration
+    is said as a given one is, naming it; a default reference built for the run (a generic
+    arm's, which moves in the first half of the duration) never is."""
+    with pytest.warns(ReferenceWarning, match=r"lee1991's default reference moves until 2 s but the run lasts 0.5 s"):
+        smcpin.simulate("lee1991", "ctm", duration=0.5)
+    recwarn.clear()
+    smcpin.simulate("chain-3", "ctm", duration=0.2)
+    assert not [w for w in recwarn if issubclass(w.category, ReferenceWarning)]
+
+
 def test_a_cut_reference_is_said_once_when_the_rollouts_run_in_groups():
     """Rollouts of two integrators (one stiff) run as two groups: the reference's warning
     is still said once, at the user's call."""
