@@ -45,9 +45,15 @@ def channel_stats(x: FloatArray, duration: float) -> dict[str, list[float]]:
         return {"max": nan, "rms": nan, "tail_max": nan, "tv": nan}
     tail = x[n - max(1, math.ceil(TAIL_FRACTION * n)) :]
     tv = np.abs(np.diff(x, axis=0)).sum(axis=0) / duration if n > 1 and duration > 0 else np.zeros(x.shape[1])
+    peak = np.abs(x).max(axis=0)
+    with np.errstate(over="ignore"):
+        rms = np.sqrt(np.mean(x * x, axis=0))
+    huge = np.isfinite(peak) & (peak > 1e150)  # x * x would overflow: the rms of x / peak, times peak
+    if huge.any():
+        rms[huge] = peak[huge] * np.sqrt(np.mean((x[:, huge] / peak[huge]) ** 2, axis=0))
     return {
-        "max": np.abs(x).max(axis=0).tolist(),
-        "rms": np.sqrt(np.mean(x * x, axis=0)).tolist(),
+        "max": peak.tolist(),
+        "rms": rms.tolist(),
         "tail_max": np.abs(tail).max(axis=0).tolist(),
         "tv": np.asarray(tv).tolist(),
     }

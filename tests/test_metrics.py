@@ -18,6 +18,19 @@ def test_sine_rms_max_and_total_variation():
     assert s["tv"][0] == pytest.approx(4 * A * f, rel=1e-6)  # 4 A per period, per second
 
 
+def test_the_rms_of_huge_values_is_their_rms_not_an_overflow():
+    """A command of 1e299 (a law with absurd gains, saturated by the actuators) has the
+    square-wave rms U, not NaN from x * x overflowing; ordinary values keep their bits."""
+    import warnings
+
+    U = 1.6e299
+    x = U * np.where(np.arange(1001) % 2 == 0, 1.0, -1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s = channel_stats(np.stack([x, x / U], axis=1), 1.0)
+    assert s["rms"][0] == pytest.approx(U, rel=1e-12) and s["rms"][1] == np.sqrt(np.mean(x / U * (x / U)))
+
+
 def test_bang_bang_total_variation_and_tail():
     U = 5.0  # switching every 1 ms sample
     x = U * np.where(np.arange(1001) % 2 == 0, 1.0, -1.0)
