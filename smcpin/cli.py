@@ -316,8 +316,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="external load torque opposing the joints, e.g. 'ramp value=40,15 start=0.5 rise=1' [N m, s]",
     )
     sim.add_argument("--no-saturation", action="store_true", help="do not clip torques at the URDF effort limits")
-    sim.add_argument("--noise-q", type=float, default=0.0, metavar="STD", help="position measurement noise [rad]")
-    sim.add_argument("--noise-v", type=float, default=0.0, metavar="STD", help="velocity measurement noise [rad/s]")
+    sim.add_argument(
+        "--noise-q",
+        type=float,
+        default=0.0,
+        metavar="STD",
+        help="position measurement noise [rad; m on a prismatic joint]",
+    )
+    sim.add_argument(
+        "--noise-v",
+        type=float,
+        default=0.0,
+        metavar="STD",
+        help="velocity measurement noise [rad/s; m/s on a prismatic joint]",
+    )
     sim.add_argument("--seed", type=int, default=0, help="seed of noise and random model errors")
     sim.add_argument(
         "--lock-joints",
@@ -441,7 +453,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--payload", default="0", metavar="A:B:N", help="payloads at the end effector [kg], A:B:N or V1,V2")
     sw.add_argument("--mass-error", type=float, default=0.0, metavar="X", help="mass error (bound of the draws)")
     sw.add_argument("--length-error", type=float, default=0.0, metavar="X", help="length error (bound of the draws)")
-    sw.add_argument("--friction", type=float, default=0.0, metavar="D", help="extra viscous friction [N m s/rad]")
+    sw.add_argument(
+        "--friction",
+        type=float,
+        default=0.0,
+        metavar="D",
+        help="extra viscous friction [N m s/rad; N s/m on a prismatic joint]",
+    )
     sw.add_argument(
         "--samples", type=int, default=1, metavar="N", help="draws per payload (1: the errors exactly as given)"
     )

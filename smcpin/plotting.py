@@ -83,6 +83,8 @@ def _channel_units(result: Result, name: str, unit: str, n: int) -> list[str]:
         return joints if name == "q" else [f"{u}/s" for u in joints]
     if name == "torque" or (name == "command" and unit == "N m" and n == result.v.shape[1]):  # a rail's: a force
         return result.torque_units()
+    if name in result.signals:  # a signal per joint: a rail's channel in its own terms
+        return result.signal_channel_units(name)
     return [unit] * n
 
 

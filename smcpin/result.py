@@ -152,6 +152,17 @@ class Result:
         joints = self.joint_units()
         return ["N" if u == "m" else "N m" for u in joints] if joints else ["N m"] * self.v.shape[1]
 
+    def signal_channel_units(self, name: str) -> list[str]:
+        """The unit of each channel of signal ``name``: its declared unit, written for a
+        revolute joint, in a prismatic joint's terms on the channels of such joints (a
+        signal of one channel per joint: N m -> N, rad -> m, rad/s^2 -> m/s^2)."""
+        values, unit = self.signals[name], self.signal_units.get(name, "")
+        joints = self.joint_units()
+        n = values.shape[1] if values.ndim == 2 else 1
+        if joints is None or len(joints) != n or "m" not in joints:
+            return [unit] * n
+        return [linear_unit(unit) if u == "m" else unit for u in joints]
+
     def _torque_unit(self) -> str:
         """One unit for a table's row of torques: N m, N, or "N or N m" on a mix."""
         from smcpin.outputs import unit_of
@@ -172,6 +183,10 @@ class Result:
             unit = self._torque_unit() if unit == "N m" else unit
         elif base == "torque":
             unit = self._torque_unit()
+        elif base in self.signals:
+            from smcpin.outputs import unit_of
+
+            unit = unit_of(self.signal_channel_units(base))
         else:
             unit = self.signal_units.get(base, "")
         if stat == "tv" and unit:
@@ -331,6 +346,15 @@ class Result:
 def _short(name: str, limit: int = 40) -> str:
     """A name for a one-line summary: quoted, escaped, cut to ``limit`` characters."""
     return repr(name if len(name) <= limit else name[: limit - 3] + "...")
+
+
+def linear_unit(unit: str) -> str:
+    """``unit``, written for a revolute joint, for a prismatic one: N m -> N, rad -> m
+    (rad/s -> m/s, N m s/rad -> N s/m)."""
+    import re
+
+    unit = re.sub(r"\bN m\b", "N", unit)
+    return re.sub(r"\brad\b", "m", unit)
 
 
 def _derived_metrics(cls: Any, signals: dict[str, FloatArray], taken: dict[str, Any]) -> dict[str, list[float]]:

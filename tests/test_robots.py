@@ -429,6 +429,10 @@ def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
     assert main(["simulate", "--robot", str(path), "--duration", "0.05"]) == 0
     degrees = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("error_max [deg]"))
     assert degrees.split()[2] == "-" and float(degrees.split()[3]) > 0
+    lee = smcpin.simulate(str(path), "smc-thm1", duration=0.05)  # a law's signals, one channel per joint
+    assert lee.signal_channel_units("tau_D") == ["N", "N m"] and lee.signal_channel_units("s") == ["m/s", "rad/s"]
+    assert lee.metric_unit("tau_D_max") == "N or N m" and lee.metric_unit("s_tv") == "(m/s or rad/s)/s"
+    assert [ax.get_ylabel() for ax in plot_quantity(lee, "tau_D").axes] == ["tau_D[1]\n[N]", "tau_D[2]\n[N m]"]
 
 
 def test_a_run_shown_after_its_urdf_changed_says_so(tmp_path):
