@@ -82,9 +82,11 @@ class DesignWarning(UserWarning):
 
 
 class ModelWarning(UserWarning):
-    """The model simulated or shown is not all the URDF file says: its gripper joints locked
-    by default, its ``<mimic>`` joints moving on their own (``mimic=False``, the default for a
-    URDF file, with them unlocked), or the file edited since a saved run was made on it."""
+    """The model simulated or shown is not all the URDF file says, or not what a rigid body
+    can be: its gripper joints locked by default, its ``<mimic>`` joints moving on their own
+    (``mimic=False``, the default for a URDF file, with them unlocked), the file edited since
+    a saved run was made on it, a start configuration outside the joint limits, or a link's
+    inertia that no rigid body has (principal moments breaking I1 + I2 >= I3)."""
 
 
 class SignalWarning(UserWarning):
