@@ -122,6 +122,10 @@ ERD_ARMS: dict[str, dict[str, Any]] = {
     "asr_twodof": {},
 }
 
+#: the bundled robots whose default reference is their paper's motion, the same whatever a
+#: run's duration (every other robot's is built to fit the run: Robot.default_reference)
+OWN_REFERENCES = ("lee1991", "lee1991-midmass", "jezernik1994", "ferrara2007")
+
 
 @dataclass
 class Robot:
@@ -173,6 +177,12 @@ class Robot:
     def frame_id(self, name: str) -> int:
         """Index of a frame, or :class:`UnknownNameError` listing the frames."""
         return frame_id(self.model, name)
+
+    @property
+    def own_reference(self) -> bool:
+        """Whether :meth:`default_reference` is the robot's own motion (a paper's), the same
+        whatever the run's duration, rather than one built to fit the run."""
+        return self.spec.get("kind") == "bundled" and self.name in OWN_REFERENCES
 
     def default_reference(self, duration: float = 2.0) -> Reference:
         """The reference a run uses when none is given.

@@ -365,7 +365,8 @@ def _build(
             f"{size['m']} ({controller.output.kind} of {robot.name})"
         )
         raise ShapeError("reference", f"{size['m']} channels", reference.dim, message)
-    _warn_if_cut(reference, duration, "" if given else f"{robot.name}'s default reference")
+    if given or robot.own_reference:  # (a default reference built for the run fits it)
+        _warn_if_cut(reference, duration, "" if given else f"{robot.name}'s default reference")
     if actuator is None and controller.command_kind == "voltage":
         actuator = "dc-motor"  # a voltage law drives motors
     if actuator == "dc-motor" and motors is None:
