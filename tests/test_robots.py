@@ -306,21 +306,27 @@ def test_the_default_reference_lies_inside_the_joint_limits(tmp_path):
     assert unlimited_robot.default_reference(2.0).end[1] == pytest.approx(-0.3)
 
 
-def test_a_urdfs_mimic_joints_are_coupled_locked_with_their_leader_or_said_to_move_alone(tmp_path):
-    """A finger that mimics another: locked with it by default; with the fingers kept and
-    mimic=False it moves on its own, which one warning says; --mimic keeps it coupled."""
-    from smcpin.errors import ModelWarning
-
+def _mimic_gripper(path, relation: str):
+    """A 1-joint arm with two sliding fingers, the right one mimicking the left by
+    ``relation`` (the <mimic> element's attributes), written to ``path``."""
     parts = [_link("base"), _link("l1"), _link("left", 0.05), _link("right", 0.05)]
     parts += [
         _joint("j1", "revolute", "base", "l1"),
         _joint("finger_left", "prismatic", "l1", "left", axis="0 1 0"),
         _joint("finger_right", "prismatic", "l1", "right", axis="0 -1 0").replace(
-            "</joint>", '<mimic joint="finger_left" multiplier="1"/></joint>'
+            "</joint>", f'<mimic joint="finger_left" {relation}/></joint>'
         ),
     ]
-    path = tmp_path / "mimic_gripper.urdf"
-    path.write_text('<robot name="mimic_gripper">' + "".join(parts) + "</robot>")
+    path.write_text(f'<robot name="{path.stem}">' + "".join(parts) + "</robot>")
+    return path
+
+
+def test_a_urdfs_mimic_joints_are_coupled_locked_with_their_leader_or_said_to_move_alone(tmp_path):
+    """A finger that mimics another: locked with it by default; with the fingers kept and
+    mimic=False it moves on its own, which one warning says; --mimic keeps it coupled."""
+    from smcpin.errors import ModelWarning
+
+    path = _mimic_gripper(tmp_path / "mimic_gripper.urdf", 'multiplier="1"')
     with pytest.warns(ModelWarning, match="gripper joints finger_left, finger_right are locked"):
         assert smcpin.load_robot(str(path)).nv == 1  # both fingers locked
     with warnings.catch_warnings():
@@ -346,16 +352,7 @@ def test_a_locked_mimic_joint_sits_where_its_leader_puts_it(tmp_path):
     axis is its closed form, the links' izz plus each finger's m y^2 at that placement."""
     from smcpin.errors import ModelWarning
 
-    parts = [_link("base"), _link("l1"), _link("left", 0.05), _link("right", 0.05)]
-    parts += [
-        _joint("j1", "revolute", "base", "l1"),
-        _joint("finger_left", "prismatic", "l1", "left", axis="0 1 0"),
-        _joint("finger_right", "prismatic", "l1", "right", axis="0 -1 0").replace(
-            "</joint>", '<mimic joint="finger_left" multiplier="-1" offset="0.01"/></joint>'
-        ),
-    ]
-    path = tmp_path / "gripper.urdf"
-    path.write_text('<robot name="gripper">' + "".join(parts) + "</robot>")
+    path = _mimic_gripper(tmp_path / "gripper.urdf", 'multiplier="-1" offset="0.01"')
     expected = 3 * 0.01 + 0.05 * (0.03**2 + 0.02**2)  # the left finger at 0.03, the right at -(-0.03) + 0.01
     loads = {
         "independent": {"q_start": np.array([0.0, 0.03, 0.03])},  # the follower's own 0.03 is not used
