@@ -33,7 +33,7 @@ from smcpin.controllers.ferrara import (
 )
 from smcpin.controllers.jezernik import DecentralizedVSC, LinearObserverVSC, PIObserverVSC, PIParams, VSCParams
 from smcpin.controllers.lee_smc import LeeSMCParams, LeeSMCTheorem1, LeeSMCTheorem2
-from smcpin.errors import InputError, SmcpinError, UnknownNameError
+from smcpin.errors import InputError, SmcpinError, UnknownNameError, user_stacklevel
 
 #: the entry point group an installed package registers its laws in
 ENTRY_POINT_GROUP = "smcpin.controllers"
@@ -101,7 +101,7 @@ def entry_points() -> dict[str, Any]:
                 f"({import_path(REGISTRY[name])}): the name {name!r} runs the registered one; name that law "
                 f"by its import path {ep.value}, or rename its entry point",
                 ShadowedLawWarning,
-                stacklevel=3,
+                stacklevel=user_stacklevel(),
             )
     return points
 

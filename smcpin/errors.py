@@ -116,6 +116,22 @@ def raised_at(err: BaseException) -> str:
     return f" ({os.path.basename(frame.filename)}:{frame.lineno} in {frame.name})"
 
 
+def failure(err: BaseException) -> str:
+    """A law's exception in one line: its kind, its message, where it was raised (a
+    ``SystemExit`` said as such: a law may not end the program); an smcpin error as its
+    message, which already says what went wrong."""
+    if isinstance(err, SmcpinError):
+        return " ".join(str(err).split())
+    where = raised_at(err)
+    if isinstance(err, SystemExit):
+        return f"the law raised SystemExit({err.code!r}), and a law may not end the program{where}"
+    if isinstance(err, ValueError) and "read-only" in str(err):
+        where += (
+            ": the reference a law is given (r, rd, rdd) and its gains are read-only (e = r - q, not e = r; e -= q)"
+        )
+    return " ".join(f"{type(err).__name__}: {err}".split()) + where
+
+
 def user_stacklevel() -> int:
     """The ``stacklevel`` that makes a warning raised by the calling function name the first
     line outside smcpin: the user's call, however deep inside the toolkit it was raised."""

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from smcpin._io import strict_json, write_text_atomic
-from smcpin.errors import InputError, SmcpinError
+from smcpin.errors import InputError, failure
 
 #: [rad] (output unit) the largest tracking error a passing cell may have
 ERROR_LIMIT = 1e-2
@@ -153,14 +153,11 @@ def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, An
         results = _simulate(robot, law, uncertainties, plants, sc, declared(robot, sc), warned, failed)
         if warned:  # the law's design could not meet its condition here: what it said, once
             cell["design_warning"] = warned[0]
-    except SmcpinError as err:
-        cell.update(status="failed", message=str(err).splitlines()[0])
-    except Exception as err:  # a law's own bug fails its cell
-        cell.update(status="failed", message=f"{type(err).__name__}: {err}".splitlines()[0])
-    except SystemExit as err:  # a law may not end the program: it fails its cell
-        cell.update(status="failed", message=f"the law raised SystemExit({err.code!r}): a law may not end the program")
+        reduced = _reduce(robot, law, results)  # (the law's own metrics too: they may fail)
+    except (Exception, SystemExit) as err:  # a law's own bug fails its cell (it may not end the program)
+        cell.update(status="failed", message=failure(err))
     else:
-        cell.update(_reduce(robot, law, results))
+        cell.update(reduced)
         if failed and not cell.get("message"):  # what the law raised, as simulate and sweep say it
             cell["message"] = failed[0].splitlines()[0] if failed[0] else "the run failed"
     cell["pass"] = bool(

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from smcpin._io import atomic_write, parse_json, read_npz, write_text_atomic
 from smcpin._validate import is_number, periods
-from smcpin.errors import InputError, raised_at
+from smcpin.errors import InputError, failure
 from smcpin.metrics import compute_metrics, reserved_signal
 
 if TYPE_CHECKING:
@@ -363,10 +363,8 @@ def _derived_metrics(cls: Any, signals: dict[str, FloatArray], taken: dict[str, 
     law = getattr(cls, "name", "") or cls.__name__
     try:
         derived = cls.derived_metrics(signals)
-    except Exception as err:
-        raise InputError(
-            f"controller {law!r}: its derived_metrics failed: {type(err).__name__}: {err}{raised_at(err)}"
-        ) from err
+    except (Exception, SystemExit) as err:  # (a law may not end the program)
+        raise InputError(f"controller {law!r}: its derived_metrics failed: {failure(err)}") from err
     if not isinstance(derived, dict):
         raise InputError(
             f"controller {law!r}: derived_metrics returned a {type(derived).__name__}; "

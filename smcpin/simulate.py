@@ -42,7 +42,7 @@ from smcpin.errors import (
     SignalWarning,
     SimulationDiverged,
     SimulationError,
-    raised_at,
+    failure,
     user_stacklevel,
 )
 from smcpin.loads import LoadTorque
@@ -432,7 +432,7 @@ def _reset(controller: Controller, nominal: NominalModel, dt: float, q: Any, v: 
     except SmcpinError:
         raise
     except (Exception, SystemExit) as err:  # (a law may not end the program)
-        raise InputError(f"controller {controller.name!r}: its setup failed: {_what(err)}") from err
+        raise InputError(f"controller {controller.name!r}: its setup failed: {failure(err)}") from err
 
 
 def _models(robot: Robot, uncertainties: list[Uncertainty], actuator: Actuator) -> tuple[list[Any], list[Any]]:
@@ -697,8 +697,8 @@ def _loop(run: _Run, state: _State, progress: bool) -> _Outcome:
                     if value is not buf and getattr(value, "shape", None) != size:
                         _bad_signal(controller, name, value, size)
                     log[k] = value
-                if k == 0 and (controller.signals is not law_signals or len(law_signals) != len(pairs)):
-                    _undeclared_signal(controller, [name for name, _, _, _ in pairs])  # at once, not later
+                if controller.signals is not law_signals or len(law_signals) != len(pairs):
+                    _undeclared_signal(controller, [name for name, _, _, _ in pairs])  # at the sample, not later
                 if n_delay:
                     applied = U[k - n_delay] if k >= n_delay else (early[k] if early else U[0])
                 else:
@@ -868,7 +868,11 @@ def _warn_non_finite_signals(run: _Run, out: _Outcome) -> None:
                 )
             else:
                 what = f"is {log[k, channel, b]} from t = {k * run.control_dt:.6g} s ({where}channel {channel})"
-            warnings.warn(f"controller {controller.name!r}: its signal {name!r} {what}", SignalWarning, stacklevel=4)
+            warnings.warn(
+                f"controller {controller.name!r}: its signal {name!r} {what}",
+                SignalWarning,
+                stacklevel=user_stacklevel(),
+            )
             break
 
 
@@ -878,7 +882,7 @@ def _evaluate(controller: Controller, result: Result, b: int) -> None:
     try:
         extra = controller.evaluation_signals(result, b)
     except (Exception, SystemExit) as err:
-        raise InputError(f"controller {controller.name!r}: its evaluation_signals failed: {_what(err)}") from err
+        raise InputError(f"controller {controller.name!r}: its evaluation_signals failed: {failure(err)}") from err
     if not isinstance(extra, dict):
         raise InputError(
             f"controller {controller.name!r}: evaluation_signals returned a {type(extra).__name__}; "
@@ -911,20 +915,10 @@ def _failure(out: _Outcome, results: list[Result]) -> SimulationError:
     if isinstance(err, InputError):  # the law broke the interface: our message says how
         error = SimulationError(f"simulation stopped at t = {out.failed_at:.6g} s: {err}")
     else:
-        error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {_what(err)}")
+        error = SimulationError(f"simulation failed at t = {out.failed_at:.6g} s: {failure(err)}")
     error.results, error.result = results, results[0]
     error.__cause__ = err
     return error
-
-
-def _what(err: BaseException) -> str:
-    """A law's exception in one line: its kind, its message, where it was raised."""
-    where = raised_at(err)
-    if isinstance(err, SystemExit):
-        return f"the law raised SystemExit({err.code!r}), and a law may not end the program{where}"
-    if isinstance(err, ValueError) and "read-only" in str(err):
-        where += ": the state and reference a law is given are read-only (e = r - q, not e = r; e -= q)"
-    return f"{type(err).__name__}: {err}{where}"
 
 
 def _fingerprint(robot: Robot) -> str | None:

@@ -48,7 +48,7 @@ import numpy as np
 from smcpin._io import make_folder, nan_for_null, parse_json, read_json, sha256_of, strict_json, write_text_atomic
 from smcpin._validate import check_seed, finite_float, is_number, multiple
 from smcpin.columns import check_threads
-from smcpin.errors import InputError, SimulationError, SmcpinError, user_stacklevel
+from smcpin.errors import InputError, SimulationError, SmcpinError, failure, user_stacklevel
 
 JOURNAL = "samples.jsonl"
 SPEC_FILE = "sweep.json"
@@ -352,11 +352,8 @@ def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job], threads: int
             threads=threads,
             bounds=declared(spec),
         )
-    except (Exception, SystemExit) as err:  # a failing task fails its rows, never the sweep
-        if isinstance(err, SystemExit):  # a law may not end the program: its samples fail
-            message = f"the law raised SystemExit({err.code!r}): a law may not end the program"
-        else:
-            message = str(err) if isinstance(err, SmcpinError) else f"{type(err).__name__}: {err}"
+    except (Exception, SystemExit) as err:  # a failing task fails its rows, never the sweep (a law may not end it)
+        message = failure(err)
         partial = getattr(err, "results", None) or [None] * len(rows)
         for row, result in zip(rows, partial, strict=True):
             row.update(status="failed", message=message)

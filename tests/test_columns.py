@@ -194,11 +194,13 @@ def test_a_law_that_replaces_its_signal_is_logged_and_a_wrong_shape_is_an_error(
 
     class Late(SuperTwisting):
         def compute(self, t, q, v, r, rd, rdd):
-            self.signals["late"] = np.zeros((1, 1))
+            if t >= 0.05:
+                self.signals["late"] = np.zeros((1, 1))
             return super().compute(t, q, v, r, rd, rdd)
 
-    with pytest.raises(smcpin.SimulationError, match=r"t = 0 s: .*added the signal\(s\) late while running; declare"):
+    with pytest.raises(smcpin.SimulationError, match=r"t = 0.05 s: .*added the signal\(s\) late while running") as err:
         smcpin.simulate(robot, Late(), duration=0.1)  # found at the sample that added it
+    assert len(err.value.result.time) == 50
 
 
 def test_a_law_is_found_by_name_import_path_register_and_entry_point(tmp_path, monkeypatch):
@@ -518,9 +520,9 @@ def test_a_signal_never_written_or_not_finite_is_said_not_logged_as_zeros():
                 self._e[1] = np.nan
             return u
 
-    with pytest.warns(SignalWarning, match=r"its signal 'e' was never written: write into the buffer"):
+    with pytest.warns(SignalWarning, match=r"its signal 'e' was never written: write into the buffer") as caught:
         run = smcpin.simulate("lee1991", Rebinds(), duration=0.05)
-    assert np.isnan(run.signals["e"]).all()
+    assert np.isnan(run.signals["e"]).all() and caught[0].filename == __file__  # the user's line
     with pytest.warns(SignalWarning, match=r"its signal 'e' is nan from t = 0.02 s \(channel 1\)"):
         smcpin.simulate("lee1991", TurnsNaN(), duration=0.05)
 

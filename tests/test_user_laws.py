@@ -125,6 +125,12 @@ LAWS = textwrap.dedent(
             return signals["missing"]
 
 
+    class ExitMetrics(PD):
+        @classmethod
+        def derived_metrics(cls, signals):
+            raise SystemExit(3)
+
+
     class Dies(PD):
         def setup(self, nominal, q0, v0, reference):
             time.sleep(1.0)  # the other law's samples finish first
@@ -239,7 +245,7 @@ def test_an_entry_point_named_like_a_built_in_law_is_said_once(laws, tmp_path, m
         assert controllers.find("ctm") is controllers.ComputedTorque
         controllers.find("ctm")
         controllers.available()
-    assert len(caught) == 1
+    assert len(caught) == 1 and caught[0].filename == __file__  # the user's line
     assert controllers.find("pd-user") is laws.PD  # the others are found as before
     monkeypatch.setattr(controllers, "_SHADOWED", set())
     with pytest.warns(controllers.ShadowedLawWarning, match="userlaws-dist") as caught:
@@ -290,6 +296,14 @@ def test_a_law_that_raises_systemexit_fails_its_run_and_its_own_metrics_fail_the
     by = {r["controller"]: r for r in sweep.run(spec, folder=tmp_path / "s").rows}
     assert by["userlaws:PD"]["status"] == "completed" and by["userlaws:BadMetrics"]["status"] == "failed"
     assert "derived_metrics failed: KeyError: 'missing'" in by["userlaws:BadMetrics"]["message"]
+    run = smcpin.simulate("lee1991", make_controller("userlaws:ExitMetrics"), duration=0.05)
+    with pytest.raises(InputError, match=r"derived_metrics failed: the law raised SystemExit\(3\)"):
+        run.metrics()  # one of the law's own methods: it may not end the program either
+    from smcpin import matrix
+
+    cells = matrix.run(["lee1991"], ["userlaws:BadMetrics", "userlaws:ExitMetrics", "ctm"], "nominal")["cells"]
+    assert [c["status"] for c in cells] == ["failed", "failed", "completed"]  # its cell, not the matrix
+    assert "KeyError: 'missing'" in cells[0]["message"] and "SystemExit(3)" in cells[1]["message"]
 
 
 def test_a_worker_that_dies_keeps_the_finished_samples_and_says_so_in_one_line(laws, tmp_path, capsys):
