@@ -63,10 +63,16 @@ _FALSE = ("false", "no", "off", "0")
 
 
 def text_gains(params: type[ControllerParams]) -> set[str]:
-    """The gains of ``params`` whose default is text or true/false: the command line passes
-    their values as the text given (``mode=1`` stays ``"1"``, ``gravity=false`` is read as
-    false by the law), where it reads the other gains' values as numbers."""
-    return {f.name for f in dataclasses.fields(params) if isinstance(_default(f), bool | str)}
+    """The gains of ``params`` declared as text (``mode: str = "a"``) or true/false: the
+    command line passes their values as the text given (``mode=1`` stays ``"1"``,
+    ``gravity=false`` is read as false by the law), where it reads the other gains' values
+    as numbers where they are numbers (a gain of another type whose default is a named
+    choice, as Ferrara's ``M: Any = "nominal"``, takes ``M=5,3`` as numbers)."""
+    return {
+        f.name
+        for f in dataclasses.fields(params)
+        if isinstance(_default(f), bool) or (f.type in (str, "str") and isinstance(_default(f), str))
+    }
 
 
 def _default(field: dataclasses.Field[Any]) -> Any:

@@ -176,6 +176,16 @@ def test_a_bool_gain_is_read_as_true_or_false_and_a_text_gain_keeps_its_text(law
         make_controller("userlaws:Switch", gravity=2)
     with pytest.raises(GainError, match="Kp must be numeric"):
         make_controller("userlaws:Switch", Kp="high")
+    # a gain of another type whose default is a named choice takes numbers as numbers
+    # (Ferrara's M: Any = "nominal", or a vector of torques)
+    from smcpin.controllers import find
+    from smcpin.controllers.base import text_gains
+
+    assert "M" not in text_gains(find("fosmc").Params) and text_gains(laws.Switch.Params) == {"gravity", "mode"}
+    argv = ["--robot", "ferrara2007", "--controller", "fosmc", "--gain", "M=5,3", "--json", "-"]
+    assert main(_simulate(*argv)) == 0
+    (run,) = json.loads(capsys.readouterr().out)["runs"]
+    assert run["settings"]["controller"]["params"]["M"] == [5.0, 3.0]
 
 
 def test_sweep_gains_keep_a_text_gain_per_law(laws):
