@@ -22,6 +22,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from smcpin._io import json_default
 from smcpin._value import ByValue
 from smcpin.errors import GainError, InputError, ShapeError, SmcpinError
 from smcpin.limits import limit
@@ -130,7 +131,7 @@ def _recordable(law: str, params: ControllerParams) -> None:
     for field in dataclasses.fields(params):
         value = getattr(params, field.name)
         try:
-            json.dumps(recorded(value), allow_nan=True)
+            json.dumps(recorded(value), allow_nan=True, default=json_default)  # as a run's writers do
         except (TypeError, ValueError) as err:
             raise GainError(
                 f"controller {law!r}: gain {field.name} holds a {type(value).__name__}, which a run's settings "

@@ -179,6 +179,16 @@ def plain_json(x: Any) -> Any:
     return x
 
 
+def json_default(x: Any) -> Any:
+    """What ``json.dumps`` writes for the values a run's records hold besides plain ones
+    (``default=``): arrays and NumPy numbers as lists and numbers, paths as text."""
+    if isinstance(x, np.ndarray | np.generic):
+        return np.asarray(x).tolist()
+    if isinstance(x, Path):
+        return str(x)
+    raise TypeError(f"cannot serialise {type(x).__name__}")
+
+
 def strict_json(x: Any, **options: Any) -> str:
     """``x`` as strict JSON text (:func:`plain_json`: a figure that is not finite is null);
     ``options`` as for :func:`json.dumps`."""

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any, NoReturn, overload
 import numpy as np
 from numpy.typing import NDArray
 
-from smcpin._io import atomic_write, parse_json, read_npz, write_text_atomic
+from smcpin._io import atomic_write, json_default, parse_json, read_npz, strict_json, write_text_atomic
 from smcpin._validate import is_number, periods
 from smcpin.errors import InputError, failure
 from smcpin.metrics import compute_metrics, reserved_signal
@@ -320,7 +320,7 @@ class Result:
             "divergence": self.divergence,
             "signal_units": self.signal_units,
         }
-        text = json.dumps(meta, default=_json_default)
+        text = json.dumps(meta, default=json_default)
         check_result_file(arrays, self.signals, json.loads(text), f"result for {target}")  # what load_result reads
         arrays["meta"] = np.array(text)
         buffer = io.BytesIO()
@@ -608,13 +608,5 @@ def _check_meta(meta: dict[str, Any], N: int, sizes: dict[str, int], bad: Any) -
 
 def write_json(path: str | os.PathLike[str], runs: list[dict[str, Any]]) -> int:
     """Write ``{"runs": [...]}`` atomically; return the size in bytes."""
-    text = json.dumps({"runs": runs}, indent=2, default=_json_default, allow_nan=True)
+    text = strict_json({"runs": runs}, indent=2, default=json_default)  # a figure not finite: null
     return write_text_atomic(path, text)
-
-
-def _json_default(x: Any) -> Any:
-    if isinstance(x, np.ndarray | np.generic):
-        return np.asarray(x).tolist()
-    if isinstance(x, Path):
-        return str(x)
-    raise TypeError(f"cannot serialise {type(x).__name__}")

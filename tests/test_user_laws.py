@@ -19,6 +19,7 @@ LAWS = textwrap.dedent(
     """
     import dataclasses
     import os
+    import pathlib
     import time
 
     from smcpin.controllers import Controller, ControllerParams
@@ -79,6 +80,22 @@ LAWS = textwrap.dedent(
 
     class HoldsRecorded(PD):
         Params = RecordedParams
+
+
+    class Arrays:
+        def to_dict(self):
+            import numpy
+            return {"gains": numpy.array([1.0, 2.0]), "scale": numpy.float64(0.5)}
+
+
+    @dataclasses.dataclass(frozen=True, eq=False)
+    class PathParams(ControllerParams):
+        table: object = dataclasses.field(default_factory=lambda: pathlib.Path("gains.csv"))
+        arrays: object = dataclasses.field(default_factory=Arrays)
+
+
+    class HoldsPath(PD):
+        Params = PathParams
 
 
     @dataclasses.dataclass(frozen=True, eq=False)
@@ -221,6 +238,11 @@ def test_a_gain_holding_an_object_is_recorded_by_its_to_dict_or_refused_before_t
     assert run["settings"]["controller"]["params"]["thing"] == {"kind": "recorded", "value": 3}
     loaded = smcpin.load_result(npz)
     assert loaded.settings["controller"]["params"]["thing"] == {"kind": "recorded", "value": 3}
+    # what the writers record besides plain values (a path, NumPy values) is no reason to refuse
+    assert main(_simulate("--controller", "userlaws:HoldsPath", "--json", str(out))) == 0
+    (run,) = json.loads(out.read_text())["runs"]
+    assert run["settings"]["controller"]["params"]["table"] == "gains.csv"
+    assert run["settings"]["controller"]["params"]["arrays"] == {"gains": [1.0, 2.0], "scale": 0.5}
     # the built-in output map is recorded the same way as before
     fosmc = make_controller("fosmc", output="frame:tip:xz")
     assert fosmc.params.to_dict()["output"] == fosmc.params.output.to_dict()
@@ -347,6 +369,10 @@ def test_json_outputs_and_the_sweep_journal_are_strict_json_and_resume_to_the_sa
     assert main(_simulate("--controller", "userlaws:NanCommand", "--json", str(out))) == 1  # diverged
     (run,) = _strict(out.read_text())["runs"]
     assert run["divergence"]["quantity"] == "command" and run["divergence"]["value"] is None
+    from smcpin.result import write_json
+
+    write_json(tmp_path / "api.json", [{"value": float("nan"), "bound": float("inf")}])  # the API writes the same
+    assert _strict((tmp_path / "api.json").read_text()) == {"runs": [{"value": None, "bound": None}]}
     spec = sweep.SweepSpec(robot="lee1991", controllers=("userlaws:NanSignal",), payloads=(0.0, 1.0), duration=0.05)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a signal that is NaN throughout may be said
