@@ -181,8 +181,9 @@ class Robot:
     @property
     def own_reference(self) -> bool:
         """Whether :meth:`default_reference` is the robot's own motion (a paper's), the same
-        whatever the run's duration, rather than one built to fit the run."""
-        return self.spec.get("kind") == "bundled" and self.name in OWN_REFERENCES
+        whatever the run's duration, rather than one built to fit the run (as it is for a
+        bundled arm with joints locked: the paper's motion is of every joint)."""
+        return self.spec.get("kind") == "bundled" and self.name in OWN_REFERENCES and not self.spec.get("lock_joints")
 
     def default_reference(self, duration: float = 2.0) -> Reference:
         """The reference a run uses when none is given.
@@ -198,11 +199,11 @@ class Robot:
         0.3, or as far as the range's middle where that is nearer, so it never crosses the
         range and leaves it on the other side.
         """
-        if self.spec.get("kind") == "bundled" and self.name in ("lee1991", "lee1991-midmass"):
+        if self.own_reference and self.name in ("lee1991", "lee1991-midmass"):
             return Cycloidal(start=[0.0, 0.0], end=[math.radians(60), math.radians(-60)], duration=2.0)
-        if self.spec.get("kind") == "bundled" and self.name == "jezernik1994":
+        if self.own_reference and self.name == "jezernik1994":
             return CosineRiseHold(delta=[-1.5, -1.5], omega=math.pi / 1.2, offset=list(self.q_start))
-        if self.spec.get("kind") == "bundled" and self.name == "ferrara2007":
+        if self.own_reference and self.name == "ferrara2007":
             return CriticallyDampedExponential(amplitude=[1.6, 1.6], rate=8.0, offset=[0.0, 0.0])
         lo, hi = joint_coordinates_limits(self.model)
         start = joint_coordinates(self.model, self.q_start)

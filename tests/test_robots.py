@@ -381,6 +381,9 @@ def test_a_locked_rotor_arm_keeps_the_rotor_of_its_locked_joint():
     M_full = pin.crba(full.model, full.model.createData(), q)
     M = pin.crba(locked.model, locked.model.createData(), q[:1])
     assert M[0, 0] == pytest.approx(M_full[0, 0], rel=1e-12)
+    # the paper's motion is of both joints: the locked arm runs a default reference of its one
+    assert not locked.own_reference and locked.default_reference(0.2).dim == 1
+    assert smcpin.simulate(locked, "ctm", duration=0.05).status == "completed"
 
 
 def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
