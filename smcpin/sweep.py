@@ -885,7 +885,9 @@ def run(
             else:
                 _run_processes(described, tasks, paths, workers, record, threads)
     except WorkerDied as err:  # named with the folder that keeps the finished samples
-        raise WorkerDied(err.unfinished, out.folder) from None
+        died = WorkerDied(err.unfinished, out.folder)
+        died.sweep = out  # its rows, the finished samples, are set below
+        raise died from None
     finally:
         if journal is not None:
             journal.close()
@@ -936,7 +938,7 @@ def _run_processes(
                 continue
             record(done)  # the tasks that finished before the pool broke are kept, whatever their order
         if lost:
-            raise WorkerDied(sorted(f"{j['controller']}/p{j['payload_index']}/s{j['sample']}" for t in lost for j in t))
+            raise WorkerDied(_ids(lost))
     except BaseException:
         # stop now: the finished tasks are on disk, the running ones are lost with their workers
         processes = list(getattr(pool, "_processes", {}).values())
@@ -950,13 +952,21 @@ def _run_processes(
     pool.shutdown()
 
 
+def _ids(tasks: list[list[dict[str, Any]]]) -> list[str]:
+    """The ids of the samples of ``tasks`` (as a sweep's rows name them), sorted."""
+    return sorted(Job(**job).id for task in tasks for job in task)
+
+
 class WorkerDied(SimulationError):
     """A worker process of a sweep died (ended by a signal, or by ``os._exit`` in a law),
     which takes every task that had not finished with it: the finished ones are kept.
 
     Attributes:
         unfinished: the ids of the samples that did not finish.
+        sweep: the sweep as far as it went: its ``rows`` are the finished samples.
     """
+
+    sweep: Any = None
 
     def __init__(self, unfinished: list[str], folder: Path | None = None) -> None:
         self.unfinished = unfinished
@@ -964,7 +974,7 @@ class WorkerDied(SimulationError):
         kept = (
             f"the finished samples are kept in {folder / JOURNAL}: the same command runs the rest"
             if folder is not None
-            else "the finished samples are kept"
+            else "the finished samples are the rows of this error's .sweep (a sweep given a folder keeps them)"
         )
         super().__init__(
             f"a worker process died (killed, or ended by os._exit or a crash in a law) before these samples "
@@ -1022,10 +1032,20 @@ def _run_dask(
                 client = Client(scheduler, timeout=DASK_TIMEOUT)
         except Exception as err:
             raise InputError(f"cannot use the Dask scheduler at {scheduler}: {type(err).__name__}: {err}") from None
+    from distributed import KilledWorker
+
     try:
-        futures = [client.submit(run_chunk, described, task, paths, threads, pure=False) for task in tasks]
+        futures = {client.submit(run_chunk, described, task, paths, threads, pure=False): task for task in tasks}
+        lost: list[list[dict[str, Any]]] = []
         for future in as_completed(futures):
-            record(future.result())
+            try:
+                done = future.result()
+            except KilledWorker:  # its worker died (as often as Dask allows): the task is lost
+                lost.append(futures[future])
+                continue
+            record(done)  # the tasks that finished are kept, whatever became of the others
+        if lost:
+            raise WorkerDied(_ids(lost))
     finally:
         client.close()
         if cluster is not None:

@@ -353,6 +353,23 @@ def test_a_worker_that_dies_keeps_the_finished_samples_and_says_so_in_one_line(l
     assert all(r["status"] == "completed" for r in rows)
 
 
+def test_a_dask_worker_that_dies_keeps_the_finished_samples_and_says_so_in_one_line(laws, tmp_path):
+    """As with worker processes: the samples a dead Dask worker took are named, every
+    finished one is kept (on disk with a folder, as the error's sweep without one)."""
+    from smcpin import sweep
+
+    spec = sweep.SweepSpec(robot="lee1991", controllers=("userlaws:PD", "userlaws:Dies"), duration=0.2)
+    with pytest.raises(sweep.WorkerDied, match=r"a worker process died .* userlaws:Dies/p0/s0") as err:
+        sweep.run(spec, workers=2, scheduler="local")
+    assert "\n" not in str(err.value) and "rows of this error's .sweep" in str(err.value)
+    assert err.value.unfinished == ["userlaws:Dies/p0/s0"]
+    assert [r["id"] for r in err.value.sweep.rows] == ["userlaws:PD/p0/s0"]
+    with pytest.raises(sweep.WorkerDied, match=r"kept in .*samples.jsonl: the same command runs the rest"):
+        sweep.run(spec, workers=2, scheduler="local", folder=tmp_path / "s")
+    rows = [json.loads(line) for line in (tmp_path / "s" / sweep.JOURNAL).read_text().splitlines()]
+    assert [r["id"] for r in rows] == ["userlaws:PD/p0/s0"]
+
+
 def _strict(text: str) -> object:
     """JSON as a strict parser (JavaScript's JSON.parse) reads it: NaN and Infinity refused."""
 
