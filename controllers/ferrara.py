@@ -449,12 +449,6 @@ class FerraraParams(ControllerParams):
         object.__setattr__(self, "null_damping", nonnegative_gain("null_damping", self.null_damping))
         object.__setattr__(self, "null_stiffness", nonnegative_gain("null_stiffness", self.null_stiffness))
 
-    def to_dict(self) -> dict[str, Any]:
-        """The gains as plain JSON values, the output map as its own ``to_dict``."""
-        out = super().to_dict()
-        out["output"] = self.output.to_dict()
-        return out
-
 
 class CompensatedInverseDynamics(Controller):
     """Base of Ferrara & Magnani's laws: ``u = G^+ (nu1 + nu2)``; subclasses give ``nu2``."""
