@@ -727,21 +727,18 @@ def _simulate(args: argparse.Namespace) -> int:
             if args.save:
                 partial.save(args.save)
                 CONSOLE.note(f"partial result ({len(partial.time)} samples) saved to {args.save}")
-            if args.json:
-                run = partial.to_json_run(partial.controller)
-                run["error"] = getattr(err, "where", str(err))
-                write_json(args.json, [plain_json(run)])
-                CONSOLE.note(f"partial metrics written to {args.json}")
             if args.html:
                 from smcpin.viewer import record_html
 
                 path, size = record_html(partial, args.html)
                 CONSOLE.note(f"partial recording ({len(partial.time)} samples) written to {path} ({size / 1e6:.1f} MB)")
+            if args.json:  # last: its metrics include the law's own, which may fail
+                run = partial.to_json_run(partial.controller)
+                run["error"] = getattr(err, "where", str(err))
+                write_json(args.json, [plain_json(run)])
+                CONSOLE.note(f"partial metrics written to {args.json}")
         raise
-    _print_table(result)
-    if args.json:
-        size = write_json(args.json, [plain_json(result.to_json_run(result.controller))])
-        _wrote(args.json, size)
+    # the result first, then what needs its metrics (the law's own metrics may fail: the run is kept)
     if args.save:
         path = result.save(args.save)
         say(f"saved {path} ({path.stat().st_size} bytes)")
@@ -750,6 +747,10 @@ def _simulate(args: argparse.Namespace) -> int:
 
         path, size = record_html(result, args.html)
         say(f"wrote {path} ({size / 1e6:.1f} MB): open it in a browser, no network needed")
+    _print_table(result)
+    if args.json:
+        size = write_json(args.json, [plain_json(result.to_json_run(result.controller))])
+        _wrote(args.json, size)
     if args.play:
         _serve(result, host=args.host, speed=1.0, start=0.0, once=False)
     return 0

@@ -328,6 +328,9 @@ def test_a_law_that_raises_systemexit_fails_its_run_and_its_own_metrics_fail_the
     by = {r["controller"]: r for r in sweep.run(spec, folder=tmp_path / "s").rows}
     assert by["userlaws:PD"]["status"] == "completed" and by["userlaws:BadMetrics"]["status"] == "failed"
     assert "derived_metrics failed: KeyError: 'missing'" in by["userlaws:BadMetrics"]["message"]
+    saved = tmp_path / "bad.npz"  # the run is kept before its metrics are asked for
+    assert main(_simulate("--controller", "userlaws:BadMetrics", "--save", str(saved))) == 2
+    assert "derived_metrics failed" in capsys.readouterr().err and len(smcpin.load_result(saved).time) == 51
     run = smcpin.simulate("lee1991", make_controller("userlaws:ExitMetrics"), duration=0.05)
     with pytest.raises(InputError, match=r"derived_metrics failed: the law raised SystemExit\(3\)"):
         run.metrics()  # one of the law's own methods: it may not end the program either
