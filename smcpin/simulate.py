@@ -892,7 +892,9 @@ def _evaluate(controller: Controller, result: Result, b: int) -> None:
     for name, item in extra.items():
         taken = reserved_signal(name) or ("the law's logged signal of that name" if name in result.signals else "")
         if taken:
-            raise InputError(f"{controller.name}: evaluation signal {name!r} is taken by {taken}; choose another")
+            raise InputError(
+                f"controller {controller.name!r}: evaluation signal {name!r} is taken by {taken}; choose another"
+            )
         values = item[0] if isinstance(item, tuple) and len(item) == 2 and isinstance(item[1], str) else None
         try:
             values = None if values is None else np.asarray(values, dtype=float)
