@@ -330,7 +330,15 @@ class Result:
         return target
 
     def to_json_run(self, run_id: str | None = None) -> dict[str, Any]:
-        """The run as one entry of the ``--json`` ``runs`` list."""
+        """The run as one entry of the ``--json`` ``runs`` list: a report, which names a URDF
+        file of the user's by its file name, not the folders it lies in (a saved result,
+        which ``smcpin play`` reloads the robot from, keeps the path)."""
+        settings = self.settings
+        spec = settings.get("robot", {}).get("spec")
+        if isinstance(spec, dict) and spec.get("kind") == "urdf":
+            named = {**spec, "path": Path(str(spec.get("path", ""))).name}
+            named["package_dirs"] = [Path(str(d)).name for d in spec.get("package_dirs", [])]
+            settings = {**settings, "robot": {**settings["robot"], "spec": named}}
         return {
             "id": run_id or self.controller,
             "robot": self.robot,
@@ -338,7 +346,7 @@ class Result:
             "status": self.status,
             "divergence": self.divergence,
             "metrics": self.metrics(),
-            "settings": self.settings,
+            "settings": settings,
             "timing": self.timing,
         }
 

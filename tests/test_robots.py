@@ -435,6 +435,26 @@ def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
     assert [ax.get_ylabel() for ax in plot_quantity(lee, "tau_D").axes] == ["tau_D[1]\n[N]", "tau_D[2]\n[N m]"]
 
 
+def test_a_json_report_names_a_users_urdf_by_its_file_and_a_saved_run_keeps_its_path(tmp_path):
+    """--json is a report: no folder of the user's in it (the URDF and its mesh folders by
+    name); a saved result keeps the path, which play reloads the robot from."""
+    import json
+
+    folder = tmp_path / "home" / "someone" / "project"
+    meshes = folder / "meshes"
+    meshes.mkdir(parents=True)
+    path = _mimic_gripper(folder / "arm.urdf", 'multiplier="1"')
+    report, saved = tmp_path / "run.json", tmp_path / "run.npz"
+    argv = ["simulate", "--robot", str(path), "--package-dir", str(meshes), "--duration", "0.01", "-q"]
+    assert main([*argv, "--json", str(report), "--save", str(saved)]) == 0
+    text = report.read_text()
+    assert str(folder) not in text and str(tmp_path) not in text
+    (run,) = json.loads(text)["runs"]
+    assert run["settings"]["robot"]["spec"]["path"] == "arm.urdf"
+    assert run["settings"]["robot"]["spec"]["package_dirs"] == ["meshes"]
+    assert smcpin.load_result(saved).settings["robot"]["spec"]["path"] == str(path.resolve())
+
+
 def test_a_run_shown_after_its_urdf_changed_says_so(tmp_path):
     """A run records the sha256 of the user's URDF it ran on; showing it after the file was
     edited says so in one warning (the motion is shown on the file as it is now); a file as
