@@ -775,11 +775,13 @@ def _serve(
     server = None if zmq_url else MeshcatServer(host).start()
     try:
         player = Player(result, labels, server=server, zmq_url=zmq_url, robots=robots)
-        say(f"meshcat viewer: {player.url}" + ("" if once else "  (looping; Ctrl-C to stop)"), flush=True)
-        if not once:
-            time.sleep(1.0)  # give a browser that is already open a moment to connect
-        player.play(speed=speed, start=start, loop=not once)
-        player.close()
+        try:
+            say(f"meshcat viewer: {player.url}" + ("" if once else "  (looping; Ctrl-C to stop)"), flush=True)
+            if not once:
+                time.sleep(1.0)  # give a browser that is already open a moment to connect
+            player.play(speed=speed, start=start, loop=not once)
+        finally:  # Ctrl-C included: a socket left with a request in flight would hold the exit
+            player.close()
     finally:
         if server is not None:
             server.stop()
