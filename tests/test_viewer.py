@@ -337,8 +337,8 @@ def _start_play(npz, tmp_path):
     import subprocess
     import sys
 
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "smcpin.cli", "play", str(npz)],
+    proc = subprocess.Popen(  # (-X faulthandler: a hung player shows where, on SIGABRT: _ended)
+        [sys.executable, "-X", "faulthandler", "-m", "smcpin.cli", "play", str(npz)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -373,8 +373,22 @@ def test_play_serves_until_ctrl_c_then_stops_its_server(lee_run, tmp_path):
     time.sleep(1.5)
     assert proc.poll() is None  # still looping
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=20) == 130
+    assert _ended(proc, 20) == 130
     assert _gone(server)
+
+
+def _ended(proc, timeout):
+    """``proc``'s exit status within ``timeout`` [s]; else it fails with the player's Python
+    stack (faulthandler's dump on SIGABRT) and what it wrote."""
+    import signal
+    import subprocess
+
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)
+        out, err = proc.communicate(timeout=10)
+        pytest.fail(f"the player did not end within {timeout} s; it wrote:\n{out}\n{err}")
 
 
 @pytest.mark.slow
