@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from smcpin._console import CONSOLE
-from smcpin._io import make_folder, plain_json, strict_json
+from smcpin._io import make_folder, strict_json
 from smcpin.errors import GeometryWarning, InputError, SimulationDiverged, SimulationError, SmcpinError
 
 
@@ -735,7 +735,7 @@ def _simulate(args: argparse.Namespace) -> int:
             if args.json:  # last: its metrics include the law's own, which may fail
                 run = partial.to_json_run(partial.controller)
                 run["error"] = getattr(err, "where", str(err))
-                write_json(args.json, [plain_json(run)])
+                write_json(args.json, [run])
                 CONSOLE.note(f"partial metrics written to {args.json}")
         raise
     # the result first, then what needs its metrics (the law's own metrics may fail: the run is kept)
@@ -749,7 +749,7 @@ def _simulate(args: argparse.Namespace) -> int:
         say(f"wrote {path} ({size / 1e6:.1f} MB): open it in a browser, no network needed")
     _print_table(result)
     if args.json:
-        size = write_json(args.json, [plain_json(result.to_json_run(result.controller))])
+        size = write_json(args.json, [result.to_json_run(result.controller)])
         _wrote(args.json, size)
     if args.play:
         _serve(result, host=args.host, speed=1.0, start=0.0, once=False)
@@ -874,7 +874,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             if "case" in result.settings:
                 doc["case"] = result.settings["case"]
             docs.append(doc)
-        size = write_json(args.json, plain_json(docs))
+        size = write_json(args.json, docs)
         _wrote(args.json, size)
     if html is not None:
         path, size = module.recording(rep, html)
