@@ -371,7 +371,7 @@ def run_rollouts(spec: SweepSpec, controller: str, jobs: list[Job], threads: int
         try:
             _reduce(row, result.metrics() if len(result.time) > 1 else {})
         except SmcpinError as err:  # the law's own metrics failed (derived_metrics): its row fails
-            row.update(status="failed", message=str(err))
+            row.update(status="failed", message=failure(err))
         row.update(
             steps=int(result.timing["steps"]), loop_s=float(result.timing["loop_s"]) / len(jobs), rollouts=len(jobs)
         )
@@ -929,16 +929,8 @@ def _run_processes(
         previous = signal.signal(signal.SIGTERM, interrupted)
     try:
         futures = {pool.submit(run_chunk, described, task, paths, threads): task for task in tasks}
-        lost: list[list[dict[str, Any]]] = []
-        for future in cf.as_completed(futures):
-            try:
-                done = future.result()
-            except BrokenProcessPool:  # a worker died: every unfinished task is lost with it
-                lost.append(futures[future])
-                continue
-            record(done)  # the tasks that finished before the pool broke are kept, whatever their order
-        if lost:
-            raise WorkerDied(_ids(lost))
+        # a worker died: every unfinished task is lost with it (the pool breaks)
+        _gather(futures, cf.as_completed(futures), BrokenProcessPool, record)
     except BaseException:
         # stop now: the finished tasks are on disk, the running ones are lost with their workers
         processes = list(getattr(pool, "_processes", {}).values())
@@ -950,6 +942,24 @@ def _run_processes(
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     pool.shutdown()
+
+
+def _gather(
+    futures: dict[Any, list[dict[str, Any]]], completed: Any, lost_by: type[BaseException], record: Any
+) -> None:
+    """Record each task's rows as its future completes (``completed``, in any order); a
+    future that raises ``lost_by`` (its worker died) loses its task: one :class:`WorkerDied`
+    names those samples once every other task has been recorded."""
+    lost: list[list[dict[str, Any]]] = []
+    for future in completed:
+        try:
+            done = future.result()
+        except lost_by:
+            lost.append(futures[future])
+            continue
+        record(done)
+    if lost:
+        raise WorkerDied(_ids(lost))
 
 
 def _ids(tasks: list[list[dict[str, Any]]]) -> list[str]:
@@ -1036,16 +1046,8 @@ def _run_dask(
 
     try:
         futures = {client.submit(run_chunk, described, task, paths, threads, pure=False): task for task in tasks}
-        lost: list[list[dict[str, Any]]] = []
-        for future in as_completed(futures):
-            try:
-                done = future.result()
-            except KilledWorker:  # its worker died (as often as Dask allows): the task is lost
-                lost.append(futures[future])
-                continue
-            record(done)  # the tasks that finished are kept, whatever became of the others
-        if lost:
-            raise WorkerDied(_ids(lost))
+        # a task whose worker died (as often as Dask allows) is lost
+        _gather(futures, as_completed(futures), KilledWorker, record)
     finally:
         client.close()
         if cluster is not None:
