@@ -295,6 +295,7 @@ def rotor_joints(model: pin.Model) -> list[int]:
     if not mimics:
         return []
     carries = {int(model.parents[j]) for j in range(1, model.njoints)}
+    leaders = [k for k in range(1, model.njoints) if k not in mimics and model.joints[k].nv > 0]
     q = pin.neutral(model)
 
     def on_gripper(j: int) -> bool:
@@ -307,7 +308,6 @@ def rotor_joints(model: pin.Model) -> list[int]:
         joint.calc(data, q)
         motion = np.asarray(data.S, dtype=float).reshape(6, -1)  # (linear, angular) per coordinate
         turns = np.linalg.norm(motion[3:]) > 0 and np.linalg.norm(motion[:3]) <= 1e-12 * np.linalg.norm(motion[3:])
-        leaders = [k for k in range(1, model.njoints) if k not in mimics and model.joints[k].nv > 0]
         leader = next((k for k in leaders if model.joints[k].idx_v == joint.idx_v), None)
         gripper = on_gripper(j) or (leader is not None and on_gripper(leader))
         if turns and j not in carries and not gripper:
