@@ -17,6 +17,7 @@ import argparse
 import signal
 import socket
 import sys
+from typing import Any
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -32,7 +33,10 @@ def main(argv: list[str] | None = None) -> None:
         return listen(self, port, address=args.host if address is None else address, **kwargs)
 
     tornado.web.Application.listen = listen_on_host  # type: ignore[method-assign]
-    bridge = _bridge_class()(host="127.0.0.1")  # ZeroMQ stays on loopback
+    # ZeroMQ stays on loopback, on a port the kernel picks (meshcat counts up from 6000, so a
+    # port freed by a server that ended went to the next server started, and a client still
+    # connected to the old one talked to the new one)
+    bridge = _bridge_class()(zmq_url="tcp://127.0.0.1:*", host="127.0.0.1")
     if args.host in ("", "0.0.0.0", "::"):  # every interface: name the machine for the people it is shared with
         shown = socket.gethostname()
     else:
@@ -54,6 +58,7 @@ def _bridge_class() -> type:
     import os
 
     import tornado.web
+    import zmq
     from meshcat.servers import zmqserver
 
     from smcpin._viewer_page import with_page_script
@@ -68,6 +73,11 @@ def _bridge_class() -> type:
             self.write(page)
 
     class Bridge(zmqserver.ZMQWebSocketBridge):  # type: ignore[misc]
+        def setup_zmq(self, url: str) -> tuple[Any, Any, str]:
+            """meshcat's, naming the address bound (the port the kernel chose for ``*``)."""
+            sock, stream, _ = super().setup_zmq(url)
+            return sock, stream, sock.getsockopt_string(zmq.LAST_ENDPOINT)
+
         def make_app(self) -> tornado.web.Application:
             return tornado.web.Application(
                 [

@@ -281,6 +281,10 @@ def _window_class() -> type:
             sock.setsockopt(zmq.RCVTIMEO, self.timeout_ms)
             sock.setsockopt(zmq.SNDTIMEO, self.timeout_ms)
             sock.setsockopt(zmq.LINGER, 0)
+            # no reconnecting behind our back: once the server's connection drops, whatever
+            # listens on its port later is not the server this viewer talked to (a request
+            # then times out with the error below, and connect_zmq starts afresh)
+            sock.setsockopt(zmq.RECONNECT_IVL, -1)
             try:
                 sock.connect(self.zmq_url)
             except zmq.ZMQError as err:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import re
 import time
 
 import numpy as np
@@ -82,17 +83,53 @@ def test_an_explicit_host_is_honoured_for_the_web_server_only():
 
 
 @pytest.mark.slow
-def test_a_dead_server_gives_an_error_not_a_hang():
+def test_a_dead_server_gives_an_error_not_a_hang_even_when_its_port_is_taken_again():
+    """A viewer whose server died does not talk to whatever listens on the port next (here
+    a bare ZeroMQ socket that would answer anything; a server started by another process
+    once took it): ZeroMQ's own reconnecting is off, so the request times out."""
+    import threading
+
+    import zmq
+
     server = MeshcatServer().start()  # starting may take seconds on a loaded machine; the answer is what is timed
     vis = connect(server.zmq_url, timeout=1.0)
     vis["probe"].set_transform(np.eye(4))  # alive: answers
     psutil.Process(server.pid).kill()
     psutil.Process(server.pid).wait(5)
-    start = time.monotonic()
-    with pytest.raises(ViewerError, match="did not answer within 1 s"):
-        vis["probe"].set_transform(np.eye(4))
-    assert time.monotonic() - start < 5.0
-    server.stop()
+    context = zmq.Context()
+    other = context.socket(zmq.REP)
+    other.bind(server.zmq_url)
+    asked = []
+
+    def answer() -> None:
+        if other.poll(3000):
+            asked.append(other.recv_multipart())
+            other.send(b"ok")
+
+    thread = threading.Thread(target=answer, daemon=True)
+    thread.start()
+    try:
+        start = time.monotonic()
+        with pytest.raises(ViewerError, match="did not answer within 1 s"):
+            vis["probe"].set_transform(np.eye(4))
+        assert time.monotonic() - start < 5.0
+        thread.join(5)
+        assert asked == []
+    finally:
+        other.close(linger=0)
+        context.term()
+        server.stop()
+
+
+def test_a_new_server_does_not_take_the_zeromq_port_of_one_that_ended():
+    """The ZeroMQ port is the kernel's choice, not meshcat's count from 6000, which gave a
+    server that ended's port to the next one started (and its clients with it)."""
+    with MeshcatServer() as first:
+        url = first.zmq_url
+    with MeshcatServer() as second:
+        assert second.zmq_url != url
+        assert re.fullmatch(r"tcp://127\.0\.0\.1:\d+", second.zmq_url)
+        connect(second.zmq_url, timeout=5.0)["probe"].set_transform(np.eye(4))
 
 
 def test_bad_host_is_refused():
