@@ -125,6 +125,9 @@ ERD_ARMS: dict[str, dict[str, Any]] = {
 #: the bundled robots whose default reference is their paper's motion, the same whatever a
 #: run's duration (every other robot's is built to fit the run: Robot.default_reference)
 OWN_REFERENCES = ("lee1991", "lee1991-midmass", "jezernik1994", "ferrara2007")
+#: [s] the move of a generic arm's default reference that is taken in full: a shorter move
+#: (a run shorter than twice this) is smaller, keeping the full move's peak acceleration
+GENTLE_MOVE = 0.5
 
 
 @dataclass
@@ -190,14 +193,16 @@ class Robot:
 
         ``lee1991``: eq. (47), 0 -> (60, -60) deg in 2 s. ``ferrara2007``: eq. (22) in joint
         coordinates (theta1 = Z1, theta2 = Z2 - Z1). Other arms: a quintic from the start
-        configuration over the first half of ``duration`` (at least 0.1 s), then a hold: each
-        joint moves 0.3 (rad or m), up and down on alternate joints, or the other way where
-        that leaves its limits; a joint whose range is narrower moves 0.4 of the way to its
-        farther limit, so the motion stays inside the limits. A joint that starts outside
-        its limits (a posture given in another turn of a revolute joint's range; loading
-        warns of one no turn brings inside) starts there still, and moves towards its range:
-        0.3, or as far as the range's middle where that is nearer, so it never crosses the
-        range and leaves it on the other side.
+        configuration over the first half of ``duration``, then a hold: each joint moves 0.3
+        (rad or m), up and down on alternate joints, or the other way where that leaves its
+        limits; a joint whose range is narrower moves 0.4 of the way to its farther limit, so
+        the motion stays inside the limits. A joint that starts outside its limits (a
+        posture given in another turn of a revolute joint's range; loading warns of one no
+        turn brings inside) starts there still, and moves towards its range: 0.3, or as far
+        as the range's middle where that is nearer, so it never crosses the range and leaves
+        it on the other side. A run shorter than 1 s moves less, by (duration / 1 s)^2, so
+        that its peak acceleration is that of a 1-s run's (a 0.3 move in 0.5 s, 6.9 rad/s^2
+        at most): a short trial run is as gentle as a full one, not a jolt.
         """
         if self.own_reference and self.name in ("lee1991", "lee1991-midmass"):
             return Cycloidal(start=[0.0, 0.0], end=[math.radians(60), math.radians(-60)], duration=2.0)
@@ -220,7 +225,9 @@ class Robot:
         with np.errstate(invalid="ignore"):  # (no limit on either side: not outside)
             step = np.minimum(0.3, np.abs(0.5 * (lo + hi) - start))  # at most to the middle of the range
         end = np.where(outside, start + step * np.where(start < lo, 1.0, -1.0), end)  # towards the range
-        return Quintic(start=start, end=end, duration=max(duration / 2, 0.1))
+        move = finite_float("duration", duration, positive=True) / 2
+        gentle = min(1.0, (move / GENTLE_MOVE) ** 2)  # a quintic's peak acceleration goes as amplitude / time^2
+        return Quintic(start=start, end=start + gentle * (end - start), duration=move)
 
 
 def effort_limits(model: pin.Model) -> FloatArray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 
@@ -304,6 +305,27 @@ def test_the_default_reference_lies_inside_the_joint_limits(tmp_path):
     with pytest.warns(smcpin.errors.ModelWarning, match="joint offset starts at 0"):
         unlimited_robot = smcpin.load_robot(str(tmp_path / "unlimited.urdf"))
     assert unlimited_robot.default_reference(2.0).end[1] == pytest.approx(-0.3)
+
+
+def test_a_short_run_moves_as_gently_as_a_full_one():
+    """A generic arm's default reference takes half the run; a run under 1 s moves less, so
+    its peak acceleration is the 1-s run's (a 0.3 rad quintic in 0.5 s: 5.7735 x 0.3 / 0.25
+    = 6.93 rad/s^2) and the move ends inside the run, where it used to take 0.1 s at least
+    (a 0.2-s run moved 0.3 rad in 0.1 s, 173 rad/s^2)."""
+    robot = smcpin.load_robot("chain-3")
+    peak = 10.0 / math.sqrt(3.0) * 0.3 / 0.5**2  # a quintic's peak acceleration: 5.7735 x amplitude / T^2
+    for duration in (0.05, 0.2, 0.6, 1.0, 3.0):
+        reference = robot.default_reference(duration)
+        t = np.linspace(0.0, duration, 4001)
+        samples = reference.evaluate(t)
+        moved = np.abs(np.asarray(reference.end) - np.asarray(reference.start))
+        assert moved == pytest.approx(np.full(3, 0.3 * min(1.0, duration**2)))
+        assert np.abs(samples.acceleration).max() <= peak * (1 + 1e-9)
+        if duration <= 1.0:
+            assert np.abs(samples.acceleration).max() == pytest.approx(peak, rel=1e-3)
+        assert np.allclose(samples.position[t >= duration / 2], reference.end)  # holds for the second half
+    with pytest.raises(smcpin.InputError, match="duration"):
+        robot.default_reference(0.0)
 
 
 def _mimic_gripper(path, relation: str):
