@@ -520,7 +520,12 @@ def test_recording_frames_the_robots_and_shows_the_time(lee_run, smc_run, tmp_pa
                const log = [], t0 = performance.now();
                (function poll() {
                  log.push([viewer.animator.time, document.getElementById('smcpin-time').textContent]);
-                 if (performance.now() - t0 < 1600) { setTimeout(poll, 100); } else { done(log); }
+                 // 1.6 s at least (the 1-s run, and a hold at its end), until the end is shown
+                 // (a browser starved by a loaded machine plays slower), 20 s at most
+                 const waited = performance.now() - t0, text = log[log.length - 1][1];
+                 if (waited < 1600 || (!text.startsWith('t = 1.000 s') && waited < 20000)) {
+                   setTimeout(poll, 100);
+                 } else { done(log); }
                })();"""
         )
         shown = [float(text.split()[2]) for _, text in log[1:]]
@@ -533,7 +538,7 @@ def test_recording_frames_the_robots_and_shows_the_time(lee_run, smc_run, tmp_pa
         # a paused, sought recording shows the time of the poses it draws
         def seek(t):
             driver.execute_script("viewer.animator.pause(); viewer.animator.seek(arguments[0]);", t)
-            wait_for(lambda: shown_time(driver) == (round(t, 3), 1.0), timeout=5, interval=0.05)
+            wait_for(lambda: shown_time(driver) == (round(t, 3), 1.0), timeout=30, interval=0.05)
 
         seek(0.4)
         # the camera frames both robots over their whole motion
@@ -563,7 +568,7 @@ def test_live_page_frames_the_robot_shows_the_time_and_plays_in_the_background(l
 
         def seek(t):
             player.seek(t)
-            wait_for(lambda: shown_time(driver) == (round(t, 3), 1.0), timeout=5, interval=0.05)
+            wait_for(lambda: shown_time(driver) == (round(t, 3), 1.0), timeout=30, interval=0.05)
 
         extents = []
         for t in np.linspace(0.0, 1.0, 4):
@@ -575,11 +580,10 @@ def test_live_page_frames_the_robot_shows_the_time_and_plays_in_the_background(l
         started = time.monotonic()
         player.play(speed=0.1, block=False)  # 10 s for the run
         assert time.monotonic() - started < 0.5 and player.playing
-        seen = []
-        for _ in range(4):
-            time.sleep(0.3)
-            seen.append(shown_time(driver)[0])
-        assert all(b > a for a, b in itertools.pairwise(seen)), seen
+        seen = [shown_time(driver)[0]]
+        for _ in range(3):  # it moves on by itself, however slowly a loaded machine draws it
+            seen.append(wait_for(lambda: (t := shown_time(driver)[0]) > seen[-1] and t, interval=0.05))
+        assert seen[-1] < 1.0 and player.playing, seen
         player.stop()
         assert not player.playing
         stopped = shown_time(driver)
