@@ -580,9 +580,11 @@ def test_live_page_frames_the_robot_shows_the_time_and_plays_in_the_background(l
         started = time.monotonic()
         player.play(speed=0.1, block=False)  # 10 s for the run
         assert time.monotonic() - started < 0.5 and player.playing
-        seen = [shown_time(driver)[0]]
-        for _ in range(3):  # it moves on by itself, however slowly a loaded machine draws it
-            seen.append(wait_for(lambda: (t := shown_time(driver)[0]) > seen[-1] and t, interval=0.05))
+        # it starts again from 0 (the page showed 1.0 last), then moves on by itself, however
+        # slowly a loaded machine draws it
+        seen = [wait_for(lambda: (t := shown_time(driver)[0]) < 1.0 and (t,), interval=0.05)[0]]
+        for _ in range(3):
+            seen.append(wait_for(lambda: (t := shown_time(driver)[0]) > seen[-1] and (t,), interval=0.05)[0])
         assert seen[-1] < 1.0 and player.playing, seen
         player.stop()
         assert not player.playing
