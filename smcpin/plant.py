@@ -51,7 +51,8 @@ STIFF_SIM_DT = 1e-4
 #: approximation of the Jacobian
 ROS2_GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 #: with DC motors and no sim_dt, the integration step resolves the fastest electrical
-#: time constant L/R with at least this many steps (halving it then moves a run < 1 %)
+#: time constant L/R with at least this many steps (halving it then moves a run < 1e-5 of
+#: its range: tests/test_motors.py)
 MOTOR_STEPS_PER_TAU = 8
 
 

@@ -163,24 +163,25 @@ def _relative_change(a, b):
 
 
 @pytest.mark.slow
-def test_default_step_resolves_the_motors_halving_it_moves_a_run_less_than_one_percent(jezernik):
+def test_default_step_resolves_the_motors_halving_it_moves_a_run_by_less_than_1e_5(jezernik):
     """RK4 on (q, v, i) with at least MOTOR_STEPS_PER_TAU steps per fastest L/R is converged:
-    halving the step changes the state and current histories of a bang-bang run by < 1 %
-    of their range. The same motors made faster (the fastest L/R half the 0.5 ms control
-    period) get substeps, and need them: one step per period moves the run by more than 1 %."""
+    halving the step changes the state and current histories of a bang-bang run by < 1e-5
+    of their range (2e-8 on 2026-12-23). The same motors made faster (the fastest L/R half
+    the 0.5 ms control period) get substeps, and need them: halving those moves the run by
+    < 1e-5 (6e-7), one step per period by more than 1 % (20 %)."""
     dt, per_tau = 5e-4, smcpin.plant.MOTOR_STEPS_PER_TAU
     table = smcpin.load_motor_table(jezernik.motors)
     base = _bang_bang(jezernik, table, None, control_dt=dt)
     fastest = min(m.time_constant for m in table)
     assert base[0].substeps == max(1, math.ceil(dt * per_tau / fastest))
     assert np.ptp(base[3], axis=0).min() > 20.0  # A: the run really exercises the motors
-    assert _relative_change(base, _bang_bang(jezernik, table, base[0].dt / 2, control_dt=dt)) < 1e-2
+    assert _relative_change(base, _bang_bang(jezernik, table, base[0].dt / 2, control_dt=dt)) < 1e-5
 
     # the same motors with the fastest L/R half the control period: the step must shrink
     fast = [dataclasses.replace(m, inductance=m.inductance * 0.5 * dt / fastest) for m in table]
     base = _bang_bang(jezernik, fast, None, periods=400, control_dt=dt)
     assert base[0].substeps == math.ceil(dt * per_tau / min(m.time_constant for m in fast)) >= per_tau
-    assert _relative_change(base, _bang_bang(jezernik, fast, base[0].dt / 2, periods=400, control_dt=dt)) < 1e-2
+    assert _relative_change(base, _bang_bang(jezernik, fast, base[0].dt / 2, periods=400, control_dt=dt)) < 1e-5
     assert _relative_change(base, _bang_bang(jezernik, fast, dt, periods=400, control_dt=dt)) > 1e-2
 
 
