@@ -181,6 +181,10 @@ class Controller(ABC):
     #: fixed defaults where it has none): name -> parameters, e.g. ``"paper"``, the gains of
     #: the law's paper; chosen with ``gains=`` (``--gains`` on the command line)
     gain_sets: ClassVar[dict[str, dict[str, Any]]] = {}
+    #: the unit of each metric :meth:`derived_metrics` returns: a unit (``"J"``), or
+    #: ``"signal:NAME"``, the unit of the logged signal ``NAME`` (per channel, so N and m
+    #: on prismatic joints, as :meth:`smcpin.result.Result.signal_channel_units`)
+    metric_units: ClassVar[dict[str, str]] = {}
 
     def __init__(self, params: ControllerParams | None = None, gains: str | None = None, **overrides: Any) -> None:
         if params is not None and (overrides or gains):

@@ -251,6 +251,8 @@ class LeeSMC(Controller):
         verdict = check_switching_gain(gains["kx1"], gains["kx2"], gains["delta"], **{name: measured})
         return bool(verdict["thm1" if cls.theorem == 1 else "thm2"]["satisfied"])
 
+    metric_units: ClassVar[dict[str, str]] = {"N": "signal:n", "N_inf": "signal:n"}
+
     @classmethod
     def derived_metrics(cls, signals: dict[str, FloatArray]) -> dict[str, list[float]]:
         """``N = max ||n||`` (26) and ``N_inf = max ||n||_inf`` (37) from the residual."""

@@ -115,12 +115,17 @@ class Result:
         """Per-channel metrics (see :mod:`smcpin.metrics`), plus those the controller
         defines from its signals (``Controller.derived_metrics``)."""
         out = compute_metrics(self.time, self.error, self.command, self.signals, self.torque)
-        from smcpin.controllers import law_class
-
-        cls = self.law or law_class(self.controller, self.settings.get("controller", {}).get("class"))
+        cls = self._law_class()
         if cls is not None:
             out.update(_derived_metrics(cls, self.signals, out))
         return out
+
+    def _law_class(self) -> Any:
+        """The run's law (its class), where it can be found: the run's own, or the one its
+        settings name; None otherwise."""
+        from smcpin.controllers import law_class
+
+        return self.law or law_class(self.controller, self.settings.get("controller", {}).get("class"))
 
     def check_samples(self, doing: str) -> None:
         """Refuse, in one line, to ``doing`` (e.g. "plot") a run without samples (one that
@@ -172,7 +177,17 @@ class Result:
     def metric_unit(self, key: str) -> str:
         """The unit of metric ``key`` (see :meth:`metrics`): the output's unit for the error,
         the command's for the control, N m for the joint torque, a signal's own unit for its
-        statistics, per second more for a total variation (``_tv``); "" when unknown."""
+        statistics, per second more for a total variation (``_tv``), the law's
+        ``metric_units`` for a metric of its own; "" when unknown."""
+        declared = getattr(self._law_class(), "metric_units", None)
+        if isinstance(declared, dict) and isinstance(declared.get(key), str):
+            unit = declared[key]
+            if unit.startswith("signal:"):
+                from smcpin.outputs import unit_of
+
+                name = unit.removeprefix("signal:")
+                return unit_of(self.signal_channel_units(name)) if name in self.signals else ""
+            return unit
         base, _, stat = key.rpartition("_")
         if base.endswith("_tail"):
             base, stat = base[:-5], "tail_max"

@@ -4,6 +4,7 @@ what one run per rollout gives, with the options that change what a law computes
 from __future__ import annotations
 
 import sys
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -589,12 +590,17 @@ def test_a_subclass_keeps_its_own_metrics():
     from smcpin.controllers import LeeSMCTheorem1
 
     class Tagged(LeeSMCTheorem1):  # inherits the name "smc-thm1"
+        metric_units: typing.ClassVar[dict[str, str]] = {"tag": "J"}
+
         @classmethod
         def derived_metrics(cls, signals):
             return {"tag": [1.0]}
 
     result = smcpin.simulate("lee1991", Tagged(), duration=0.05)
     assert result.metrics()["tag"] == [1.0] and "N" not in result.metrics()
+    assert result.metric_unit("tag") == "J"  # its own metric's declared unit
+    lee = smcpin.simulate("lee1991", LeeSMCTheorem1(), duration=0.05)
+    assert lee.metric_unit("N") == lee.metric_unit("N_inf") == "rad/s^2"  # the unit of the signal n
 
 
 def test_the_command_line_passes_named_gains_through():

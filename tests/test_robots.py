@@ -454,6 +454,7 @@ def test_a_prismatic_joints_quantities_are_in_metres(tmp_path, capsys):
     lee = smcpin.simulate(str(path), "smc-thm1", duration=0.05)  # a law's signals, one channel per joint
     assert lee.signal_channel_units("tau_D") == ["N", "N m"] and lee.signal_channel_units("s") == ["m/s", "rad/s"]
     assert lee.metric_unit("tau_D_max") == "N or N m" and lee.metric_unit("s_tv") == "(m/s or rad/s)/s"
+    assert lee.metric_unit("N") == lee.metric_unit("N_inf") == "m/s^2 or rad/s^2"  # Lee's own, of n
     assert [ax.get_ylabel() for ax in plot_quantity(lee, "tau_D").axes] == ["tau_D[1]\n[N]", "tau_D[2]\n[N m]"]
 
 
