@@ -167,7 +167,10 @@ def simulate_many(
             its ``t = 0`` position, zero velocity and acceleration) for this long, a multiple
             of ``control_dt``; not logged. A controller that learns its disturbance from its
             own past commands (Lee's observer) then starts converged, as the papers assume;
-            the delayed commands of the first samples come from this phase too.
+            the delayed commands of the first samples come from this phase too. The arm
+            is at rest at ``t = 0``: a reference that moves then warns
+            (:class:`~smcpin.errors.ReferenceWarning`), its velocity being the run's first
+            velocity error.
         progress: show a progress bar on stderr.
         actuator: ``"torque"`` (default: the command is the joint torque), ``"dc-motor"``
             (the command is the armature voltage of a DC motor per joint, see
@@ -387,6 +390,8 @@ def _build(
     samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
     for name in ("time", "position", "velocity", "acceleration", "jerk"):  # the law reads them,
         getattr(samples, name).setflags(write=False)  # never rewrites the run's reference
+    if n_settle:
+        _warn_if_moving_at_start(robot, controller.output, samples.velocity[0])
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
     q, v = np.repeat(qi[:, None], B, axis=1), np.repeat(vi[:, None], B, axis=1)
     _reset(controller, nominal, control_dt, *the_plant.measure(q.copy(), v.copy()), samples)
@@ -1091,6 +1096,23 @@ def _warn_if_cut(reference: Reference, duration: float, which: str = "") -> None
             ReferenceWarning,
             stacklevel=user_stacklevel(),
         )
+
+
+def _warn_if_moving_at_start(robot: Robot, output: Output, velocity: FloatArray) -> None:
+    """One ``ReferenceWarning`` where a settled run's reference moves at ``t = 0``: the
+    settling holds the arm at rest at the reference's start, so the run begins with the
+    reference's velocity as its velocity error (a kick the law must absorb)."""
+    speed = np.abs(velocity)
+    if not speed.size or speed.max() <= 1e-6:
+        return
+    k = int(np.argmax(speed))
+    name, unit = output.names(robot.model)[k], output.units(robot.model)[k]
+    warnings.warn(
+        f"the reference moves at t = 0 ({name} at {velocity[k]:.3g} {unit}/s) but settle holds the arm at rest "
+        "before it: the run starts with that velocity error (give a reference that starts at rest, or no settle)",
+        ReferenceWarning,
+        stacklevel=user_stacklevel(),
+    )
 
 
 def _initial_state(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -294,3 +295,18 @@ def test_a_cut_reference_is_said_once_when_the_rollouts_run_in_groups():
     assert {r.settings["integrator"] for r in runs} == {"rk4", "rosenbrock"}  # two groups
     cut = [w for w in caught if issubclass(w.category, ReferenceWarning)]
     assert len(cut) == 1 and cut[0].filename == __file__
+
+
+def test_a_settled_run_whose_reference_moves_at_t0_is_warned_of_the_kick():
+    """settle holds the arm at rest at the reference's start: a reference moving at t = 0
+    begins the run with its velocity as the velocity error, which is said (naming the
+    channel and the speed); one starting at rest is not. The kick is real: computed torque
+    with the exact model, error max with settle far above the one without."""
+    moving = smcpin.Sinusoid(amplitude=[0.2, 0.1], frequency=[1.0, 0.5])  # 2 pi 0.2 = 1.26 rad/s at t = 0
+    with pytest.warns(smcpin.errors.ReferenceWarning, match=r"moves at t = 0 \(joint1 at 1.26 rad/s\)"):
+        settled = smcpin.simulate("chain-2", "ctm", moving, duration=0.3, settle=0.1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", smcpin.errors.ReferenceWarning)
+        free = smcpin.simulate("chain-2", "ctm", moving, duration=0.3)  # starts at the reference's velocity
+        smcpin.simulate("chain-2", "ctm", smcpin.Quintic(end=[0.2, 0.1], duration=0.3), duration=0.3, settle=0.1)
+    assert max(settled.metrics()["error_max"]) > 100 * max(free.metrics()["error_max"])
