@@ -292,12 +292,20 @@ def link_joints(model: pin.Model) -> list[int]:
     return [j for j in range(1, model.njoints) if j not in rotors]
 
 
+#: [m] how far from its axis a rotor's centre of mass may be (a rotor is balanced; a link
+#: that a mimic joint turns has its centre away from the axis)
+ROTOR_BALANCE = 1e-3
+
+
 def rotor_joints(model: pin.Model) -> list[int]:
     """Ids of the mimic joints that model a motor's rotor (as ``ferrara2007``'s do): a mimic
-    joint that turns (revolute or continuous, not a slider), carries no joint (a rotor ends
-    its branch), and is not a gripper's: neither it, nor the joint it follows, nor a joint
-    above either of them has a word of :data:`GRIPPER_WORDS` in its name. Any other mimic
-    joint (a finger of a gripper whose fingers move together) carries a link."""
+    joint that turns (revolute or continuous, not a slider), faster than the joint it
+    follows (through its gear: a multiplier above 1 in size), about its own centre of mass
+    (a rotor is balanced: the centre within :data:`ROTOR_BALANCE` of the axis), carries no
+    joint (a rotor ends its branch), and is not a gripper's: neither it, nor the joint it
+    follows, nor a joint above either of them has a word of :data:`GRIPPER_WORDS` in its
+    name. Any other mimic joint (a finger of a gripper whose fingers move together, a link
+    coupled to another) carries a link."""
     mimics = [j for j in range(1, model.njoints) if model.joints[j].shortname() == "JointModelMimic"]
     if not mimics:
         return []
@@ -314,10 +322,15 @@ def rotor_joints(model: pin.Model) -> list[int]:
         data = joint.createData()
         joint.calc(data, q)
         motion = np.asarray(data.S, dtype=float).reshape(6, -1)  # (linear, angular) per coordinate
-        turns = np.linalg.norm(motion[3:]) > 0 and np.linalg.norm(motion[:3]) <= 1e-12 * np.linalg.norm(motion[3:])
+        spin = np.linalg.norm(motion[3:])
+        turns = spin > 0 and np.linalg.norm(motion[:3]) <= 1e-12 * spin
         leader = next((k for k in leaders if model.joints[k].idx_v == joint.idx_v), None)
         gripper = on_gripper(j) or (leader is not None and on_gripper(leader))
-        if turns and j not in carries and not gripper:
+        if not turns or j in carries or gripper or abs(float(joint.extract().scaling)) <= 1.0:
+            continue
+        axis = motion[3:, 0] / spin
+        centre = np.asarray(model.inertias[j].lever, dtype=float)
+        if np.linalg.norm(centre - axis * (centre @ axis)) <= ROTOR_BALANCE:
             rotors.append(j)
     return rotors
 

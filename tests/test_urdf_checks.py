@@ -87,15 +87,48 @@ def test_the_rotors_of_ferrara2007_are_still_rotors(ferrara):
 def test_only_the_joint_a_modelled_rotor_follows_gets_a_motor_without_rotor_inertia(tmp_path):
     """An arm whose URDF models the rotor of its first joint only: the second joint's sized
     motor has its rotor inertia."""
-    parts = [_link("base"), _link("l1"), _link("l2"), _link("rotor1", 0.5)]
+    robot = smcpin.load_urdf(_one_rotor_arm(tmp_path), mimic=True)
+    assert [robot.model.names[j] for j in rotor_joints(robot.model)] == ["rotor1_joint"]
+    assert [m.rotor_inertia for m in smcpin.size_motors(robot.model)] == [0.0, pytest.approx(50 / (200 * 100**2))]
+
+
+def _one_rotor_arm(tmp_path, multiplier: float = 50.0, centre: str = "0 0 0") -> str:
+    """A 2-link arm whose URDF models the rotor of its first joint: a body turned by a mimic
+    joint ``multiplier`` times as fast as the joint, its centre of mass at ``centre`` (on the
+    axis y by default, as a rotor's is)."""
+    rotor = (
+        f'<link name="rotor1"><inertial><origin xyz="{centre}"/><mass value="0.5"/>'
+        '<inertia ixx="0.001" iyy="0.002" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+    )
+    parts = [_link("base"), _link("l1"), _link("l2"), rotor]
     parts += [
         _joint("j1", "revolute", "base", "l1"),
         _joint("j2", "revolute", "l1", "l2"),
-        _joint("rotor1_joint", "revolute", "base", "rotor1", extra='<mimic joint="j1" multiplier="50"/>'),
+        _joint("rotor1_joint", "revolute", "base", "rotor1", extra=f'<mimic joint="j1" multiplier="{multiplier:g}"/>'),
     ]
-    robot = smcpin.load_urdf(_urdf(tmp_path, "one_rotor", parts), mimic=True)
-    assert [robot.model.names[j] for j in rotor_joints(robot.model)] == ["rotor1_joint"]
-    assert [m.rotor_inertia for m in smcpin.size_motors(robot.model)] == [0.0, pytest.approx(50 / (200 * 100**2))]
+    return _urdf(tmp_path, "one_rotor", parts)
+
+
+@pytest.mark.parametrize(
+    ("multiplier", "centre", "rotor"),
+    [
+        (50.0, "0 0 0", True),
+        (-50.0, "0 0.2 0", True),  # along its axis: still balanced
+        (1.0, "0 0 0", False),  # as fast as its joint: no gear, a body the link carries
+        (0.5, "0 0 0", False),
+        (50.0, "0 0 0.1", False),  # its centre off the axis: a coupled link, not a rotor
+    ],
+)
+def test_a_mimic_body_is_a_rotor_only_when_geared_and_balanced(tmp_path, multiplier, centre, rotor):
+    """A rotor turns faster than its joint (a multiplier above 1 in size) about its centre
+    of mass. A mimic body that ends its branch, with no gripper word in its name, but turns
+    no faster than its joint or off its centre of mass is a link (a mass error scales it,
+    and the sized motor of its joint keeps its rotor inertia)."""
+    model = smcpin.load_urdf(_one_rotor_arm(tmp_path, multiplier, centre), mimic=True).model
+    assert (rotor_joints(model) == [model.getJointId("rotor1_joint")]) is rotor
+    assert ("rotor1_joint" in [model.names[j] for j in link_joints(model)]) is not rotor
+    inertia = smcpin.size_motors(model)[0].rotor_inertia
+    assert inertia == (0.0 if rotor else pytest.approx(50 / (200 * 100**2)))
 
 
 def _tree(tmp_path) -> str:
