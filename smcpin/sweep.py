@@ -155,12 +155,18 @@ class SweepSpec:
     def _check_gains(self, classes: dict[str, Any]) -> None:
         if not isinstance(self.gains, dict):
             raise InputError(f"gains must map a controller to its gains, got {self.gains!r}")
+        from smcpin.controllers.base import _typed_gains
+
+        typed = {}
         for name, gains in self.gains.items():
             if name not in classes:
                 raise InputError(f"gains for {name!r}, which is not a controller of the sweep ({', '.join(classes)})")
             if not isinstance(gains, dict):
                 raise InputError(f"gains of {name!r} must be a mapping of gain names to values, got {gains!r}")
             classes[name](**gains)  # a gain the law does not have, or a bad value, fails here, in one line
+            # a true/false gain as the law reads it (off, no, 0 and false are one sweep, one folder)
+            typed[name] = _typed_gains(name, classes[name].Params, gains)
+        object.__setattr__(self, "gains", typed)
 
     def law(self, name: str) -> Any:
         """A fresh instance of controller ``name`` with the spec's gains."""

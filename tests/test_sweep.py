@@ -288,7 +288,7 @@ def test_a_sweep_on_an_edited_urdf_is_not_resumed_from_the_old_rows(tmp_path):
     assert {n: (folder / n).read_bytes() for n in before} == before
     assert sweep.digest(spec) != name
     edited = sweep.run(spec, folder=tmp_path / "t")  # the edited arm, not this process's copy of the old one
-    assert edited.rows[0]["error_rms"] > 2 * first.rows[0]["error_rms"]
+    assert edited.rows[0]["torque_rms"] > 2 * first.rows[0]["torque_rms"]  # a link 10x heavier to hold
     urdf.write_text(original)
     assert sweep.digest(spec) == name and sweep.run(spec, folder=folder).skipped == 2
 
@@ -307,7 +307,7 @@ def test_the_sweep_command_puts_an_edited_urdf_in_a_folder_of_its_own(tmp_path, 
     assert len(list(tmp_path.glob("sweep-g2-*"))) == 2
     a, b = (json.loads((tmp_path / f).read_text()) for f in ("a.json", "b.json"))
     assert a["inputs"]["robot"]["sha256"] != b["inputs"]["robot"]["sha256"]
-    assert b["rows"][0]["error_rms"] > 2 * a["rows"][0]["error_rms"]
+    assert b["rows"][0]["torque_rms"] > 2 * a["rows"][0]["torque_rms"]  # a link 10x heavier to hold
 
 
 def test_a_users_law_whose_module_changed_is_not_resumed(tmp_path, monkeypatch):

@@ -211,6 +211,17 @@ def test_sweep_gains_keep_a_text_gain_per_law(laws):
     gains = _sweep_gains(["userlaws:Switch.mode=2", "gravity=off"], ["userlaws:Switch"])
     assert gains == {"userlaws:Switch": {"mode": "2", "gravity": "off"}}
     assert _sweep_gains(["Kp=2"], ["userlaws:Switch", "ctm"]) == {"userlaws:Switch": {"Kp": 2.0}, "ctm": {"Kp": 2.0}}
+    # the spec holds a true/false gain as the law reads it: gravity=off and gravity=false are
+    # one sweep, in one default folder
+    from smcpin.sweep import SweepSpec, digest
+
+    specs = [
+        SweepSpec(robot="lee1991", controllers=("userlaws:Switch",), gains={"userlaws:Switch": {"gravity": word}})
+        for word in ("off", "false", "0", False)
+    ]
+    assert {spec.gains["userlaws:Switch"]["gravity"] for spec in specs} == {False}
+    assert len({digest(spec) for spec in specs}) == 1
+    assert specs[0].law("userlaws:Switch").params.gravity is False
 
 
 def test_a_law_that_requires_a_constructor_argument_is_one_line(laws, capsys):
