@@ -24,7 +24,7 @@ def test_hand_written_loop_is_the_same_closed_loop_as_simulate_with_ctm(name):
     assert steps == len(result.time) == 201
     np.testing.assert_allclose(q, result.q[-1], rtol=0, atol=1e-10)
     np.testing.assert_allclose(v, result.v[-1], rtol=0, atol=1e-8)
-    assert np.abs(result.v[-1]).max() > 1e-3  # it moved
+    assert np.abs(result.v).max() > 1e-2  # it moved
 
 
 @pytest.mark.slow

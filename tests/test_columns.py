@@ -128,11 +128,13 @@ def test_rollouts_whose_friction_needs_the_implicit_plant_are_stepped_apart():
     rollout equals its run alone; a plant of mixed rollouts says so in one line."""
     robot = smcpin.load_robot("chain-3")
     plants = [smcpin.PlantOptions(damping=d) for d in (0.0, 200.0, 0.05, 200.0)]
-    many = smcpin.simulate_many(robot, "smc-thm1", plant=plants, duration=0.1, settle=0.02)
+    full = robot.default_reference(2.0)  # its whole 0.3 rad move, in the 0.1 s run: a brisk one
+    move = smcpin.Quintic(start=full.start, end=full.end, duration=0.1)
+    many = smcpin.simulate_many(robot, "smc-thm1", move, plant=plants, duration=0.1, settle=0.02)
     assert [r.settings["integrator"] for r in many] == ["rk4", "rosenbrock", "rk4", "rosenbrock"]
     assert [r.timing["rollouts"] for r in many] == [2, 2, 2, 2]
     for p, together in zip(plants, many, strict=True):
-        _equal(together, smcpin.simulate(robot, "smc-thm1", plant=p, duration=0.1, settle=0.02), rtol=1e-12)
+        _equal(together, smcpin.simulate(robot, "smc-thm1", move, plant=p, duration=0.1, settle=0.02), rtol=1e-12)
     with pytest.raises(
         smcpin.InputError, match=r"auto resolves to rk4 for rollouts \[0\]; rosenbrock for rollouts \[1\]"
     ):
