@@ -29,6 +29,7 @@ import stat
 import sys
 import tempfile
 import zipfile
+import zlib
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -263,8 +264,19 @@ def array_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype[Any]]
     return out
 
 
-#: what an ``.npz`` that cannot be read raises on the way (a truncated or foreign archive)
-_NPZ_ERRORS = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile)
+#: what an ``.npz`` that cannot be read raises on the way: a truncated or foreign archive,
+#: a member compressed by a method Python lacks (NotImplementedError), an encrypted member
+#: (zipfile's RuntimeError), damaged compressed data (zlib.error)
+_NPZ_ERRORS = (
+    OSError,
+    ValueError,
+    KeyError,
+    EOFError,
+    zipfile.BadZipFile,
+    NotImplementedError,
+    RuntimeError,
+    zlib.error,
+)
 
 
 def read_npz(

@@ -130,6 +130,52 @@ def test_every_damaged_result_file_is_one_line_and_draws_nothing(saved, tmp_path
     assert not plots.exists() or not any(plots.iterdir())
 
 
+def _zip_damaged(path, how):
+    """``path``'s archive with its metadata member damaged ``how``: "method" (a compression
+    method Python lacks), "encrypted" (the flag that asks for a password) or "data" (bytes
+    inside its compressed data changed)."""
+    blob = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as archive:
+        info = archive.getinfo("meta.npy")
+    local, central = info.header_offset, blob.index(b"PK\x01\x02")  # its local header, the directory's first
+    while blob[central + 46 : central + 54] != b"meta.npy":  # the directory's entry of it
+        central = blob.index(b"PK\x01\x02", central + 4)
+    if how == "method":
+        for at in (local + 8, central + 10):
+            blob[at : at + 2] = (98).to_bytes(2, "little")
+    elif how == "encrypted":
+        for at in (local + 6, central + 8):
+            blob[at] |= 1
+    else:
+        start = local + 30 + int.from_bytes(blob[local + 26 : local + 28], "little")
+        start += int.from_bytes(blob[local + 28 : local + 30], "little")
+        middle = start + info.compress_size // 2
+        blob[middle : middle + 16] = bytes(b ^ 0xA5 for b in blob[middle : middle + 16])
+    damaged = path.with_name(f"{how}.npz")
+    damaged.write_bytes(bytes(blob))
+    return damaged
+
+
+@pytest.mark.parametrize("how", ["method", "encrypted", "data"])
+def test_a_damaged_archive_member_is_one_line(saved, tmp_path, capsys, how):
+    """A member compressed by a method Python lacks, one marked encrypted, or one whose
+    compressed bytes are damaged: the result file (and the same damage in a reference
+    file) is one line with status 2, not NotImplementedError, RuntimeError or zlib.error."""
+    arrays, meta = saved
+    damaged = _zip_damaged(_write(tmp_path / "run.npz", arrays, json.dumps(meta)), how)
+    with pytest.raises(InputError, match="not an smcpin result file"):
+        smcpin.load_result(damaged)
+    assert main(["plot", str(damaged), "--out", str(tmp_path / "figures")]) == 2
+    _one_line_error(capsys, "not an smcpin result file")
+    reference = tmp_path / "reference.npz"
+    time = np.linspace(0.0, 0.1, 11)
+    np.savez_compressed(reference, time=time, position=np.zeros((11, 2)), meta=np.array("x"))
+    damaged = _zip_damaged(reference, how)
+    argv = ["simulate", "--robot", "lee1991", "--controller", "ctm", "--duration", "0.1", "--reference", str(damaged)]
+    assert main(argv) == 2
+    _one_line_error(capsys, "is not a readable .npz")
+
+
 def test_a_small_file_claiming_a_huge_array_is_refused_before_decompressing(saved, tmp_path, capsys):
     """The header of an array says its size: a file of a few kB that claims 80 GB is refused
     from the header, without reading (or allocating) the array."""
