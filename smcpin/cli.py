@@ -108,7 +108,27 @@ def _reads(args: argparse.Namespace) -> list[tuple[str, str]]:
                 item = str(reference_file(item) or item)
             if isinstance(item, str) and item != "-" and os.path.isfile(item):
                 found.append((name if name == "result" else f"--{name}", item))
+    laws = getattr(args, "controller", None)
+    for law in laws if isinstance(laws, list) else [laws]:
+        source = _law_source(law)
+        if source is not None:
+            found.append(("--controller", source))
     return found
+
+
+def _law_source(law: Any) -> str | None:
+    """The source file of a law given as ``module:Class`` (None for a registered name, or
+    where it cannot be found: loading the law says why, later)."""
+    import importlib.util
+
+    if not isinstance(law, str) or ":" not in law:
+        return None
+    try:
+        spec = importlib.util.find_spec(law.split(":", 1)[0])
+    except (ImportError, ValueError):
+        return None
+    origin = getattr(spec, "origin", None)
+    return origin if isinstance(origin, str) and os.path.isfile(origin) else None
 
 
 def _writable(path: str | None, what: str) -> None:
@@ -157,6 +177,20 @@ def _writable_folder(out: Path, what: str = "--out") -> Path:
         raise InputError(f"{what} {out}: folder {out.parent} does not exist")
     _check_folder(out if out.exists() else parent, f"{what} {out}")
     return out
+
+
+def _outside_folder(path: str | None, what: str, folder: Path) -> None:
+    """Refuse an output inside a sweep's folder, which holds the sweep's own files alone:
+    it would replace one of them (its description, its journal) or make the folder one the
+    next run refuses."""
+    if path is None or path == "-":
+        return
+    inside = Path(os.path.realpath(path)).parent
+    if inside == Path(os.path.realpath(folder)) or Path(os.path.realpath(folder)) in inside.parents:
+        raise InputError(
+            f"{what} {path} is inside the sweep's folder {folder}, which holds the sweep's own files alone: "
+            "give it a path outside"
+        )
 
 
 def _distinct_outputs(*outputs: tuple[str, str | os.PathLike[str] | None]) -> None:
@@ -939,6 +973,7 @@ def _sweep(args: argparse.Namespace) -> int:
     _writable(args.json, "--json")
     # the default folder is named by the arguments and by the contents of the files they name
     out = _writable_folder(Path(args.out or f"sweep-{Path(spec.robot).stem}-{sweep.digest(spec)}"))
+    _outside_folder(args.json, "--json", out)
     try:
         with CONSOLE.bar(len(spec.jobs()), "sample", "sweep") as bar:
             result = sweep.run(

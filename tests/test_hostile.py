@@ -114,6 +114,37 @@ def test_an_output_never_replaces_a_file_the_command_reads(tmp_path, capsys):
     assert urdf.read_bytes() == before[urdf]
 
 
+def test_an_output_never_replaces_a_users_law_or_a_sweeps_own_files(tmp_path, capsys, monkeypatch):
+    """The source file of a law given as module:Class is an input like the URDF (simulate,
+    sweep, matrix refuse an output onto it); a sweep's --json inside the sweep's folder
+    would replace its description or journal, or leave a file the next run refuses: it is
+    refused, and the folder resumes as it was."""
+    law = tmp_path / "mylaw.py"
+    law.write_text("from smcpin.controllers import ComputedTorque\n\n\nclass Mine(ComputedTorque):\n    name = 'm'\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    text = law.read_bytes()
+    quick = ["--robot", "lee1991", "--controller", "mylaw:Mine", "--duration", "0.05", "-q"]
+    for argv in (
+        ["simulate", *quick, "--json", "mylaw.py"],
+        ["simulate", *quick, "--save", str(law)],
+        ["sweep", *quick, "--payload", "0:1:2", "--json", "./mylaw.py"],
+        ["matrix", "--robot", "lee1991", "--controller", "mylaw:Mine", "--json", "mylaw.py"],
+    ):
+        assert main(argv) == 2, argv
+        _one_line_error(capsys, "is the --controller file this command reads")
+    assert law.read_bytes() == text
+    sweep = ["sweep", "--robot", "lee1991", "--controller", "ctm", "--payload", "0:1:2", "--duration", "0.05"]
+    assert main([*sweep, "--out", "s"]) == 0
+    before = {f.name: f.read_bytes() for f in (tmp_path / "s").iterdir()}
+    for inside in ("s/sweep.json", "s/samples.jsonl", "s/report.json"):
+        assert main([*sweep, "--out", "s", "--json", inside]) == 2, inside
+        _one_line_error(capsys, "inside the sweep's folder s")
+    assert {f.name: f.read_bytes() for f in (tmp_path / "s").iterdir()} == before
+    assert main([*sweep, "--out", "s", "--json", "report.json"]) == 0
+    assert "resumed: 2 samples" in capsys.readouterr().out
+
+
 def test_a_folder_or_socket_is_not_an_output(tmp_path, capsys):
     import socket
 
