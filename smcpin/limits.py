@@ -16,6 +16,7 @@ from smcpin.errors import InputError
 LIMITS = {
     "dof": ("SMCPIN_MAX_DOF", 100),  # joints of a robot (velocity coordinates)
     "steps": ("SMCPIN_MAX_STEPS", 20_000_000),  # control samples of a run, settling included
+    "sim_steps": ("SMCPIN_MAX_SIM_STEPS", 50_000_000),  # integration steps of a run (substeps of its samples)
     "sweep_runs": ("SMCPIN_MAX_SWEEP_RUNS", 1_000_000),  # payloads x draws x controllers of a sweep
     "log_gib": ("SMCPIN_MAX_LOG_GIB", 4),  # GiB of a run's logs in memory, or of a result file's arrays
 }

@@ -379,6 +379,7 @@ def _build(
     trues, nominals = _models(robot, resolved, the_actuator)
     pushes = _external_torque(disturbance, load, robot.q_start, np.zeros(robot.nv))
     the_plant = Plant(trues, control_dt, plants, pushes, the_actuator, threads)
+    _check_substeps(the_plant, n_steps + n_settle)
     nominal = NominalModel(nominals, q_start=robot.q_start, end_effector=robot.end_effector, threads=threads)
     if isinstance(the_actuator, DCMotors):
         nominal.motors = list(the_actuator.motors)  # the catalogue data the designer has
@@ -1096,6 +1097,23 @@ def _warn_if_cut(reference: Reference, duration: float, which: str = "") -> None
             ReferenceWarning,
             stacklevel=user_stacklevel(),
         )
+
+
+def _check_substeps(plant: Plant, samples: int) -> None:
+    """Refuse, before the run, one whose integration steps (``samples`` control periods of
+    ``plant.substeps`` each) are above ``SMCPIN_MAX_SIM_STEPS``: a tiny ``sim_dt``, or motors
+    whose inductance makes ``L/R`` tiny, would otherwise run for hours."""
+    from smcpin.limits import check
+
+    why = ""
+    if plant.motors is not None and plant.options.sim_dt is None:
+        why = f", to resolve the motors' fastest L/R of {float(plant.motors.time_constants.min()):.3g} s"
+    check(
+        "sim_steps",
+        samples * plant.substeps,
+        f"integration steps of the run ({samples} control periods x {plant.substeps:.4g} steps of "
+        f"{plant.dt:.3g} s{why})",
+    )
 
 
 def _warn_if_moving_at_start(robot: Robot, output: Output, velocity: FloatArray) -> None:

@@ -107,6 +107,7 @@ def test_simulate_gains_reference_integrator(capsys):
         (["--robot", "chain-90", "--duration", "19000"], "GiB in memory"),
         (["--control-dt", "0"], "control_dt must be positive"),
         (["--sim-dt", "0.0003"], "must divide the control period"),
+        (["--sim-dt", "1e-12", "--duration", "0.01"], "1e+10 is above the limit of 5e+07; set SMCPIN_MAX_SIM_STEPS"),
         (["--delay", "0.0005"], "multiple of the control period"),
         (["--delay", "5"], "must be shorter than the run"),
         (["--payload", "heavy"], "KG[@FRAME]"),

@@ -430,3 +430,14 @@ def test_size_motors_meets_the_urdf_limits_with_the_margins():
     assert motors[0].no_load_speed == pytest.approx(1.2 * speed[0], rel=1e-12)
     assert "100 N m in place of the URDF's 0" in motors[0].source  # says what it substituted
     assert "3 rad/s in place of the URDF's inf" in motors[1].source and "in place" not in motors[2].source
+
+
+def test_motors_whose_time_constant_needs_too_many_steps_are_refused_before_the_run(jezernik):
+    """The default step resolves the fastest L/R with 8 steps: a motor table whose inductance
+    makes L/R tiny asks for more integration steps than SMCPIN_MAX_SIM_STEPS, refused in one
+    line naming that time constant (it ran for hours)."""
+    table = smcpin.load_motor_table(jezernik.motors)
+    tiny = [dataclasses.replace(m, inductance=1e-300) for m in table]
+    refused = r"to resolve the motors' fastest L/R of [0-9.e+-]+ s\): .* SMCPIN_MAX_SIM_STEPS"
+    with pytest.raises(smcpin.InputError, match=refused):
+        smcpin.simulate(jezernik, "vsc-pi", motors=tiny, duration=0.01)
