@@ -236,18 +236,33 @@ def read_json(path: str | os.PathLike[str], what: str) -> Any:
     return parse_json(data, f"{what} {p}")
 
 
-def parse_json(data: bytes | str, where: str) -> Any:
-    """``data`` parsed as JSON; ``where`` names it in the one-line error."""
+def parse_json(data: bytes | str, where: str, *, strict: bool = False) -> Any:
+    """``data`` parsed as JSON; ``where`` names it in the one-line error. ``strict``: as
+    smcpin writes it now (:func:`strict_json`), without the tokens NaN and Infinity and
+    without a number beyond the floats (``1e999``, which Python reads as infinity)."""
     try:
         text = data.decode("utf-8") if isinstance(data, bytes) else data
     except UnicodeDecodeError:
         raise InputError(f"{where} is not UTF-8 text (JSON was expected)") from None
     try:
+        if strict:
+            return json.loads(text, parse_constant=_not_strict, parse_float=_finite_float)
         return json.loads(text)
     except RecursionError:
         raise InputError(f"{where} is not readable: its JSON is nested too deeply") from None
     except ValueError as err:  # also integers of more digits than Python converts
         raise InputError(f"{where} is not valid JSON: {str(err)[:120]}") from None
+
+
+def _not_strict(token: str) -> Any:
+    raise ValueError(f"{token} is not JSON (a figure that is not finite is written as null)")
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{text[:40]} is beyond the floats")
+    return value
 
 
 def array_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype[Any]]]:

@@ -712,7 +712,7 @@ def _read_journal(folder: Path, spec: SweepSpec, inputs: dict[str, dict[str, str
         if not line.strip():
             continue
         try:
-            row = parse_json(line, "a journal row")
+            row = parse_json(line, "a journal row", strict=True)  # as run_rollouts writes it
             if isinstance(row, dict):  # a figure that was not finite was written as null
                 row = nan_for_null(row)
             check_row(row, jobs)

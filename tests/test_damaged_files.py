@@ -308,7 +308,10 @@ def test_damaged_journal_rows_are_run_again_and_said_once(tmp_path, capsys):
         json.dumps({**row, "payload": 10**400}).encode(),
         json.dumps({**row, "payload": 5.0}).encode(),  # not this grid's sample
         json.dumps({**row, "friction": [{"a": 1}]}).encode(),
+        json.dumps({**row, "error_max": 1.0}).replace('"error_max": 1.0', '"error_max": 1e999').encode(),
+        json.dumps({**row, "error_rms": float("nan")}).encode(),  # a NaN token: smcpin writes null
     ]
+    assert b"1e999" in damaged[-2] and b"NaN" in damaged[-1]
     journal.write_bytes(b"\n".join([good, *damaged]) + b"\n")
     from smcpin.sweep import JournalWarning
 
