@@ -301,3 +301,21 @@ def test_a_links_inertia_that_no_rigid_body_has_is_said_once_naming_the_link(tmp
         smcpin.load_urdf(arm("body", 'ixx="0.05" iyy="0.05" izz="0.05" ixy="0.01" ixz="0" iyz="0"'))
         smcpin.load_urdf(arm("welded", 'ixx="0.01" iyy="0.01" izz="0.01"', welded='ixx="0.001" iyy="0.001" izz="0.1"'))
         smcpin.load_robot("ferrara2007")
+
+
+def test_a_urdf_whose_path_is_not_utf8_is_one_line(tmp_path, capsys):
+    """Pinocchio and the XML parser take a file name as UTF-8 text: a name with a byte that
+    is not (``arm\\xff.urdf``, made on a system with another encoding) is refused in one line
+    showing the byte, not a UnicodeEncodeError traceback."""
+    import os
+
+    from smcpin.cli import main
+
+    name = os.fsdecode(b"arm\xff.urdf")
+    path = tmp_path / name
+    path.write_bytes(smcpin.load_robot("lee1991").urdf_path.read_bytes())
+    with pytest.raises(smcpin.errors.URDFError, match=r"arm\\xff\.urdf: the path is not UTF-8 text"):
+        smcpin.load_robot(str(path))
+    assert main(["simulate", "--robot", str(path), "--duration", "0.02"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not UTF-8 text" in err[0] and "Traceback" not in err[0]
