@@ -347,10 +347,20 @@ class Tabulated(Reference):
             )
         rest = [(d, np.zeros(x.shape[1])) for d in range(1, (self.degree + 1) // 2)]
         bc = (rest, rest) if self.ends == "rest" else None
-        spline = make_interp_spline(t, x, k=self.degree, bc_type=bc, axis=0)
+        spacing = f"samples {steps.min():.3g} to {steps.max():.3g} s apart, values up to {np.abs(x).max():.3g}"
+        try:
+            with np.errstate(all="ignore"):
+                spline = make_interp_spline(t, x, k=self.degree, bc_type=bc, axis=0)
+                derivatives = [spline, *(spline.derivative(d) for d in (1, 2, 3))]
+        except (ValueError, np.linalg.LinAlgError) as err:  # times too close or too far for the solve
+            raise InputError(f"the reference{where} cannot be fitted by a spline ({spacing}): {err}") from None
+        if not all(np.isfinite(f.c).all() for f in derivatives):
+            raise InputError(
+                f"the reference{where} overflows: its velocity, acceleration or jerk is beyond the floats ({spacing})"
+            )
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "values", x)
-        object.__setattr__(self, "_derivatives", [spline, *(spline.derivative(d) for d in (1, 2, 3))])
+        object.__setattr__(self, "_derivatives", derivatives)
 
     @property
     def dim(self) -> int:

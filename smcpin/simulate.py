@@ -391,6 +391,7 @@ def _build(
     samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
     for name in ("time", "position", "velocity", "acceleration", "jerk"):  # the law reads them,
         getattr(samples, name).setflags(write=False)  # never rewrites the run's reference
+    _check_finite_reference(reference, samples)
     if n_settle:
         _warn_if_moving_at_start(robot, controller.output, samples.velocity[0])
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
@@ -1097,6 +1098,21 @@ def _warn_if_cut(reference: Reference, duration: float, which: str = "") -> None
             ReferenceWarning,
             stacklevel=user_stacklevel(),
         )
+
+
+def _check_finite_reference(reference: Reference, samples: Any) -> None:
+    """Refuse, in one line, a reference whose samples are not finite (values or durations
+    at the ends of the floats: ``cycloidal end=1e308,0``, ``quintic duration=1e-300``),
+    naming the first time and quantity; a law fed them would only diverge at t = 0."""
+    for name in ("position", "velocity", "acceleration", "jerk"):
+        values = getattr(samples, name)
+        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if bad.size:
+            source = getattr(reference, "source", "") or getattr(reference, "kind", "")
+            raise InputError(
+                f"the reference{f' ({source})' if source else ''} is not finite: its {name} at t = "
+                f"{samples.time[bad[0]]:g} s is {values[bad[0]].tolist()} (values or durations beyond what floats hold)"
+            )
 
 
 def _check_substeps(plant: Plant, samples: int) -> None:

@@ -310,3 +310,37 @@ def test_a_settled_run_whose_reference_moves_at_t0_is_warned_of_the_kick():
         free = smcpin.simulate("chain-2", "ctm", moving, duration=0.3)  # starts at the reference's velocity
         smcpin.simulate("chain-2", "ctm", smcpin.Quintic(end=[0.2, 0.1], duration=0.3), duration=0.3, settle=0.1)
     assert max(settled.metrics()["error_max"]) > 100 * max(free.metrics()["error_max"])
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: smcpin.Tabulated([0.0, 1e-300, 2e-300], [[0.0], [0.1], [0.2]]), "cannot be fitted by a spline"),
+        (lambda: smcpin.Tabulated([0.0, 1e300], [[0.0], [1.0]]), "cannot be fitted by a spline"),
+        (lambda: smcpin.Tabulated([0.0, 0.5, 1.0], [[0.0], [1e308], [0.0]]), "overflows: its velocity"),
+        (lambda: smcpin.references.waypoints([[0.0], [1.0]], [1e-300]), "cannot be fitted by a spline"),
+    ],
+)
+def test_data_at_the_ends_of_the_floats_is_refused_in_one_line(make, message):
+    """Times a few 1e-300 s apart or 1e300 s long, values of 1e308: the spline cannot be made
+    or its derivatives overflow; each is an InputError naming the spacing, not scipy's
+    ValueError or LinAlgError."""
+    with pytest.raises(smcpin.InputError, match=message) as caught:
+        make()
+    assert "s apart" in str(caught.value) and "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["cycloidal end=1e308,0 duration=1", "quintic end=1,1 duration=1e-300", "sinusoid amplitude=1e308 frequency=1e10"],
+)
+def test_an_analytic_reference_that_is_not_finite_is_refused_before_the_run(text):
+    """An analytic reference whose samples overflow is refused naming the quantity and the
+    time, where the run diverged at t = 0 with a NaN command."""
+    from smcpin.controllers import make_controller
+    from smcpin.simulate import reference_from_text
+
+    robot, law = smcpin.load_robot("lee1991"), make_controller("ctm")
+    reference = reference_from_text(text, robot, law.output, 0.05)
+    with pytest.raises(smcpin.InputError, match=r"is not finite: its (position|velocity|acceleration|jerk) at t = "):
+        smcpin.simulate(robot, law, reference, duration=0.05)
