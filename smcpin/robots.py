@@ -565,11 +565,11 @@ def load_urdf(
     for d in dirs:
         if not Path(d).is_dir():
             raise InputError(f"package directory not found: {d}")
-    for name in (str(p), *dirs):  # Pinocchio and the XML parser take names as UTF-8 text
+    for given in (str(p), *dirs):  # Pinocchio and the XML parser take names as UTF-8 text
         try:
-            name.encode("utf-8")
+            given.encode("utf-8")
         except UnicodeEncodeError:
-            shown = os.fsencode(name).decode("utf-8", "backslashreplace")
+            shown = os.fsencode(given).decode("utf-8", "backslashreplace")
             raise URDFError(f"{shown}: the path is not UTF-8 text, which Pinocchio needs: rename it") from None
     mimics = _check_urdf_syntax(p)
     digest = sha256_of(p)  # the file as read now (an edit later shows as another fingerprint)

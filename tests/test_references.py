@@ -277,7 +277,7 @@ def test_a_robots_default_reference_cut_short_is_said_too(recwarn):
     with pytest.warns(ReferenceWarning, match=r"lee1991's default reference moves until 2 s but the run lasts 0.5 s"):
         smcpin.simulate("lee1991", "ctm", duration=0.5)
     recwarn.clear()
-    for duration in (0.2, 0.05):  # (a run shorter than 0.2 s: its default motion takes 0.1 s)
+    for duration in (0.2, 0.05):  # (a short run's default motion fits in its first half, however short)
         smcpin.simulate("chain-3", "ctm", duration=duration)
     assert not [w for w in recwarn if issubclass(w.category, ReferenceWarning)]
 
