@@ -236,6 +236,26 @@ def read_json(path: str | os.PathLike[str], what: str) -> Any:
     return parse_json(data, f"{what} {p}")
 
 
+def shown_file(text: str) -> str:
+    """A file of the user's as a report names it: its file name, not the folders it lies in
+    (``/home/ana/arms/arm.urdf`` -> ``arm.urdf``); a name that is no path is as given."""
+    if not isinstance(text, str) or not any(sep and sep in text for sep in (os.sep, os.altsep)):
+        return text
+    return Path(text).name
+
+
+def shown_reference(text: str | None) -> str | None:
+    """A reference's text form as a report gives it: a file it reads by the file's name."""
+    import shlex
+
+    from smcpin.references import reference_file
+
+    if not isinstance(text, str) or reference_file(text) is None:
+        return text
+    parts = shlex.split(text)
+    return shlex.join([shown_file(parts[0]), *parts[1:]])
+
+
 def parse_json(data: bytes | str, where: str, *, strict: bool = False) -> Any:
     """``data`` parsed as JSON; ``where`` names it in the one-line error. ``strict``: as
     smcpin writes it now (:func:`strict_json`), without the tokens NaN and Infinity and

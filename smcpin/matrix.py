@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from smcpin._io import strict_json, write_text_atomic
+from smcpin._io import shown_file, strict_json, write_text_atomic
 from smcpin.errors import InputError, failure
 
 #: [rad] (output unit) the largest tracking error a passing cell may have
@@ -415,9 +415,22 @@ def _num(x: Any, fmt: str = ".2e") -> str:
 
 def write_json(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
     """The report as JSON, atomically (figures that are not finite as null; a message that
-    says "NaN" keeps its words)."""
-    write_text_atomic(path, strict_json(report, indent=1, sort_keys=True) + "\n")
+    says "NaN" keeps its words), a URDF of the user's named by its file name."""
+    write_text_atomic(path, strict_json(_shown(report), indent=1, sort_keys=True) + "\n")
     return Path(path)
+
+
+def _shown(report: dict[str, Any]) -> dict[str, Any]:
+    """``report`` as an output gives it: each user's URDF by its file name, not the folders
+    it lies in (by the path as given where two share a name)."""
+    cells = report.get("cells", [])
+    robots = list(report.get("robots", [])) or list(dict.fromkeys(c["robot"] for c in cells if "robot" in c))
+    names = [shown_file(r) for r in robots]
+    label = {r: (n if names.count(n) == 1 else r) for r, n in zip(robots, names, strict=True)}
+    shown = {**report, "cells": [{**c, "robot": label[c["robot"]]} if "robot" in c else c for c in cells]}
+    if "robots" in report:
+        shown["robots"] = [label[r] for r in robots]
+    return shown
 
 
 def heat_map(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
@@ -426,6 +439,7 @@ def heat_map(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
 
     from smcpin.plotting import save_figure
 
+    report = _shown(report)
     robots, names = report["robots"], report["controllers"]
     grid = np.full((len(robots), len(names)), np.nan)
     passed = np.zeros_like(grid, dtype=bool)
@@ -434,7 +448,10 @@ def heat_map(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
         e = c.get("error_max", math.inf)
         grid[i, j] = math.log10(e) if e is not None and math.isfinite(e) and e > 0 else 2.0
         passed[i, j] = c["pass"]
-    fig = Figure(figsize=(1.0 + 0.8 * len(names), 1.0 + 0.45 * len(robots)), layout="constrained")
+    # room for the robots' names, the controllers' and the two-line title, however few cells
+    longest = max([len(r) for r in robots] + [1])
+    width = max(5.5, 2.0 + 0.8 * len(names) + 0.075 * longest)
+    fig = Figure(figsize=(width, max(3.0, 1.6 + 0.45 * len(robots))), layout="constrained")
     ax = fig.add_subplot()
     image = ax.imshow(np.clip(grid, -6, 2), cmap="viridis", vmin=-6, vmax=2, aspect="auto")
     for i in range(len(robots)):
@@ -442,6 +459,6 @@ def heat_map(report: dict[str, Any], path: str | os.PathLike[str]) -> Path:
             ax.text(j, i, "" if passed[i, j] else "x", ha="center", va="center", color="red", fontsize=12)
     ax.set_xticks(range(len(names)), names, rotation=45, ha="right")
     ax.set_yticks(range(len(robots)), robots)
-    ax.set_title(f"log10 error_max [rad], scenario {report['scenario']['name']} (x: fails)")
+    ax.set_title(f"log10 error_max [rad]\nscenario {report['scenario']['name']} (x: fails)")
     fig.colorbar(image, ax=ax)
     return save_figure(fig, path)

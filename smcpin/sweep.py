@@ -45,7 +45,17 @@ from typing import Any
 
 import numpy as np
 
-from smcpin._io import make_folder, nan_for_null, parse_json, read_json, sha256_of, strict_json, write_text_atomic
+from smcpin._io import (
+    make_folder,
+    nan_for_null,
+    parse_json,
+    read_json,
+    sha256_of,
+    shown_file,
+    shown_reference,
+    strict_json,
+    write_text_atomic,
+)
 from smcpin._validate import check_seed, finite_float, is_number, multiple
 from smcpin.columns import check_threads
 from smcpin.errors import InputError, SimulationError, SmcpinError, failure, user_stacklevel
@@ -625,7 +635,10 @@ class Sweep:
     def to_json(self) -> dict[str, Any]:
         """What ``--json`` writes: the spec, the fingerprints of the files it read, the
         :meth:`summary` and every sample's row."""
-        return {"spec": self.spec.to_dict(), "inputs": self.inputs, "summary": self.summary(), "rows": self.rows}
+        spec = self.spec.to_dict()  # a report: the user's files by their names (sweep.json keeps the paths)
+        spec.update(robot=shown_file(spec["robot"]), reference=shown_reference(spec["reference"]))
+        inputs = {role: {**f, "path": shown_file(f["path"])} for role, f in self.inputs.items()}
+        return {"spec": spec, "inputs": inputs, "summary": self.summary(), "rows": self.rows}
 
 
 def _lock(folder: Path) -> Any:

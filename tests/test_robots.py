@@ -478,6 +478,37 @@ def test_a_json_report_names_a_users_urdf_by_its_file_and_a_saved_run_keeps_its_
     assert smcpin.load_result(saved).settings["robot"]["spec"]["path"] == str(path.resolve())
 
 
+def test_sweep_and_matrix_reports_name_a_users_files_by_their_names(tmp_path, capsys):
+    """A sweep's and a matrix's --json (and the matrix's heat map) name the user's URDF and
+    reference file without the folders they lie in; the sweep's own folder keeps the paths
+    it resumes from."""
+    import json
+
+    folder = tmp_path / "home" / "someone" / "project"
+    folder.mkdir(parents=True)
+    urdf = folder / "arm.urdf"
+    urdf.write_bytes(smcpin.load_robot("lee1991").urdf_path.read_bytes())
+    reference = folder / "motion.csv"
+    reference.write_text("t,q1,q2\n0,0,0\n0.05,0.01,-0.01\n0.1,0.02,-0.02\n")
+    out, report = tmp_path / "s", tmp_path / "sweep.json"
+    argv = ["sweep", "--robot", str(urdf), "--controller", "ctm", "--payload", "0:1:2", "--duration", "0.1"]
+    assert main([*argv, "--reference", f"{reference} degree=3", "--out", str(out), "--json", str(report), "-q"]) == 0
+    text = report.read_text()
+    assert str(folder) not in text and "home" not in text
+    spec = json.loads(text)["spec"]
+    assert spec["robot"] == "arm.urdf" and spec["reference"] == "motion.csv degree=3"
+    assert str(urdf) in (out / "sweep.json").read_text()  # what a resume checks the file against
+    matrix = tmp_path / "matrix.json"
+    assert main(["matrix", "--robot", str(urdf), "--controller", "ctm", "--json", str(matrix), "-q"]) == 0
+    text = matrix.read_text()
+    assert str(folder) not in text and json.loads(text)["robots"] == ["arm.urdf"]
+    from smcpin.matrix import _shown
+
+    two = {"robots": [str(urdf), "other/arm.urdf", "panda"], "cells": [{"robot": str(urdf)}, {"robot": "panda"}]}
+    shown = _shown(two)  # two files of one name keep the paths as given, to tell them apart
+    assert shown["robots"] == [str(urdf), "other/arm.urdf", "panda"] and shown["cells"][1]["robot"] == "panda"
+
+
 def test_a_run_shown_after_its_urdf_changed_says_so(tmp_path):
     """A run records the sha256 of the user's URDF it ran on; showing it after the file was
     edited says so in one warning (the motion is shown on the file as it is now); a file as
