@@ -27,6 +27,8 @@ if TYPE_CHECKING:
     from smcpin.result import Result
 
 FloatArray = NDArray[np.float64]
+#: the most channels a figure draws one panel each: a quantity with more is drawn in one panel
+MAX_PANELS = 16
 
 
 def _pyplot() -> Any:
@@ -97,7 +99,10 @@ def plot_quantity(
     scale: float = 1.0,
     unit: str | None = None,
 ) -> Figure:
-    """One subplot per channel of ``name``, every run overlaid (one line each)."""
+    """One subplot per channel of ``name``, every run overlaid (one line each); above
+    :data:`MAX_PANELS` channels, one panel with every channel (a run's in one colour), so a
+    100-joint arm's figure stays a figure, and a file with a signal of thousands of
+    channels draws in seconds."""
     from smcpin.result import Result as _Result
 
     runs = [results] if isinstance(results, _Result) else list(results)
@@ -110,6 +115,8 @@ def plot_quantity(
     first, base_unit, channels = quantity(runs[0], name)
     n = first.shape[1]
     shown = [unit] * n if unit is not None else _channel_units(runs[0], name, base_unit, n)
+    if n > MAX_PANELS:
+        return _one_panel(plt, runs, names, name, scale, shown, title)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.2 * n + 0.8), sharex=True, squeeze=False)
     for run, label in zip(runs, names, strict=True):
         values, _, _ = quantity(run, name)
@@ -125,6 +132,26 @@ def plot_quantity(
     fig.suptitle(title or f"{name}: {', '.join(dict.fromkeys(names))} on {robot}")
     fig.tight_layout()
     return fig
+
+
+def _one_panel(
+    plt: Any, runs: list[Result], names: list[str], name: str, scale: float, units: list[str], title: str | None
+) -> Figure:
+    """Every channel of ``name`` in one panel: each run's channels in one colour."""
+    fig, ax = plt.subplots(1, 1, figsize=(8, 4.8))
+    for k, (run, label) in enumerate(zip(runs, names, strict=True)):
+        values, _, _ = quantity(run, name)
+        lines = ax.plot(run.time, scale * values, color=f"C{k % 10}", linewidth=0.6, alpha=0.6)
+        lines[0].set_label(label)
+    distinct = list(dict.fromkeys(u for u in units if u))
+    ax.set_ylabel(f"{name}\n[{' or '.join(distinct)}]" if distinct else name)
+    ax.set_xlabel("time [s]")
+    ax.grid(True, alpha=0.3)
+    if len(runs) > 1:
+        ax.legend(loc="best", fontsize="small")
+    fig.suptitle(title or f"{name}: {', '.join(dict.fromkeys(names))} on {runs[0].robot} ({len(units)} channels)")
+    fig.tight_layout()
+    return fig  # type: ignore[no-any-return]
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) -> Path:

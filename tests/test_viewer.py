@@ -218,6 +218,29 @@ def test_two_runs_side_by_side(lee_run, tmp_path):
 
 
 # -- figures --------------------------------------------------------------------------------
+def test_a_quantity_of_many_channels_is_one_panel_with_every_channel(lee_run, tmp_path):
+    """Up to MAX_PANELS channels a panel each; above, one panel with every channel drawn (a
+    run's in one colour), where a file with a signal of 3000 channels drew 3000 panels for
+    minutes; the PNG stays the size of one figure."""
+    import dataclasses
+
+    from smcpin.plotting import MAX_PANELS, plot_quantity
+
+    n = len(lee_run.time)
+    wide = np.outer(np.linspace(0.0, 1.0, n), np.arange(1.0, 3001.0))
+    signals = {"wide": wide, "few": wide[:, :MAX_PANELS]}
+    run = dataclasses.replace(lee_run, signals=signals, signal_units={"wide": "N m"})
+    fig = plot_quantity(run, "few")
+    assert len(fig.axes) == MAX_PANELS
+    fig = plot_quantity([run, run], "wide", labels=["a", "b"])
+    (ax,) = fig.axes
+    assert len(ax.lines) == 2 * 3000 and ax.get_ylabel() == "wide\n[N m]"
+    np.testing.assert_allclose(ax.lines[2999].get_ydata(), wide[:, 2999])
+    assert len({line.get_color() for line in ax.lines[:3000]}) == 1 and ax.get_legend() is not None
+    files = run.plot(tmp_path)
+    assert 10_000 < next(p for p in files if p.name == "ctm_wide.png").stat().st_size < 2_000_000
+
+
 @pytest.mark.slow
 def test_plot_writes_error_command_and_signals_with_units(lee_run, tmp_path):
     from smcpin.plotting import plot_quantity
