@@ -1055,11 +1055,17 @@ def _matrix(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
+    from smcpin._io import same_file
     from smcpin.plotting import plot_result
     from smcpin.result import load_result
 
     result = load_result(args.result)
-    for path in plot_result(result, Path(args.out)):
+    out = Path(args.out)
+    if out.is_dir():  # a figure's name in it may be a link to the result itself
+        for entry in out.iterdir():
+            if entry.suffix == ".png" and same_file(entry, args.result):
+                raise InputError(f"--out {out} holds {entry.name}, which is the result file this command reads")
+    for path in plot_result(result, out):
         say(f"wrote {path} ({path.stat().st_size} bytes)")
     return 0
 

@@ -293,6 +293,13 @@ def test_plot_command_line(lee_run, tmp_path, capsys):
     assert (tmp_path / "figs" / "ctm_error.png").is_file()
     assert main(["plot", str(tmp_path / "missing.npz")]) == 2
     assert "result file not found" in capsys.readouterr().err
+    trap = tmp_path / "trap"  # a figure's name there links to the result: refused, the result kept
+    trap.mkdir()
+    (trap / "ctm_error.png").symlink_to(npz)
+    before = npz.read_bytes()
+    assert main(["plot", str(npz), "--out", str(trap)]) == 2
+    assert "holds ctm_error.png, which is the result file this command reads" in capsys.readouterr().err
+    assert npz.read_bytes() == before
 
 
 # -- in a real browser ----------------------------------------------------------------------
