@@ -270,6 +270,7 @@ def _window_class() -> type:
             self.zmq_url = zmq_url
             self.timeout_ms = int(1000 * timeout)
             self.zmq_socket = None
+            self.dead = ""  # why the server is gone for this viewer, once a request timed out
             self.connect_zmq()
             self.web_url = self.request_web_url()
             self.connect_zmq()  # meshcat reconnects after the URL request too
@@ -283,7 +284,7 @@ def _window_class() -> type:
             sock.setsockopt(zmq.LINGER, 0)
             # no reconnecting behind our back: once the server's connection drops, whatever
             # listens on its port later is not the server this viewer talked to (a request
-            # then times out with the error below, and connect_zmq starts afresh)
+            # then times out with the error below, and the viewer is done)
             sock.setsockopt(zmq.RECONNECT_IVL, -1)
             try:
                 sock.connect(self.zmq_url)
@@ -296,14 +297,19 @@ def _window_class() -> type:
             self.zmq_socket = sock
 
         def _guard(self, call: Any, *args: Any) -> Any:
+            if self.dead:
+                raise ViewerError(f"{self.dead}; connect again to a running server")
             try:
                 return call(*args)
             except zmq.Again:
-                self.connect_zmq()  # a REQ socket that missed its reply cannot be reused
-                raise ViewerError(
+                # a server that missed its reply is gone for this viewer: a new socket to its
+                # address would reach whatever listens there next, not the server we had
+                self.dead = (
                     f"the meshcat server at {self.zmq_url} did not answer within {self.timeout_ms / 1000:g} s "
                     "(is it still running?)"
-                ) from None
+                )
+                self.close()
+                raise ViewerError(self.dead) from None
 
         def request_web_url(self) -> str:
             return str(self._guard(super().request_web_url))

@@ -86,7 +86,8 @@ def test_an_explicit_host_is_honoured_for_the_web_server_only():
 def test_a_dead_server_gives_an_error_not_a_hang_even_when_its_port_is_taken_again():
     """A viewer whose server died does not talk to whatever listens on the port next (here
     a bare ZeroMQ socket that would answer anything; a server started by another process
-    once took it): ZeroMQ's own reconnecting is off, so the request times out."""
+    once took it): ZeroMQ's own reconnecting is off, so the request times out, and every
+    request after it is refused at once, not sent to the new listener."""
     import threading
 
     import zmq
@@ -113,6 +114,10 @@ def test_a_dead_server_gives_an_error_not_a_hang_even_when_its_port_is_taken_aga
         with pytest.raises(ViewerError, match="did not answer within 1 s"):
             vis["probe"].set_transform(np.eye(4))
         assert time.monotonic() - start < 5.0
+        start = time.monotonic()
+        with pytest.raises(ViewerError, match=r"did not answer within 1 s .*; connect again to a running server"):
+            vis["probe"].set_transform(np.eye(4))
+        assert time.monotonic() - start < 0.5  # refused, not sent
         thread.join(5)
         assert asked == []
     finally:
@@ -121,15 +126,17 @@ def test_a_dead_server_gives_an_error_not_a_hang_even_when_its_port_is_taken_aga
         server.stop()
 
 
-def test_a_new_server_does_not_take_the_zeromq_port_of_one_that_ended():
-    """The ZeroMQ port is the kernel's choice, not meshcat's count from 6000, which gave a
-    server that ended's port to the next one started (and its clients with it)."""
-    with MeshcatServer() as first:
-        url = first.zmq_url
-    with MeshcatServer() as second:
-        assert second.zmq_url != url
-        assert re.fullmatch(r"tcp://127\.0\.0\.1:\d+", second.zmq_url)
-        connect(second.zmq_url, timeout=5.0)["probe"].set_transform(np.eye(4))
+def test_the_zeromq_port_is_the_kernels_choice_not_meshcats_count():
+    """The ZeroMQ port is one the kernel picks from its ephemeral range, not meshcat's count
+    from 6000, which gave an ended server's port to the next one started (and its clients
+    with it)."""
+    from pathlib import Path
+
+    low, high = map(int, Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split())
+    with MeshcatServer() as server:
+        port = int(re.fullmatch(r"tcp://127\.0\.0\.1:(\d+)", server.zmq_url).group(1))
+        assert low <= port <= high and not 6000 <= port < 6100
+        connect(server.zmq_url, timeout=5.0)["probe"].set_transform(np.eye(4))
 
 
 def test_bad_host_is_refused():
