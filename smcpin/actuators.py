@@ -25,6 +25,7 @@ velocity limits.
 from __future__ import annotations
 
 import copy
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
@@ -61,6 +62,8 @@ class DCMotor:
     def __post_init__(self) -> None:
         for f in ("resistance", "inductance", "torque_constant", "back_emf", "voltage_limit", "gear"):
             object.__setattr__(self, f, finite_float(f"motor {f}", getattr(self, f), positive=True))
+        if not math.isfinite(1.0 / self.inductance):  # the current's equation divides by it
+            raise InputError(f"motor inductance must be a number whose inverse is finite, got {self.inductance!r}")
         object.__setattr__(
             self, "rotor_inertia", finite_float("motor rotor_inertia", self.rotor_inertia, nonnegative=True)
         )

@@ -30,7 +30,7 @@ def limit(kind: str) -> int:
         return default
     try:
         value = int(float(text))
-    except ValueError:
+    except (ValueError, OverflowError):  # (1e999 is infinity, which no integer holds)
         raise InputError(f"{variable}={text!r}: expected a positive integer") from None
     if value < 1:
         raise InputError(f"{variable}={text!r}: expected a positive integer")
@@ -40,6 +40,10 @@ def limit(kind: str) -> int:
 def check(kind: str, value: float, what: str) -> None:
     """Refuse ``value`` above the limit of ``kind``: ``what`` says what was counted."""
     top = limit(kind)
-    if value > top:
+    if not value <= top:  # (a NaN or an infinity is above it too)
         variable = LIMITS[kind][0]
-        raise InputError(f"{what}: {value:.4g} is above the limit of {top:g}; set {variable} to raise it")
+        try:
+            shown = f"{float(value):.4g}"
+        except OverflowError:  # an integer beyond the floats
+            shown = "more than 1e308"
+        raise InputError(f"{what}: {shown} is above the limit of {top:g}; set {variable} to raise it")

@@ -230,14 +230,24 @@ class Plant:
         self.sample_acceleration = np.zeros((nv, B))  # the true qdd at the last sample
 
     def _substeps(self) -> int:
+        from smcpin.limits import check
+
         sim_dt = self.options.sim_dt or self.control_dt
+        why = f"sim_dt = {sim_dt:.3g} s"
         if self.motors is not None:
             self.motors.check(self.nv)
             if self.options.sim_dt is None:
                 # resolve the fastest electrical time constant: at least MOTOR_STEPS_PER_TAU steps
                 fastest = float(self.motors.time_constants.min())
-                sim_dt = self.control_dt / max(1, math.ceil(self.control_dt * MOTOR_STEPS_PER_TAU / fastest))
-        substeps = round(self.control_dt / sim_dt)
+                why = f"the motors' fastest L/R of {fastest:.3g} s, {MOTOR_STEPS_PER_TAU} steps each"
+                with np.errstate(all="ignore"):
+                    wanted = self.control_dt * MOTOR_STEPS_PER_TAU / fastest
+                check("sim_steps", wanted, f"integration steps of one control period ({why})")  # (inf too)
+                sim_dt = self.control_dt / max(1, math.ceil(wanted))
+        with np.errstate(all="ignore"):
+            ratio = self.control_dt / sim_dt
+        check("sim_steps", ratio, f"integration steps of one control period ({why})")  # before rounding it
+        substeps = round(ratio)
         if substeps < 1 or abs(substeps * sim_dt - self.control_dt) > 1e-9 * self.control_dt:
             raise InputError(
                 f"the integration step sim_dt = {sim_dt:g} s must divide the control period "

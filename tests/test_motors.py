@@ -437,7 +437,21 @@ def test_motors_whose_time_constant_needs_too_many_steps_are_refused_before_the_
     makes L/R tiny asks for more integration steps than SMCPIN_MAX_SIM_STEPS, refused in one
     line naming that time constant (it ran for hours)."""
     table = smcpin.load_motor_table(jezernik.motors)
-    tiny = [dataclasses.replace(m, inductance=1e-300) for m in table]
-    refused = r"to resolve the motors' fastest L/R of [0-9.e+-]+ s\): .* SMCPIN_MAX_SIM_STEPS"
-    with pytest.raises(smcpin.InputError, match=refused):
-        smcpin.simulate(jezernik, "vsc-pi", motors=tiny, duration=0.01)
+    for inductance in (1e-7, 1e-300):  # 2.4e4 steps a period, 2.4e8 in the run; 5e298 in one period
+        tiny = [dataclasses.replace(m, inductance=inductance) for m in table]
+        refused = r"the motors' fastest L/R of [0-9.e+-]+ s.*\): .* SMCPIN_MAX_SIM_STEPS"
+        with pytest.raises(smcpin.InputError, match=refused):
+            smcpin.simulate(jezernik, "vsc-pi", motors=tiny, duration=5.0)
+    with pytest.raises(smcpin.InputError, match="motor inductance must be a number whose inverse is finite"):
+        dataclasses.replace(table[0], inductance=1e-310)  # 1/L is infinite
+
+
+def test_a_limit_given_beyond_the_floats_is_one_line(monkeypatch):
+    from smcpin.limits import check, limit
+
+    monkeypatch.setenv("SMCPIN_MAX_SIM_STEPS", "1e999")
+    with pytest.raises(smcpin.InputError, match=r"SMCPIN_MAX_SIM_STEPS='1e999': expected a positive integer"):
+        limit("sim_steps")
+    monkeypatch.delenv("SMCPIN_MAX_SIM_STEPS")
+    with pytest.raises(smcpin.InputError, match="steps: more than 1e308 is above the limit"):
+        check("sim_steps", 10**400, "steps")  # an integer no float holds
