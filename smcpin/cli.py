@@ -123,9 +123,9 @@ def _law_source(law: Any) -> str | None:
 
     if not isinstance(law, str) or ":" not in law:
         return None
-    try:
+    try:  # (a dotted module imports its package: whatever that raises, loading the law says)
         spec = importlib.util.find_spec(law.split(":", 1)[0])
-    except (ImportError, ValueError):
+    except Exception:
         return None
     origin = getattr(spec, "origin", None)
     return origin if isinstance(origin, str) and os.path.isfile(origin) else None

@@ -224,6 +224,19 @@ def test_sweep_gains_keep_a_text_gain_per_law(laws):
     assert specs[0].law("userlaws:Switch").params.gravity is False
 
 
+@pytest.mark.parametrize("init", ['raise RuntimeError("boom in init")', "def f(:"])
+def test_a_law_whose_package_fails_to_import_is_one_line(tmp_path, monkeypatch, capsys, init):
+    """--controller pkg.mod:Class whose package raises, or does not parse, when imported:
+    one line naming the module and the error (the command looks for the law's file among
+    its inputs before it runs, which imports the package)."""
+    (tmp_path / "brokenpkg").mkdir()
+    (tmp_path / "brokenpkg" / "__init__.py").write_text(init + "\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert main(_simulate("--controller", "brokenpkg.laws:Law")) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "importing 'brokenpkg.laws' failed" in err[0], err
+
+
 def test_a_law_that_requires_a_constructor_argument_is_one_line(laws, capsys):
     assert main(_simulate("--controller", "userlaws:NeedsFrame")) == 2
     err = capsys.readouterr().err
