@@ -370,6 +370,13 @@ def _build(
         raise ShapeError("reference", f"{size['m']} channels", reference.dim, message)
     if given or robot.own_reference:  # (a default reference built for the run fits it)
         _warn_if_cut(reference, duration, "" if given else f"{robot.name}'s default reference")
+    with np.errstate(all="ignore"):  # (a reference that overflows is refused just below)
+        samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
+    for name in ("time", "position", "velocity", "acceleration", "jerk"):  # the law reads them,
+        getattr(samples, name).setflags(write=False)  # never rewrites the run's reference
+    _check_finite_reference(reference, samples)
+    if n_settle:  # (said here, before the plant: rollouts run in groups say nothing more)
+        _warn_if_moving_at_start(robot, controller.output, samples.velocity[0])
     if actuator is None and controller.command_kind == "voltage":
         actuator = "dc-motor"  # a voltage law drives motors
     if actuator == "dc-motor" and motors is None:
@@ -388,12 +395,6 @@ def _build(
     nominal.bounds = bounds or Bounds()
     if not the_plant.saturates:  # the actuators give any torque asked (--no-saturation)
         nominal.effort_limit = np.full((robot.nv, 1), np.inf)
-    samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
-    for name in ("time", "position", "velocity", "acceleration", "jerk"):  # the law reads them,
-        getattr(samples, name).setflags(write=False)  # never rewrites the run's reference
-    _check_finite_reference(reference, samples)
-    if n_settle:
-        _warn_if_moving_at_start(robot, controller.output, samples.velocity[0])
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
     q, v = np.repeat(qi[:, None], B, axis=1), np.repeat(vi[:, None], B, axis=1)
     _reset(controller, nominal, control_dt, *the_plant.measure(q.copy(), v.copy()), samples)
@@ -1106,12 +1107,13 @@ def _check_finite_reference(reference: Reference, samples: Any) -> None:
     naming the first time and quantity; a law fed them would only diverge at t = 0."""
     for name in ("position", "velocity", "acceleration", "jerk"):
         values = getattr(samples, name)
-        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        bad = np.argwhere(~np.isfinite(values))
         if bad.size:
-            source = getattr(reference, "source", "") or getattr(reference, "kind", "")
+            (k, channel), source = bad[0], getattr(reference, "source", "") or getattr(reference, "kind", "")
             raise InputError(
-                f"the reference{f' ({source})' if source else ''} is not finite: its {name} at t = "
-                f"{samples.time[bad[0]]:g} s is {values[bad[0]].tolist()} (values or durations beyond what floats hold)"
+                f"the reference{f' ({source})' if source else ''} is not finite: its {name} of channel "
+                f"{channel + 1} at t = {samples.time[k]:g} s is {values[k, channel]} (values or durations beyond "
+                "what floats hold)"
             )
 
 

@@ -407,6 +407,8 @@ def check_references(spec: SweepSpec) -> None:
     output space: a bad reference is refused before the sweep runs or writes anything."""
     if spec.reference is None:
         return
+    from smcpin.simulate import _check_finite_reference
+
     robot = cached_robot(spec.robot)
     for name in spec.controllers:
         law = spec.law(name)
@@ -417,6 +419,10 @@ def check_references(spec: SweepSpec) -> None:
                 f"reference {spec.reference!r} has {reference.dim} channels; controller {name!r} tracks {dim} "
                 f"({law.output.kind})"
             )
+        period = spec.control_dt or law.default_control_dt
+        with np.errstate(all="ignore"):
+            samples = reference.evaluate(np.arange(round(spec.duration / period) + 1) * period)
+        _check_finite_reference(reference, samples)  # as a run would, before any sample runs
 
 
 def law_paths(spec: SweepSpec, elsewhere: bool) -> dict[str, str]:

@@ -305,6 +305,10 @@ def test_a_settled_run_whose_reference_moves_at_t0_is_warned_of_the_kick():
     moving = smcpin.Sinusoid(amplitude=[0.2, 0.1], frequency=[1.0, 0.5])  # 2 pi 0.2 = 1.26 rad/s at t = 0
     with pytest.warns(smcpin.errors.ReferenceWarning, match=r"moves at t = 0 \(joint1 at 1.26 rad/s\)"):
         settled = smcpin.simulate("chain-2", "ctm", moving, duration=0.3, settle=0.1)
+    plants = [smcpin.PlantOptions(), smcpin.PlantOptions(damping=200.0)]  # rk4 and rosenbrock: two groups
+    with pytest.warns(smcpin.errors.ReferenceWarning, match=r"moves at t = 0") as said:
+        smcpin.simulate_many("chain-2", "ctm", moving, plant=plants, duration=0.1, settle=0.1)
+    assert len([w for w in said if "moves at t = 0" in str(w.message)]) == 1  # said once, for both groups
     with warnings.catch_warnings():
         warnings.simplefilter("error", smcpin.errors.ReferenceWarning)
         free = smcpin.simulate("chain-2", "ctm", moving, duration=0.3)  # starts at the reference's velocity
@@ -334,13 +338,26 @@ def test_data_at_the_ends_of_the_floats_is_refused_in_one_line(make, message):
     "text",
     ["cycloidal end=1e308,0 duration=1", "quintic end=1,1 duration=1e-300", "sinusoid amplitude=1e308 frequency=1e10"],
 )
-def test_an_analytic_reference_that_is_not_finite_is_refused_before_the_run(text):
-    """An analytic reference whose samples overflow is refused naming the quantity and the
-    time, where the run diverged at t = 0 with a NaN command."""
+def test_an_analytic_reference_that_is_not_finite_is_refused_before_the_run(text, capsys):
+    """An analytic reference whose samples overflow is refused naming the quantity, the
+    channel and the time, where the run diverged at t = 0 with a NaN command: in one line
+    (no numpy warnings before it), by simulate and by a sweep before any sample runs."""
+    from smcpin.cli import main
+
+    for argv in (
+        ["simulate", "--robot", "lee1991", "--duration", "0.05", "-q"],
+        ["sweep", "--robot", "lee1991", "--controller", "ctm", "--payload", "0:1:2", "--duration", "0.05", "-q"],
+    ):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)  # an overflow on the way would end it otherwise
+            assert main([*argv, "--reference", text]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "is not finite: its" in err[0] and "of channel" in err[0], err
     from smcpin.controllers import make_controller
     from smcpin.simulate import reference_from_text
 
     robot, law = smcpin.load_robot("lee1991"), make_controller("ctm")
     reference = reference_from_text(text, robot, law.output, 0.05)
-    with pytest.raises(smcpin.InputError, match=r"is not finite: its (position|velocity|acceleration|jerk) at t = "):
+    quantity = r"is not finite: its (position|velocity|acceleration|jerk) of channel [12] at t = 0 s is (nan|-?inf)"
+    with pytest.raises(smcpin.InputError, match=quantity):
         smcpin.simulate(robot, law, reference, duration=0.05)
