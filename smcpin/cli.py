@@ -93,6 +93,8 @@ def _bounds(items: Sequence[str]) -> Any:
 
 #: the files the running command reads, as (option, path): an output naming one is refused
 _READS: list[tuple[str, str]] = []
+#: the figure a sweep draws in its folder
+FIGURE = "error_vs_payload.png"
 
 
 def _reads(args: argparse.Namespace) -> list[tuple[str, str]]:
@@ -974,6 +976,8 @@ def _sweep(args: argparse.Namespace) -> int:
     # the default folder is named by the arguments and by the contents of the files they name
     out = _writable_folder(Path(args.out or f"sweep-{Path(spec.robot).stem}-{sweep.digest(spec)}"))
     _outside_folder(args.json, "--json", out)
+    if out.is_dir():  # (a link there to an input would replace it)
+        _writable(str(out / FIGURE), "the sweep's figure")
     try:
         with CONSOLE.bar(len(spec.jobs()), "sample", "sweep") as bar:
             result = sweep.run(
@@ -990,7 +994,7 @@ def _sweep(args: argparse.Namespace) -> int:
     if result.skipped:
         say(f"resumed: {result.skipped} samples were already in {out}")
     say(result.table())
-    figure = result.figure(out / "error_vs_payload.png")
+    figure = result.figure(out / FIGURE)
     say(f"samples in {out / sweep.JOURNAL}; figure {figure}")
     if args.json:
         size = write_text_atomic(args.json, strict_json(result.to_json(), indent=1))

@@ -632,7 +632,7 @@ class Sweep:
             xlabel="payload [kg]",
             ylabel="error_rms [rad] (worst joint)",
             yscale="log",
-            title=f"sweep on {self.spec.robot}: {self.spec.samples} draw(s) per payload",
+            title=f"sweep on {shown_file(self.spec.robot)}: {self.spec.samples} draw(s) per payload",
         )
         if ax.get_lines():  # no legend (and no matplotlib warning) where no law completed a sample
             ax.legend(fontsize="small")

@@ -143,6 +143,15 @@ def test_an_output_never_replaces_a_users_law_or_a_sweeps_own_files(tmp_path, ca
     assert {f.name: f.read_bytes() for f in (tmp_path / "s").iterdir()} == before
     assert main([*sweep, "--out", "s", "--json", "report.json"]) == 0
     assert "resumed: 2 samples" in capsys.readouterr().out
+    urdf = tmp_path / "arm.urdf"  # the sweep's figure made a link to its URDF: refused, the file kept
+    urdf.write_bytes(smcpin.load_robot("lee1991").urdf_path.read_bytes())
+    on_file = ["sweep", "--robot", "arm.urdf", "--controller", "ctm", "--payload", "0:1:2", "--duration", "0.05"]
+    assert main([*on_file, "--out", "t", "-q"]) == 0
+    (tmp_path / "t" / "error_vs_payload.png").unlink()
+    (tmp_path / "t" / "error_vs_payload.png").symlink_to(urdf)
+    assert main([*on_file, "--out", "t", "-q"]) == 2
+    _one_line_error(capsys, "the sweep's figure", "is the --robot file this command reads")
+    assert urdf.read_bytes() == smcpin.load_robot("lee1991").urdf_path.read_bytes()
 
 
 def test_a_folder_or_socket_is_not_an_output(tmp_path, capsys):

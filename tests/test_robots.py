@@ -478,7 +478,7 @@ def test_a_json_report_names_a_users_urdf_by_its_file_and_a_saved_run_keeps_its_
     assert smcpin.load_result(saved).settings["robot"]["spec"]["path"] == str(path.resolve())
 
 
-def test_sweep_and_matrix_reports_name_a_users_files_by_their_names(tmp_path, capsys):
+def test_sweep_and_matrix_reports_name_a_users_files_by_their_names(tmp_path, capsys, monkeypatch):
     """A sweep's and a matrix's --json (and the matrix's heat map) name the user's URDF and
     reference file without the folders they lie in; the sweep's own folder keeps the paths
     it resumes from."""
@@ -502,8 +502,17 @@ def test_sweep_and_matrix_reports_name_a_users_files_by_their_names(tmp_path, ca
     assert main(["matrix", "--robot", str(urdf), "--controller", "ctm", "--json", str(matrix), "-q"]) == 0
     text = matrix.read_text()
     assert str(folder) not in text and json.loads(text)["robots"] == ["arm.urdf"]
+    from smcpin import matrix as matrix_module
+    from smcpin import plotting
     from smcpin.matrix import _shown
 
+    drawn = []  # the figures as drawn: the heat map's robots, the sweep's title
+    real_save = plotting.save_figure
+    monkeypatch.setattr(plotting, "save_figure", lambda fig, path: drawn.append(fig) or real_save(fig, path))
+    matrix_module.heat_map(matrix_module.run([str(urdf)], ["ctm"], "nominal"), tmp_path / "m.png")
+    assert [t.get_text() for t in drawn[-1].axes[0].get_yticklabels()] == ["arm.urdf"]
+    assert main([*argv, "--out", str(tmp_path / "s2"), "-q"]) == 0
+    assert drawn[-1].axes[0].get_title().startswith("sweep on arm.urdf:")
     two = {"robots": [str(urdf), "other/arm.urdf", "panda"], "cells": [{"robot": str(urdf)}, {"robot": "panda"}]}
     shown = _shown(two)  # two files of one name keep the paths as given, to tell them apart
     assert shown["robots"] == [str(urdf), "other/arm.urdf", "panda"] and shown["cells"][1]["robot"] == "panda"
