@@ -291,6 +291,10 @@ def array_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype[Any]]
     out = {}
     with zipfile.ZipFile(path) as archive:
         for info in archive.infolist():
+            if info.flag_bits & 0x1:  # (zipfile would raise RuntimeError: a password is asked for)
+                raise zipfile.BadZipFile(f"{info.filename} is encrypted")
+            if info.compress_type not in _ZIP_METHODS:  # (zipfile would raise NotImplementedError)
+                raise zipfile.BadZipFile(f"{info.filename} is compressed by method {info.compress_type}")
             with archive.open(info) as fh:
                 version = np.lib.format.read_magic(fh)
                 read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
@@ -299,19 +303,12 @@ def array_headers(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype[Any]]
     return out
 
 
-#: what an ``.npz`` that cannot be read raises on the way: a truncated or foreign archive,
-#: a member compressed by a method Python lacks (NotImplementedError), an encrypted member
-#: (zipfile's RuntimeError), damaged compressed data (zlib.error)
-_NPZ_ERRORS = (
-    OSError,
-    ValueError,
-    KeyError,
-    EOFError,
-    zipfile.BadZipFile,
-    NotImplementedError,
-    RuntimeError,
-    zlib.error,
-)
+#: what an ``.npz`` that cannot be read raises on the way: a truncated or foreign archive
+#: (an encrypted member, or one compressed by a method Python lacks, is refused as such by
+#: :func:`array_headers`), damaged compressed data (zlib.error)
+_NPZ_ERRORS = (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error)
+#: the compression methods Python's zipfile reads
+_ZIP_METHODS = (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED, zipfile.ZIP_BZIP2, zipfile.ZIP_LZMA)
 
 
 def read_npz(
