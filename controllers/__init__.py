@@ -171,6 +171,12 @@ def _check_law(cls: Any, what: str) -> None:
     if abstract:
         missing = ", ".join(sorted(abstract))
         raise InputError(f"controller {what} does not implement {missing}")
+    units = getattr(cls, "metric_units", {})
+    if not isinstance(units, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in units.items()):
+        raise InputError(
+            f"controller {what}: metric_units must map each of its own metrics to a unit (text, or 'signal:NAME'), "
+            f"got {units!r}"[:300]
+        )
     params = getattr(cls, "Params", None)
     if isinstance(params, type) and dataclasses.is_dataclass(params):
         taken = [f.name for f in dataclasses.fields(params) if f.name in RESERVED_GAINS]

@@ -179,8 +179,12 @@ class Result:
         the command's for the control, N m for the joint torque, a signal's own unit for its
         statistics, per second more for a total variation (``_tv``), the law's
         ``metric_units`` for a metric of its own; "" when unknown."""
+        base, _, stat = key.rpartition("_")
+        if base.endswith("_tail"):
+            base, stat = base[:-5], "tail_max"
         declared = getattr(self._law_class(), "metric_units", None)
-        if isinstance(declared, dict) and isinstance(declared.get(key), str):
+        own = base in ("error", "control", "torque") or base in self.signals  # the run's (no law's to relabel)
+        if not own and isinstance(declared, dict) and isinstance(declared.get(key), str):
             unit = declared[key]
             if unit.startswith("signal:"):
                 from smcpin.outputs import unit_of
@@ -188,9 +192,6 @@ class Result:
                 name = unit.removeprefix("signal:")
                 return unit_of(self.signal_channel_units(name)) if name in self.signals else ""
             return unit
-        base, _, stat = key.rpartition("_")
-        if base.endswith("_tail"):
-            base, stat = base[:-5], "tail_max"
         if base == "error":  # (one for all channels: "rad or m" on mixed joints; see channel_units)
             unit = str(self.settings.get("output", {}).get("unit", ""))
         elif base == "control":

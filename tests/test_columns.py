@@ -592,7 +592,7 @@ def test_a_subclass_keeps_its_own_metrics():
     from smcpin.controllers import LeeSMCTheorem1
 
     class Tagged(LeeSMCTheorem1):  # inherits the name "smc-thm1"
-        metric_units: typing.ClassVar[dict[str, str]] = {"tag": "J"}
+        metric_units: typing.ClassVar[dict[str, str]] = {"tag": "J", "error_max": "furlong", "s_max": "J"}
 
         @classmethod
         def derived_metrics(cls, signals):
@@ -601,6 +601,15 @@ def test_a_subclass_keeps_its_own_metrics():
     result = smcpin.simulate("lee1991", Tagged(), duration=0.05)
     assert result.metrics()["tag"] == [1.0] and "N" not in result.metrics()
     assert result.metric_unit("tag") == "J"  # its own metric's declared unit
+    assert result.metric_unit("error_max") == "rad" and result.metric_unit("s_max") == "rad/s"  # not a law's to relabel
+    from smcpin.controllers import register
+
+    class Unlabelled(LeeSMCTheorem1):
+        name = "unlabelled-units"
+        metric_units: typing.ClassVar[dict[str, typing.Any]] = {"tag": 3}
+
+    with pytest.raises(smcpin.InputError, match="metric_units must map each of its own metrics to a unit"):
+        register(Unlabelled)
     lee = smcpin.simulate("lee1991", LeeSMCTheorem1(), duration=0.05)
     assert lee.metric_unit("N") == lee.metric_unit("N_inf") == "rad/s^2"  # the unit of the signal n
 
