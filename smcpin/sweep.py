@@ -700,6 +700,19 @@ class JournalWarning(UserWarning):
     samples run again."""
 
 
+def _same_sweep(stored: dict[str, Any], spec: SweepSpec) -> bool:
+    """Whether a folder's ``sweep.json`` describes ``spec``: as written, or once read as a
+    spec (a folder written before a gain's true/false was held as the law reads it, with
+    ``gravity: "off"``, is the sweep of ``gravity: false``)."""
+    described = {k: v for k, v in stored.items() if k != "inputs"}
+    if described == spec.to_dict():
+        return True
+    try:
+        return SweepSpec.from_dict(described).to_dict() == spec.to_dict()
+    except (InputError, TypeError, KeyError, ValueError):  # a description of no sweep of ours
+        return False
+
+
 def _read_journal(folder: Path, spec: SweepSpec, inputs: dict[str, dict[str, str]]) -> list[dict[str, Any]]:
     """The rows of ``folder``'s journal that belong to ``spec``'s sweep on the files
     ``inputs`` fingerprints (:func:`check_inputs`), each checked against what
@@ -712,7 +725,7 @@ def _read_journal(folder: Path, spec: SweepSpec, inputs: dict[str, dict[str, str
         )
     if spec_path.exists():
         stored = read_json(spec_path, "sweep description")
-        if not isinstance(stored, dict) or {k: v for k, v in stored.items() if k != "inputs"} != spec.to_dict():
+        if not isinstance(stored, dict) or not _same_sweep(stored, spec):
             raise InputError(
                 f"{folder} holds a different sweep ({spec_path}); use another --out folder or the same arguments"
             )

@@ -224,6 +224,33 @@ def test_sweep_gains_keep_a_text_gain_per_law(laws):
     assert specs[0].law("userlaws:Switch").params.gravity is False
 
 
+def test_a_sweep_folder_written_with_a_gains_text_resumes(laws, tmp_path):
+    """A folder whose sweep.json holds a true/false gain as text (as written before the spec
+    held it as a bool) is the same sweep: it resumes, it is not refused as another."""
+    import json
+
+    from smcpin import sweep
+
+    spec = sweep.SweepSpec(
+        robot="lee1991",
+        controllers=("userlaws:Switch",),
+        payloads=(0.0,),
+        duration=0.05,
+        gains={"userlaws:Switch": {"gravity": "off"}},
+    )
+    folder = tmp_path / "s"
+    sweep.run(spec, folder=folder)
+    described = json.loads((folder / sweep.SPEC_FILE).read_text())
+    assert described["gains"]["userlaws:Switch"]["gravity"] is False
+    described["gains"]["userlaws:Switch"]["gravity"] = "off"
+    (folder / sweep.SPEC_FILE).write_text(json.dumps(described))
+    assert sweep.run(spec, folder=folder).skipped == 1
+    described["gains"]["userlaws:Switch"]["gravity"] = "on"  # another sweep: still refused
+    (folder / sweep.SPEC_FILE).write_text(json.dumps(described))
+    with pytest.raises(smcpin.InputError, match="holds a different sweep"):
+        sweep.run(spec, folder=folder)
+
+
 @pytest.mark.parametrize("init", ['raise RuntimeError("boom in init")', "def f(:"])
 def test_a_law_whose_package_fails_to_import_is_one_line(tmp_path, monkeypatch, capsys, init):
     """--controller pkg.mod:Class whose package raises, or does not parse, when imported:
