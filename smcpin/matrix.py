@@ -425,8 +425,13 @@ def _shown(report: dict[str, Any]) -> dict[str, Any]:
     it lies in (by the path as given where two share a name)."""
     cells = report.get("cells", [])
     robots = list(report.get("robots", [])) or list(dict.fromkeys(c["robot"] for c in cells if "robot" in c))
-    names = [shown_file(r) for r in robots]
-    label = {r: (n if names.count(n) == 1 else r) for r, n in zip(robots, names, strict=True)}
+    label = {r: shown_file(r) for r in robots}
+    for depth in range(2, 64):  # two files of one name: as many of their last folders as tell them apart
+        clash = [r for r in robots if list(label.values()).count(label[r]) > 1]
+        if not clash:
+            break
+        for r in clash:
+            label[r] = "/".join(Path(r).parts[-depth:])
     shown = {**report, "cells": [{**c, "robot": label[c["robot"]]} if "robot" in c else c for c in cells]}
     if "robots" in report:
         shown["robots"] = [label[r] for r in robots]

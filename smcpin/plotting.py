@@ -116,7 +116,7 @@ def plot_quantity(
     n = first.shape[1]
     shown = [unit] * n if unit is not None else _channel_units(runs[0], name, base_unit, n)
     if n > MAX_PANELS:
-        return _one_panel(plt, runs, names, name, scale, shown, title)
+        return _one_panel(plt, runs, names, name, scale, shown, title, labels is not None)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.2 * n + 0.8), sharex=True, squeeze=False)
     for run, label in zip(runs, names, strict=True):
         values, _, _ = quantity(run, name)
@@ -135,7 +135,14 @@ def plot_quantity(
 
 
 def _one_panel(
-    plt: Any, runs: list[Result], names: list[str], name: str, scale: float, units: list[str], title: str | None
+    plt: Any,
+    runs: list[Result],
+    names: list[str],
+    name: str,
+    scale: float,
+    units: list[str],
+    title: str | None,
+    given_labels: bool,
 ) -> Figure:
     """Every channel of ``name`` in one panel: each run's channels in one colour."""
     fig, ax = plt.subplots(1, 1, figsize=(8, 4.8))
@@ -147,7 +154,7 @@ def _one_panel(
     ax.set_ylabel(f"{name}\n[{' or '.join(distinct)}]" if distinct else name)
     ax.set_xlabel("time [s]")
     ax.grid(True, alpha=0.3)
-    if len(runs) > 1:
+    if len(runs) > 1 or given_labels:
         ax.legend(loc="best", fontsize="small")
     fig.suptitle(title or f"{name}: {', '.join(dict.fromkeys(names))} on {runs[0].robot} ({len(units)} channels)")
     fig.tight_layout()

@@ -14,7 +14,15 @@ from typing import TYPE_CHECKING, Any, NoReturn, overload
 import numpy as np
 from numpy.typing import NDArray
 
-from smcpin._io import atomic_write, json_default, parse_json, read_npz, strict_json, write_text_atomic
+from smcpin._io import (
+    atomic_write,
+    json_default,
+    parse_json,
+    read_npz,
+    shown_file,
+    strict_json,
+    write_text_atomic,
+)
 from smcpin._validate import is_number, periods
 from smcpin.errors import InputError, failure
 from smcpin.metrics import compute_metrics, reserved_signal
@@ -352,8 +360,8 @@ class Result:
         settings = self.settings
         spec = settings.get("robot", {}).get("spec")
         if isinstance(spec, dict) and spec.get("kind") == "urdf":
-            named = {**spec, "path": Path(str(spec.get("path", ""))).name}
-            named["package_dirs"] = [Path(str(d)).name for d in spec.get("package_dirs", [])]
+            named = {**spec, "path": shown_file(str(spec.get("path", "")))}
+            named["package_dirs"] = [shown_file(str(d)) for d in spec.get("package_dirs", [])]
             settings = {**settings, "robot": {**settings["robot"], "spec": named}}
         return {
             "id": run_id or self.controller,

@@ -514,8 +514,9 @@ def test_sweep_and_matrix_reports_name_a_users_files_by_their_names(tmp_path, ca
     assert main([*argv, "--out", str(tmp_path / "s2"), "-q"]) == 0
     assert drawn[-1].axes[0].get_title().startswith("sweep on arm.urdf:")
     two = {"robots": [str(urdf), "other/arm.urdf", "panda"], "cells": [{"robot": str(urdf)}, {"robot": "panda"}]}
-    shown = _shown(two)  # two files of one name keep the paths as given, to tell them apart
-    assert shown["robots"] == [str(urdf), "other/arm.urdf", "panda"] and shown["cells"][1]["robot"] == "panda"
+    shown = _shown(two)  # two files of one name: their last folders tell them apart, no more
+    assert shown["robots"] == ["project/arm.urdf", "other/arm.urdf", "panda"]
+    assert shown["cells"] == [{"robot": "project/arm.urdf"}, {"robot": "panda"}]
 
 
 def test_a_run_shown_after_its_urdf_changed_says_so(tmp_path):
