@@ -63,7 +63,7 @@ def output_target(path: str | os.PathLike[str], label: str) -> tuple[bool, Path,
     target = Path(os.path.realpath(given)) if given.is_symlink() else given
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
-        raise InputError(f"{label}: folder {folder} does not exist")
+        raise InputError(f"{label}: {missing_folder(folder)}")
     return False, target, info
 
 
@@ -152,11 +152,23 @@ def make_folder(path: str | os.PathLike[str]) -> Path:
     folder = Path(path)
     if folder.exists() and not folder.is_dir():
         raise InputError(f"{folder} is a file, expected a folder")
+    if folder.is_symlink() and not folder.exists():
+        raise InputError(f"{folder} is a link to nothing (its target is missing, or a loop), expected a folder")
     parent = folder.parent if str(folder.parent) else Path(".")
     if not parent.is_dir():
-        raise InputError(f"cannot create {folder}: folder {parent} does not exist")
+        raise InputError(f"cannot create {folder}: {missing_folder(parent)}")
     folder.mkdir(exist_ok=True)
     return folder
+
+
+def missing_folder(folder: Path) -> str:
+    """Why ``folder``, which is not a folder, cannot take a file: it is a file, a link to
+    nothing, or it does not exist."""
+    if folder.exists():
+        return f"{folder} is a file, not a folder"
+    if folder.is_symlink():
+        return f"{folder} is a link to nothing (its target is missing, or a loop)"
+    return f"folder {folder} does not exist"
 
 
 def plain_json(x: Any) -> Any:

@@ -172,11 +172,15 @@ def _check_folder(folder: Path, what: str) -> None:
 def _writable_folder(out: Path, what: str = "--out") -> Path:
     """Refuse an output folder that cannot be made or written, before the run: a file of
     that name, a missing parent, no write access to it (or to its parent, for a new one)."""
+    from smcpin._io import missing_folder
+
     if out.exists() and not out.is_dir():
         raise InputError(f"{what} {out} is a file, expected a folder")
+    if out.is_symlink() and not out.exists():
+        raise InputError(f"{what} {out} is a link to nothing (its target is missing, or a loop), expected a folder")
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
-        raise InputError(f"{what} {out}: folder {out.parent} does not exist")
+        raise InputError(f"{what} {out}: {missing_folder(parent)}")
     _check_folder(out if out.exists() else parent, f"{what} {out}")
     return out
 

@@ -465,7 +465,7 @@ def _models(robot: Robot, uncertainties: list[Uncertainty], actuator: Actuator) 
 
 def memory_estimate(N: int, B: int, *, nq: int, nv: int, m: int, nu: int, channels: int) -> int:
     """Bytes a run of ``N`` samples and ``B`` rollouts holds at its peak: the tabulated
-    reference (time, position, velocity, acceleration: ``1 + 3 m`` per sample), the logs
+    reference (time, position, velocity, acceleration, jerk: ``1 + 4 m`` per sample), the logs
     (per rollout ``q``, ``v``, command, torque and ``channels`` signal channels) and each
     rollout's result, which copies its logs, the time and the reference, evaluates its
     output (``2 m``: the output and a temporary) and the signals a law computes after the
@@ -475,7 +475,7 @@ def memory_estimate(N: int, B: int, *, nq: int, nv: int, m: int, nu: int, channe
     sample against it."""
     logs = nq + 2 * nv + nu + channels
     result = logs + 1 + 5 * m + channels
-    return int(1.1 * 8 * N * (1 + 3 * m + B * (logs + result)))
+    return int(1.1 * 8 * N * (1 + 4 * m + B * (logs + result)))
 
 
 def _check_memory(run_size: dict[str, int], duration: float, control_dt: float) -> None:

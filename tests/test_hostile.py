@@ -455,3 +455,24 @@ def test_the_memory_estimate_is_what_a_run_holds(request, monkeypatch, arm, law,
     measured = (peak(large) - peak(small)) / (large - small)
     per_sample = estimates[-1]  # the run's whole estimate, made once the law's signals are known
     assert measured <= per_sample <= 1.5 * measured, (measured, per_sample)
+
+
+def test_an_output_folder_that_is_a_dead_link_or_under_a_file_is_said_as_such(tmp_path, capsys, monkeypatch):
+    """A folder output that is a link to nothing (a missing target, a loop) or whose parent
+    is a file says so, where it said 'File exists' or 'folder ... does not exist'."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "dangling").symlink_to(tmp_path / "nowhere")
+    (tmp_path / "loop1").symlink_to(tmp_path / "loop2")
+    (tmp_path / "loop2").symlink_to(tmp_path / "loop1")
+    (tmp_path / "afile").write_text("x")
+    assert main(["simulate", "--robot", "lee1991", "--duration", "0.02", "-q", "--save", "run.npz"]) == 0
+    sweep = ["sweep", "--robot", "lee1991", "--controller", "ctm", "--payload", "0:1:2", "--duration", "0.02", "-q"]
+    for out in ("dangling", "loop1"):
+        for argv in (["plot", "run.npz", "--out", out], [*sweep, "--out", out]):
+            assert main(argv) == 2, argv
+            _one_line_error(capsys, f"{out} is a link to nothing")
+    for argv in (["plot", "run.npz", "--out", "afile/sub"], [*sweep, "--out", "afile/sub"]):
+        assert main(argv) == 2, argv
+        _one_line_error(capsys, "afile is a file, not a folder")
+    assert main(["simulate", "--robot", "lee1991", "--duration", "0.02", "-q", "--json", "afile/x.json"]) == 2
+    _one_line_error(capsys, "--json afile/x.json: afile is a file, not a folder")
