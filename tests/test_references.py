@@ -361,3 +361,16 @@ def test_an_analytic_reference_that_is_not_finite_is_refused_before_the_run(text
     quantity = r"is not finite: its (position|velocity|acceleration|jerk) of channel [12] at t = 0 s is (nan|-?inf)"
     with pytest.raises(smcpin.InputError, match=quantity):
         smcpin.simulate(robot, law, reference, duration=0.05)
+
+
+def test_a_reference_file_whose_name_has_spaces_is_given_quoted(tmp_path, monkeypatch):
+    """--reference "'my motion.csv' degree=3": the text form splits as a shell does, so a
+    file name with spaces is quoted (the page on references says so)."""
+    from smcpin.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "my motion.csv").write_text("t,q1,q2\n0,0,0\n0.05,0.01,0.02\n0.1,0.02,0.03\n")
+    saved = tmp_path / "run.npz"
+    argv = ["simulate", "--robot", "lee1991", "--duration", "0.1", "-q", "--save", str(saved)]
+    assert main([*argv, "--reference", "'my motion.csv' degree=3"]) == 0
+    assert smcpin.load_result(saved).reference[-1] == pytest.approx([0.02, 0.03])
