@@ -82,8 +82,11 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
         return
     in_place, target, info = output_target(given, str(given))
     if in_place:  # a device or a pipe: written in place, never replaced
-        with open(given, mode) as fh:
-            yield fh
+        try:
+            with open(given, mode) as fh:
+                yield fh
+        except OSError as err:  # (a full device: named by the output, not left unnamed)
+            raise _named(err, given) from None
         return
     folder = target.parent if str(target.parent) else Path(".")
     try:  # the temporary name is never longer than a name the folder allows for the file
@@ -100,10 +103,17 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as err:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(err, OSError) and err.filename in (None, tmp):  # a full disk: named by the output
+            raise _named(err, given) from None
         raise
+
+
+def _named(err: OSError, path: Path) -> OSError:
+    """``err`` naming the output ``path`` (a write's error names no file, or the temporary one)."""
+    return OSError(err.errno, err.strerror or str(err), str(path))
 
 
 def cannot_create_in(folder: str | os.PathLike[str]) -> str:

@@ -298,6 +298,13 @@ def dc_motors(model: pin.Model, motors: Any = None) -> DCMotors:
     else:
         raise InputError(f"motors must be a list of DCMotor or a JSON table path, got {motors!r}")
     actuator = DCMotors(table)
+    if isinstance(motors, str | os.PathLike) and len(table) != model.nv:  # said with the file's name
+        raise ShapeError(
+            "motor table",
+            f"({model.nv},)",
+            (len(table),),
+            f"motor table {motors} has {len(table)} motor(s); the arm has {model.nv} joints: one motor per joint",
+        )
     actuator.check(model.nv)
     return actuator
 

@@ -476,3 +476,24 @@ def test_an_output_folder_that_is_a_dead_link_or_under_a_file_is_said_as_such(tm
         _one_line_error(capsys, "afile is a file, not a folder")
     assert main(["simulate", "--robot", "lee1991", "--duration", "0.02", "-q", "--json", "afile/x.json"]) == 2
     _one_line_error(capsys, "--json afile/x.json: afile is a file, not a folder")
+
+
+def test_a_write_that_fails_names_its_output_and_leaves_the_file_as_it_was(tmp_path, capsys, monkeypatch):
+    """A full device (/dev/full) or a full disk under a file being replaced: the one line
+    names the output, where it said only 'No space left on device'; the file keeps its old
+    contents and no temporary file is left beside it."""
+    import errno
+
+    if os.path.exists("/dev/full"):
+        assert main([*QUICK, "--json", "/dev/full"]) == 2
+        _one_line_error(capsys, "No space left on device: /dev/full")
+    report = tmp_path / "run.json"
+    report.write_text("old")
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "fsync", full)
+    assert main([*QUICK, "--json", str(report)]) == 2
+    _one_line_error(capsys, f"No space left on device: {report}")
+    assert report.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["run.json"]

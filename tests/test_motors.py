@@ -356,10 +356,14 @@ def test_bad_actuator_input_is_named(tmp_path, jezernik):
     with pytest.raises(smcpin.InputError, match="expected a list of motors"):
         smcpin.load_motor_table(_table(tmp_path, {"motors": []}))
     one = _table(tmp_path, [JOINT1], "one.json")
+    with pytest.raises(  # a file: named
+        smcpin.ShapeError, match=r"motor table .*one\.json has 1 motor\(s\); the arm has 2 joints: one motor per joint"
+    ):
+        smcpin.simulate(jezernik, "vsc-pi", motors=one, duration=0.01)
     with pytest.raises(
         smcpin.ShapeError, match=r"motor table has shape \(1,\), expected \(2,\): 2 motors, one per joint"
     ):
-        smcpin.simulate(jezernik, "vsc-pi", motors=one, duration=0.01)
+        smcpin.simulate(jezernik, "vsc-pi", motors=smcpin.load_motor_table(one), duration=0.01)
     with pytest.raises(smcpin.ShapeError, match="motor table"):
         smcpin.Plant(jezernik.model, 5e-4, actuator=smcpin.DCMotors(smcpin.load_motor_table(one)))
 
