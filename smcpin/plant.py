@@ -232,28 +232,40 @@ class Plant:
     def _substeps(self) -> int:
         from smcpin.limits import check
 
-        sim_dt = self.options.sim_dt or self.control_dt
-        why = f"sim_dt = {sim_dt:.3g} s"
         if self.motors is not None:
             self.motors.check(self.nv)
-            if self.options.sim_dt is None:
-                # resolve the fastest electrical time constant: at least MOTOR_STEPS_PER_TAU steps
-                fastest = float(self.motors.time_constants.min())
-                why = f"the motors' fastest L/R of {fastest:.3g} s, {MOTOR_STEPS_PER_TAU} steps each"
-                with np.errstate(all="ignore"):
-                    wanted = self.control_dt * MOTOR_STEPS_PER_TAU / fastest
-                check("sim_steps", wanted, f"integration steps of one control period ({why})")  # (inf too)
-                sim_dt = self.control_dt / max(1, math.ceil(wanted))
+        resolving = self.motors is not None and self.options.sim_dt is None
+        sim_dt = self.options.sim_dt or self.control_dt
+        # with motors and no sim_dt: the fastest electrical time constant L/R resolved with at
+        # least MOTOR_STEPS_PER_TAU steps (a count beyond the floats is refused by the check)
         with np.errstate(all="ignore"):
-            ratio = self.control_dt / sim_dt
-        check("sim_steps", ratio, f"integration steps of one control period ({why})")  # before rounding it
-        substeps = round(ratio)
+            if resolving:
+                wanted = self.control_dt * MOTOR_STEPS_PER_TAU / self._fastest_motor()
+            else:
+                wanted = self.control_dt / sim_dt
+        check("sim_steps", wanted, f"integration steps of one control period ({self.step_reason()})")
+        if resolving:
+            return max(1, math.ceil(wanted))
+        substeps = round(wanted)
         if substeps < 1 or abs(substeps * sim_dt - self.control_dt) > 1e-9 * self.control_dt:
             raise InputError(
                 f"the integration step sim_dt = {sim_dt:g} s must divide the control period "
                 f"{self.control_dt:g} s (e.g. {self.control_dt:g}/2 = {self.control_dt / 2:g} s)"
             )
         return int(substeps)
+
+    def _fastest_motor(self) -> float:
+        assert self.motors is not None
+        return float(self.motors.time_constants.min())
+
+    def step_reason(self) -> str:
+        """What sets the plant's step (for a message on how many a run takes): the motors'
+        fastest L/R, a given ``sim_dt``, or the implicit integrator's own step."""
+        if self.motors is not None and self.options.sim_dt is None:
+            return f"the motors' fastest L/R of {self._fastest_motor():.3g} s, {MOTOR_STEPS_PER_TAU} steps each"
+        if self.options.sim_dt is None and getattr(self, "integrator", "") == "rosenbrock":
+            return f"the implicit integrator's step of at most {STIFF_SIM_DT:g} s"
+        return f"sim_dt = {self.options.sim_dt or self.control_dt:.3g} s"
 
     # -- dynamics -------------------------------------------------------------------------
     @property

@@ -370,11 +370,7 @@ def _build(
         raise ShapeError("reference", f"{size['m']} channels", reference.dim, message)
     if given or robot.own_reference:  # (a default reference built for the run fits it)
         _warn_if_cut(reference, duration, "" if given else f"{robot.name}'s default reference")
-    with np.errstate(all="ignore"):  # (a reference that overflows is refused just below)
-        samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
-    for name in ("time", "position", "velocity", "acceleration", "jerk"):  # the law reads them,
-        getattr(samples, name).setflags(write=False)  # never rewrites the run's reference
-    _check_finite_reference(reference, samples)
+    samples = tabulate(reference, n_steps, control_dt)
     if n_settle:  # (said here, before the plant: rollouts run in groups say nothing more)
         _warn_if_moving_at_start(robot, controller.output, samples.velocity[0])
     if actuator is None and controller.command_kind == "voltage":
@@ -1101,10 +1097,16 @@ def _warn_if_cut(reference: Reference, duration: float, which: str = "") -> None
         )
 
 
-def _check_finite_reference(reference: Reference, samples: Any) -> None:
-    """Refuse, in one line, a reference whose samples are not finite (values or durations
-    at the ends of the floats: ``cycloidal end=1e308,0``, ``quintic duration=1e-300``),
-    naming the first time and quantity; a law fed them would only diverge at t = 0."""
+def tabulate(reference: Reference, n_steps: int, control_dt: float) -> Any:
+    """The reference's samples on a run's grid (``n_steps + 1`` samples ``control_dt``
+    apart), read-only (the law reads them, never rewrites the run's reference), refused in
+    one line where they are not finite (values or durations at the ends of the floats:
+    ``cycloidal end=1e308,0``, ``quintic duration=1e-300``), naming the first time and
+    quantity: a law fed them would only diverge at t = 0."""
+    with np.errstate(all="ignore"):  # (what overflows is refused below, without numpy's warnings)
+        samples = reference.evaluate(np.arange(n_steps + 1) * control_dt)
+    for name in ("time", "position", "velocity", "acceleration", "jerk"):
+        getattr(samples, name).setflags(write=False)
     for name in ("position", "velocity", "acceleration", "jerk"):
         values = getattr(samples, name)
         bad = np.argwhere(~np.isfinite(values))
@@ -1115,6 +1117,7 @@ def _check_finite_reference(reference: Reference, samples: Any) -> None:
                 f"{channel + 1} at t = {samples.time[k]:g} s is {values[k, channel]} (values or durations beyond "
                 "what floats hold)"
             )
+    return samples
 
 
 def _check_substeps(plant: Plant, samples: int) -> None:
@@ -1123,14 +1126,11 @@ def _check_substeps(plant: Plant, samples: int) -> None:
     whose inductance makes ``L/R`` tiny, would otherwise run for hours."""
     from smcpin.limits import check
 
-    why = ""
-    if plant.motors is not None and plant.options.sim_dt is None:
-        why = f", to resolve the motors' fastest L/R of {float(plant.motors.time_constants.min()):.3g} s"
     check(
         "sim_steps",
         samples * plant.substeps,
         f"integration steps of the run ({samples} control periods x {plant.substeps:.4g} steps of "
-        f"{plant.dt:.3g} s{why})",
+        f"{plant.dt:.3g} s; {plant.step_reason()})",
     )
 
 

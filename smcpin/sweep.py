@@ -62,6 +62,8 @@ from smcpin.errors import InputError, SimulationError, SmcpinError, failure, use
 
 JOURNAL = "samples.jsonl"
 SPEC_FILE = "sweep.json"
+#: the figure a sweep draws in its folder
+FIGURE = "error_vs_payload.png"
 #: samples per task; fixed, so that in process, on processes and on Dask the same samples are
 #: stepped together and give the same numbers to the last bit
 CHUNK = 32
@@ -407,7 +409,7 @@ def check_references(spec: SweepSpec) -> None:
     output space: a bad reference is refused before the sweep runs or writes anything."""
     if spec.reference is None:
         return
-    from smcpin.simulate import _check_finite_reference
+    from smcpin.simulate import tabulate
 
     robot = cached_robot(spec.robot)
     for name in spec.controllers:
@@ -420,9 +422,7 @@ def check_references(spec: SweepSpec) -> None:
                 f"({law.output.kind})"
             )
         period = spec.control_dt or law.default_control_dt
-        with np.errstate(all="ignore"):
-            samples = reference.evaluate(np.arange(round(spec.duration / period) + 1) * period)
-        _check_finite_reference(reference, samples)  # as a run would, before any sample runs
+        tabulate(reference, round(spec.duration / period), period)  # refused as a run would, before any runs
 
 
 def law_paths(spec: SweepSpec, elsewhere: bool) -> dict[str, str]:
@@ -668,7 +668,7 @@ def _lock(folder: Path) -> Any:
 
 def _a_sweeps_folder(folder: Path) -> None:
     """Refuse an existing folder that holds files and is not a sweep's (no ``sweep.json``):
-    the sweep would replace a file of the user's (its figure, ``error_vs_payload.png``) and
+    the sweep would replace a file of the user's (its figure, :data:`FIGURE`) and
     add its own among them. A new or empty folder is made a sweep's; a sweep's resumes."""
     if not folder.is_dir() or (folder / SPEC_FILE).exists() or (folder / JOURNAL).exists():
         return  # (a journal without its description is refused when it is read)
