@@ -160,15 +160,21 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> int:
 def make_folder(path: str | os.PathLike[str]) -> Path:
     """Create a folder (not its parents: a typo in a path should not build a tree)."""
     folder = Path(path)
-    if folder.exists() and not folder.is_dir():
-        raise InputError(f"{folder} is a file, expected a folder")
-    if folder.is_symlink() and not folder.exists():
-        raise InputError(f"{folder} is a link to nothing (its target is missing, or a loop), expected a folder")
+    refuse_non_folder(folder, str(folder))
     parent = folder.parent if str(folder.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(f"cannot create {folder}: {missing_folder(parent)}")
     folder.mkdir(exist_ok=True)
     return folder
+
+
+def refuse_non_folder(folder: Path, label: str) -> None:
+    """Refuse, in one line starting with ``label``, a path given for a folder that is a file
+    or a link to nothing (a new folder, not there yet, passes)."""
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"{label} is a file, expected a folder")
+    if folder.is_symlink() and not folder.exists():
+        raise InputError(f"{label} is a link to nothing (its target is missing, or a loop), expected a folder")
 
 
 def missing_folder(folder: Path) -> str:

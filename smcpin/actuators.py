@@ -140,11 +140,13 @@ class DCMotors:
         flat._lay_out(columns=False)
         return flat
 
-    def check(self, nv: int) -> None:
+    def check(self, nv: int, source: str = "") -> None:
         """Refuse (:class:`ShapeError`) a table that does not hold one motor per joint of an
-        arm with ``nv`` joints."""
+        arm with ``nv`` joints; ``source``: the file it was read from, which the message names."""
         if self.n != nv:
-            raise ShapeError("motor table", f"({nv},): {nv} motors, one per joint", (self.n,))
+            named = f"motor table {source} has {self.n} motor(s); the arm has {nv} joints: one motor per joint"
+            expected = f"({nv},): {nv} motors, one per joint"
+            raise ShapeError("motor table", expected, (self.n,), named if source else None)
 
     def voltage(self, u: FloatArray) -> FloatArray:
         """The armature voltage a command ``(n, B)`` gives: clipped at the voltage limit."""
@@ -298,14 +300,7 @@ def dc_motors(model: pin.Model, motors: Any = None) -> DCMotors:
     else:
         raise InputError(f"motors must be a list of DCMotor or a JSON table path, got {motors!r}")
     actuator = DCMotors(table)
-    if isinstance(motors, str | os.PathLike) and len(table) != model.nv:  # said with the file's name
-        raise ShapeError(
-            "motor table",
-            f"({model.nv},)",
-            (len(table),),
-            f"motor table {motors} has {len(table)} motor(s); the arm has {model.nv} joints: one motor per joint",
-        )
-    actuator.check(model.nv)
+    actuator.check(model.nv, str(motors) if isinstance(motors, str | os.PathLike) else "")
     return actuator
 
 

@@ -93,8 +93,6 @@ def _bounds(items: Sequence[str]) -> Any:
 
 #: the files the running command reads, as (option, path): an output naming one is refused
 _READS: list[tuple[str, str]] = []
-#: the figure a sweep draws in its folder
-FIGURE = "error_vs_payload.png"
 
 
 def _reads(args: argparse.Namespace) -> list[tuple[str, str]]:
@@ -172,12 +170,9 @@ def _check_folder(folder: Path, what: str) -> None:
 def _writable_folder(out: Path, what: str = "--out") -> Path:
     """Refuse an output folder that cannot be made or written, before the run: a file of
     that name, a missing parent, no write access to it (or to its parent, for a new one)."""
-    from smcpin._io import missing_folder
+    from smcpin._io import missing_folder, refuse_non_folder
 
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{what} {out} is a file, expected a folder")
-    if out.is_symlink() and not out.exists():
-        raise InputError(f"{what} {out} is a link to nothing (its target is missing, or a loop), expected a folder")
+    refuse_non_folder(out, f"{what} {out}")
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(f"{what} {out}: {missing_folder(parent)}")
@@ -191,8 +186,8 @@ def _outside_folder(path: str | None, what: str, folder: Path) -> None:
     next run refuses."""
     if path is None or path == "-":
         return
-    inside = Path(os.path.realpath(path)).parent
-    if inside == Path(os.path.realpath(folder)) or Path(os.path.realpath(folder)) in inside.parents:
+    inside, own = Path(os.path.realpath(path)).parent, Path(os.path.realpath(folder))
+    if inside == own or own in inside.parents:
         raise InputError(
             f"{what} {path} is inside the sweep's folder {folder}, which holds the sweep's own files alone: "
             "give it a path outside"
@@ -981,7 +976,7 @@ def _sweep(args: argparse.Namespace) -> int:
     out = _writable_folder(Path(args.out or f"sweep-{Path(spec.robot).stem}-{sweep.digest(spec)}"))
     _outside_folder(args.json, "--json", out)
     if out.is_dir():  # (a link there to an input would replace it)
-        _writable(str(out / FIGURE), "the sweep's figure")
+        _writable(str(out / sweep.FIGURE), "the sweep's figure")
     try:
         with CONSOLE.bar(len(spec.jobs()), "sample", "sweep") as bar:
             result = sweep.run(
@@ -998,7 +993,7 @@ def _sweep(args: argparse.Namespace) -> int:
     if result.skipped:
         say(f"resumed: {result.skipped} samples were already in {out}")
     say(result.table())
-    figure = result.figure(out / FIGURE)
+    figure = result.figure(out / sweep.FIGURE)
     say(f"samples in {out / sweep.JOURNAL}; figure {figure}")
     if args.json:
         size = write_text_atomic(args.json, strict_json(result.to_json(), indent=1))
