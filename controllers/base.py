@@ -291,6 +291,15 @@ class Controller(ABC):
         (``design``, a rollout's record) relied on; None where there is nothing to check."""
         return None
 
+    @classmethod
+    def run_premises(cls, design: dict[str, Any], result: Any) -> list[tuple[str, bool, str]]:
+        """The premises of the design's certificate (its error bound) that a run can measure,
+        checked by :func:`smcpin.certificate.evaluate` after the run: ``(what it says,
+        whether it held, the figures)`` each, from one rollout's design record and result.
+        Default: none beyond those every certificate checks (the run completed, the command
+        within the effort limits)."""
+        return []
+
     def evaluation_signals(self, result: Any, rollout: int = 0) -> dict[str, tuple[FloatArray, str]]:
         """Signals computed after a run from the plant's logs of one rollout's ``result``, for
         evaluation only (e.g. the true disturbance a law estimated, to compare with its

@@ -12,6 +12,7 @@ Each law's own rule (its paper's condition) lives next to the law.
 from __future__ import annotations
 
 import itertools
+import math
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from smcpin.certificate import unmet
 from smcpin.errors import DesignWarning
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
@@ -288,4 +290,64 @@ def effort_check(
             DesignWarning,
             stacklevel=4,
         )
-    return {"effort_margin": [float(x) if np.isfinite(x) else None for x in margins]}
+    return {
+        "effort_margin": [float(x) if np.isfinite(x) else None for x in margins],
+        "effort_limit": [float(x) if np.isfinite(x) else None for x in limit],
+    }
+
+
+# -- certificates ------------------------------------------------------------------------
+#: a premise of a design's error bound: (what it says, whether it holds, the figures)
+Premise = tuple[str, bool, str]
+
+
+def design_premises(record: dict[str, Any]) -> list[Premise]:
+    """The premises every designed error bound rests on, checked on the declared set before
+    the run, from a rollout's design ``record``: the reference is in joint coordinates (the
+    design saw its states), each joint's effort limit can drive it on every corner of the
+    declared set (:func:`effort_check`'s margins), and a constant inertia's time-delay
+    estimate contracts (:func:`design_inertia`'s contraction below 1)."""
+    out: list[Premise] = []
+    joint = record.get("joint_reference", True)
+    out.append(("the reference is in joint coordinates", bool(joint), "" if joint else "a task-space reference"))
+    margins = record.get("effort_margin")
+    if margins is not None:
+        finite = [m for m in margins if m is not None]
+        worst = min(finite) if finite else math.inf
+        out.append(
+            (
+                "the effort limits drive the reference on every corner of the declared set",
+                worst >= 1.0,
+                f"the smallest margin (limit over need) is {worst:.3g}",
+            )
+        )
+    rho = record.get("contraction")
+    if rho is not None:
+        out.append(
+            (
+                "the disturbance estimate contracts (||I - M^-1 J|| < 1) over the reference and the declared set",
+                float(rho) < 1.0,
+                f"contraction {float(rho):.3g}",
+            )
+        )
+    return out
+
+
+def certify(record: dict[str, Any], bound: float | None, premises: list[Premise], rests_on: str) -> None:
+    """Record a design's error bound in ``record`` only where every premise holds:
+    ``record["error_bound"]`` is the bound or None, and ``record["certificate"]`` says
+    ``certified`` (with the bound and what it rests on) or ``void`` (naming the first premise
+    that fails). A bound that is not finite is void ("no ball follows")."""
+    premises = [*design_premises(record), *premises]
+    if bound is None or not math.isfinite(bound):
+        premises.append(("the condition leaves a finite ball", False, "no finite bound follows"))
+    broken = [p for p in premises if not p[1]]
+    status = "void" if broken else "certified"
+    record["error_bound"] = float(bound) if status == "certified" and bound is not None else None
+    record["certificate"] = {
+        "status": status,
+        "error_bound": record["error_bound"],
+        "rests_on": rests_on,
+        "premises": [{"premise": p, "held": held, "figures": fig} for p, held, fig in premises],
+        "why": None if not broken else unmet(*broken[0]),
+    }

@@ -36,6 +36,7 @@ from smcpin._validate import check_gain, floats, gain_matrix, nonnegative_gain, 
 from smcpin.columns import dot, matvec
 from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.controllers.design import (
+    certify,
     design_inertia,
     designed_pole,
     effort_check,
@@ -122,6 +123,24 @@ def surface_error_gain(T1: float, T2: float, T3: float) -> float:
     t = np.linspace(0.0, horizon, 20001)
     _, h = impulse(([1.0, 0.0], [T3, T2, T1]), T=t)
     return float(np.trapezoid(np.abs(h), t))
+
+
+def _free_response(T1: float, T2: float, T3: float, int_e0: float, e0: float) -> float:
+    """``sup_t |e(t)|`` of the surface's free response, ``T3 ed = -T1 int(e) - T2 e`` (15)
+    with ``S = 0``, from ``(int e, e) = (int_e0, e0)``: what a start off the reference adds to
+    the error a bounded ``S`` allows."""
+    from scipy.linalg import expm
+
+    if int_e0 == 0.0 and e0 == 0.0:
+        return 0.0
+    A = np.array([[0.0, 1.0], [-T1 / T3, -T2 / T3]])
+    slowest = float(-np.linalg.eigvals(A).real.max())
+    if slowest <= 0:
+        return math.inf
+    t = np.linspace(0.0, 40.0 / slowest, 801)
+    E = expm(t[:, None, None] * A)  # (k, 2, 2)
+    e = E[:, 1, :] @ np.array([int_e0, e0])
+    return float(np.abs(e).max())
 
 
 def _disturbance(
@@ -287,7 +306,41 @@ def design_gains(
         effort = effort_check(nominal, reference, law.name)
         records = [{**rec, **effort, "gains": gain_record} for rec in records]
         law.add_design(records)
+        if fo or so:
+            for rec in law.design.get("rollouts", [law.design]):
+                _certify(rec, so)
     return out
+
+
+def _certify(record: dict[str, Any], so: bool) -> None:
+    """The a-priori part of the run's certificate (:func:`~smcpin.controllers.design.certify`):
+    the sliding condition met on the declared set, and the plant's answer to the command
+    through ``B0`` (the eigenvalues ``G`` of ``M^-1 B0``) within ``(0, 2)``, on top of the
+    premises every design shares; the run checks its surface (``run_premises``)."""
+    G_m, G_M = record["G"]
+    premises = []
+    if "contraction" not in record:  # a B0 given, not designed: its spread over the declared set
+        record["contraction"] = max(1.0 - G_m, G_M - 1.0)
+    if so:
+        premises.append(
+            (
+                "the sub-optimal law's condition holds on the declared set",
+                bool(record.get("condition_met")),
+                f"V_M needed {record.get('V_M_needed', math.inf):.4g}",
+            )
+        )
+    certify(
+        record,
+        record.get("error_bound"),
+        premises,
+        "Ferrara & Magnani (2007): "
+        + (
+            "the sub-optimal law (18)-(21) holds S within its sampling ball"
+            if so
+            else "condition (17) holds S in its ball"
+        )
+        + f"; sup |e_i| <= {record['surface_error_gain']:.4g} sup |S_i| from a start on the reference",
+    )
 
 
 def _per_rollout(values: list[Any], rows: int) -> Any:
@@ -508,6 +561,41 @@ class CompensatedInverseDynamics(Controller):
                 self._L1_const, self._no_drift = L1, np.zeros((r, 1))
                 self._fast = "identity" if self.output.kind == "joints" else "linear"
         self.setup_law(nominal, q0, v0, reference)
+
+    @classmethod
+    def run_premises(cls, design: dict[str, Any], result: Any) -> list[tuple[str, bool, str]]:
+        """What the run shows of its certificate's premises: each ``|S_i|`` within the level
+        the bound is computed from (``error_bound / c``, ``c`` the surface's error gain) over
+        the whole run, and the start: the free response of ``(int e, e)`` from the run's first
+        sample plus ``c sup |S_i|`` within the bound on every channel."""
+        S = result.signals.get("S")
+        gains = design.get("gains") or {}
+        if S is None or not len(S) or "T" not in gains:
+            return [("the run logged its surface S", False, "no S in the run")]
+        bound, c = float(design.get("error_bound") or 0.0), float(design["surface_error_gain"])
+        level = bound / c
+        peak = np.abs(S).max(axis=0)
+        out = [
+            (
+                "the surface stays within the level of the bound, |S_i| <= error_bound / c, over the run",
+                bool(np.all(peak <= level)),
+                f"max |S_i| = {peak.max():.4g}, level {level:.4g}",
+            )
+        ]
+        T1, T2, T3 = (np.broadcast_to(np.asarray(t, dtype=float), (S.shape[1],)) for t in gains["T"])
+        e0 = -result.error[0]  # Ferrara's e = Z - Z_r
+        ed0 = result.v[0] - result.reference_velocity[0]  # a joint output: Zd = v
+        int_e0 = (S[0] - T2 * e0 - T3 * ed0) / T1
+        free = np.array([_free_response(T1[i], T2[i], T3[i], int_e0[i], e0[i]) for i in range(S.shape[1])])
+        worst = float((free + c * peak).max())
+        out.append(
+            (
+                "the run starts on the reference: the free response plus c max |S_i| within the bound",
+                worst <= bound,
+                f"free response up to {free.max():.3g}, in all {worst:.3g}, bound {bound:.3g}",
+            )
+        )
+        return out
 
     #: the law needs ``G G^T`` invertible (eq. 9): a start where ``L1`` loses rank is refused
     #: (the inverse dynamics of eq. (5) takes a least-squares ``L1^+`` there and warns)

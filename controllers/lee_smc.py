@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain
 from smcpin.columns import matvec, norm
 from smcpin.controllers.base import Controller, ControllerParams
-from smcpin.controllers.design import design_inertia, designed_pole, effort_check
+from smcpin.controllers.design import certify, design_inertia, designed_pole, effort_check
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
@@ -122,6 +122,8 @@ class LeeSMC(Controller):
             gains, records = design_gains(nominal, reference, self.dt, self.J_N, self.theorem, p)
             effort = effort_check(nominal, reference, self.name)
             self.add_design([{**rec, **effort} for rec in records])
+            for rec in self.design.get("rollouts", [self.design]):
+                self._certify(rec)
         Kp, Kv = gain_matrix("Kp", gains["Kp"], n), gain_matrix("Kv", gains["Kv"], n)
         self._diagonal = not (
             np.count_nonzero(Kp - np.diag(np.diag(Kp))) or np.count_nonzero(Kv - np.diag(np.diag(Kv)))
@@ -161,6 +163,80 @@ class LeeSMC(Controller):
         # the residual n of (24) is recovered after the run from the logged s (see
         # evaluation_signals); what it needs from before t = 0 (a settling phase) is kept here
         self._before_start: tuple[FloatArray, FloatArray] | None = None
+
+    def _certify(self, record: dict[str, Any]) -> None:
+        """The a-priori part of the run's certificate (:func:`~smcpin.controllers.design.certify`):
+        condition (28) or (39) at ``CERTIFIED_N`` times the estimated residual, on top of the
+        premises every design shares; the run checks the rest (:meth:`run_premises`)."""
+        g = record["gains"]
+        name, eq = ("N", "(28)") if self.theorem == 1 else ("N_inf", "(39)")
+        N_cert = record["N_certified"]
+        margin = g["kx2"] + g["kx1"] * g["delta"] - N_cert
+        held = margin > 0 if self.theorem == 1 else margin >= 0
+        premise = (
+            f"condition {eq} holds for {name} up to {CERTIFIED_N:g} x its a-priori estimate (an estimate, "
+            "not a bound: the run checks its measured residual)",
+            bool(held),
+            f"kx2 + kx1 delta = {g['kx2'] + g['kx1'] * g['delta']:.4g}, {name} allowed {N_cert:.4g}",
+        )
+        certify(
+            record,
+            record.get("error_bound"),
+            [premise],
+            f"Lee (1991) Theorem {self.theorem} and Lemma 1 (10c): with {name} <= {N_cert:.4g} along the run, "
+            f"(24) keeps ||s|| <= gamma = {record['gamma']:.4g}, so ||e|| <= K gamma / lambda from a start on "
+            "the reference",
+        )
+
+    @classmethod
+    def run_premises(cls, design: dict[str, Any], result: Any) -> list[tuple[str, bool, str]]:
+        """What the run itself shows of the certificate's premises: the measured residual
+        within the one the bound allows, the surface within its ball over the whole run, and
+        a start on the reference (Lemma 1's ``K ||x(0)||`` a small share of the bound)."""
+        s = result.signals.get("s")
+        gains = design.get("gains") or {}
+        if s is None or not len(s) or "gamma" not in design:
+            return [("the run logged its surface s", False, "no s in the run")]
+        name = "N" if cls.theorem == 1 else "N_inf"
+        metrics = result.metrics()
+        out: list[tuple[str, bool, str]] = []
+        if name in metrics:
+            measured = max(metrics[name])
+            allowed = float(design["N_certified"])
+            out.append(
+                (
+                    f"the measured {name} is within the {name} the bound allows",
+                    measured <= allowed,
+                    f"measured {measured:.4g}, allowed {allowed:.4g}",
+                )
+            )
+        size = float(np.linalg.norm(s, axis=1).max())
+        gamma = float(design["gamma"])
+        out.append(
+            (
+                "the surface stays in its ball, ||s|| <= gamma, over the run",
+                size <= gamma,
+                f"max ||s|| = {size:.4g}, gamma = {gamma:.4g}",
+            )
+        )
+        # x(0) = (int e(0), e(0)), with int e(0) from s(0) = ed(0) + Kv e(0) + Kp int e(0) (6)
+        n = s.shape[1]
+        Kp, Kv = gain_matrix("Kp", gains["Kp"], n), gain_matrix("Kv", gains["Kv"], n)
+        e0 = result.error[0]
+        ed0 = result.reference_velocity[0] - result.v[0]  # a joint-space law: the output speed is v
+        int_e0 = np.linalg.solve(Kp, s[0] - ed0 - Kv @ e0)
+        K = float(design["lemma1_K"])
+        start = K * float(np.linalg.norm(np.concatenate([int_e0, e0])))
+        reached = start + K * size / float(design["lemma1_lambda"])
+        bound = float(design.get("error_bound") or 0.0)
+        out.append(
+            (
+                "the run starts on the reference: Lemma 1's K ||x(0)|| + K max||s|| / lambda within the bound",
+                reached <= bound,
+                f"K ||x(0)|| = {start:.3g}, in all {reached:.3g}, bound {bound:.3g}",
+            )
+        )
+        return out
 
     def nominal_inertia(self, nominal: NominalModel, reference: ReferenceSamples) -> FloatArray:
         """The constant ``J_N`` chosen by the parameters (validated against the model):
@@ -296,6 +372,11 @@ N_MARGIN = 2.0
 #: Lemma 1's decay rate lambda as a fraction of the sliding surface's slowest pole (the
 #: paper's 10 for its double pole at -20)
 LEMMA_LAMBDA = 0.5
+#: the residual a certificate's bound allows, as a multiple of the design's estimate of N
+#: (ours): the ball gamma and the error bound are computed at this N, which the designed
+#: gains dominate (they meet (28) / (39) up to ``N_MARGIN`` times the estimate), and the run
+#: checks its measured N and its surface against it
+CERTIFIED_N = 1.5
 
 
 def estimate_residual(
@@ -387,7 +468,7 @@ def design_gains(
     models get their own kx2 and delta, as each would alone). Returns the gains (kx2 and
     delta as ``(1, B)`` rows where the rollouts' designs differ) and one record per rollout.
     """
-    from smcpin.controllers.design import per_model_inertia, reference_states
+    from smcpin.controllers.design import gain_range, per_model_inertia, reference_states
 
     n, h = nominal.nv, float(dt)
     p = designed_pole(h)
@@ -402,7 +483,9 @@ def design_gains(
     J_list = iter(per_model_inertia(np.asarray(J_N, dtype=float), nominal))
 
     def one(model: Any, data: Any) -> tuple[float, float, dict[str, Any]]:
-        N, N_inf = estimate_residual(nominal, model, data, next(J_list), states, h)
+        J = next(J_list)
+        N, N_inf = estimate_residual(nominal, model, data, J, states, h)
+        lo, hi = gain_range(nominal, model, data, J, states.q)
         need = N if theorem == 1 else N_inf
         if given.kx2 is not None:
             kx2 = float(given.kx2)
@@ -421,16 +504,22 @@ def design_gains(
         else:  # no switching term: delta plays no part
             delta = float(PAPER_GAINS["delta"])
         delta = max(delta, 1e-12)
-        gamma = ultimate_bound(kx1, kx2, delta, need) * (math.sqrt(n) if theorem == 2 else 1.0)
+        # the certificate's ball: (24) with ||n|| (or each |n_i|) up to CERTIFIED_N x the estimate
+        N_cert = CERTIFIED_N * need
+        element = ultimate_bound(kx1, kx2, delta, N_cert)
+        gamma = element * (math.sqrt(n) if theorem == 2 else 1.0)
         record = {
             "N_estimate": N,
             "N_inf_estimate": N_inf,
+            "N_certified": N_cert,
+            "contraction": max(1.0 - lo, hi - 1.0),
             "samples": len(states.q),
             "joint_reference": states.joint,
             "pole": p,
             "condition": condition,
             "condition_bound": need - kx1 * delta,
             "gamma": gamma,
+            "gamma_element": element,
             "lemma1_K": lemma.K,
             "lemma1_lambda": lemma.lam,
             "error_bound": lemma.eps1(gamma),

@@ -176,6 +176,8 @@ CELL_KEYS = (
     "status",
     "error_max",
     "error_tail_max",
+    "certificate",
+    "certificate_why",
     "error_bound",
     "within_bound",
     "condition_held",
@@ -249,14 +251,16 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
     from smcpin.robots import effort_limits
 
     limit = effort_limits(robot.model)
-    error, tail, use, tv, bounds, held = [], [], [], [], [], []
+    error, tail, use, tv, bounds, held, certificates = [], [], [], [], [], [], []
     for r in results:
+        certificate = r.certificate()
+        certificates.append(certificate)
         if len(r.time) < 2:
             continue
         m = r.metrics()
         design = r.settings.get("design") or {}
-        if design.get("error_bound") is not None:
-            bounds.append(float(design["error_bound"]))
+        if certificate["status"] == "certified":
+            bounds.append(float(certificate["error_bound"]))
         verdict = law.check_design(design, m)
         if verdict is not None:
             held.append(verdict)
@@ -273,10 +277,12 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
         "torque_use": max(use) if use else math.inf,
         "control_tv": max(tv) if tv else math.inf,
         "integrator": results[0].settings.get("integrator", ""),
-        # the error the law's design guarantees (its paper's bound), where it gives one, and
-        # whether the measured run stayed within it and met the design's condition
-        "error_bound": max(bounds) if bounds else None,
-        "within_bound": (max(error) <= max(bounds)) if bounds and error else None,
+        # the error the law's design guarantees (its certificate: every premise held on every
+        # rollout), whether the run stayed within it (False: a defect), and the design's condition
+        "certificate": _certificate(certificates),
+        "certificate_why": next((c["why"] for c in certificates if c["status"] == "void"), None),
+        "error_bound": max(bounds) if bounds and len(bounds) == len(results) else None,
+        "within_bound": (max(error) <= max(bounds)) if bounds and error and len(bounds) == len(results) else None,
         "condition_held": all(held) if held else None,
     }
     diverged = [r.divergence for r in results if r.divergence is not None]
@@ -284,6 +290,15 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
         d = diverged[0]
         out["message"] = f"diverged at t = {d['time']:.3f} s: {d['quantity']} of {d['joint']}"
     return out
+
+
+def _certificate(certificates: list[dict[str, Any]]) -> str:
+    """A cell's certificate: ``certified`` where every rollout's is, ``void`` where one
+    rollout's is, else ``none`` (its law's design gives no bound)."""
+    statuses = {c["status"] for c in certificates}
+    if "void" in statuses:
+        return "void"
+    return "certified" if statuses == {"certified"} else "none"
 
 
 def _cell_task(args: tuple[str, str, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
@@ -380,7 +395,8 @@ def table(report: dict[str, Any]) -> str:
             c.get("message") or "",
             "implicit plant" if c.get("integrator") == "rosenbrock" else "",
             "design warned" if c.get("design_warning") else "",
-            "above its design bound" if c.get("within_bound") is False else "",
+            "ABOVE ITS CERTIFIED BOUND" if c.get("within_bound") is False else "",
+            "certificate void" if c.get("certificate") == "void" else "",
             "design condition not met by the measured run" if c.get("condition_held") is False else "",
         ]
         note = "; ".join(n for n in notes if n)
@@ -393,11 +409,13 @@ def table(report: dict[str, Any]) -> str:
     passed = sum(c["pass"] for c in robust)
     per_law = {name: [c for c in cells if c["controller"] == name] for name in report["controllers"]}
     lines += ["", "per law: " + ", ".join(f"{n} {sum(c['pass'] for c in cs)}/{len(cs)}" for n, cs in per_law.items())]
-    bounded = [c for c in cells if c.get("within_bound") is not None]
-    if bounded:
+    certified = [c for c in cells if c.get("certificate") == "certified"]
+    void = [c for c in cells if c.get("certificate") == "void"]
+    if certified or void:
         lines.append(
-            f"within the design's error bound: {sum(bool(c['within_bound']) for c in bounded)} of the {len(bounded)} "
-            "cells whose design gives one (bound: the error its paper's condition guarantees for the declared bounds)"
+            f"certificates: {len(certified)} cells certified (every premise of the design's error bound held on "
+            f"every rollout), {len(void)} void (a premise broke: see certificate_why); "
+            f"{sum(c.get('within_bound') is False for c in certified)} certified cells above their bound"
         )
     lines += [
         "",

@@ -128,6 +128,15 @@ class Result:
             out.update(_derived_metrics(cls, self.signals, out))
         return out
 
+    def certificate(self) -> dict[str, Any]:
+        """Whether the run holds the error bound its law's design promised
+        (:func:`smcpin.certificate.evaluate`): ``status`` ``"certified"`` (with
+        ``error_bound`` [rad]), ``"void"`` (``why`` names the premise that broke) or
+        ``"none"`` (the design gives no bound), and every premise checked."""
+        from smcpin.certificate import evaluate
+
+        return evaluate(self)
+
     def _law_class(self) -> Any:
         """The run's law (its class), where it can be found: the run's own, or the one its
         settings name; None otherwise."""
@@ -370,6 +379,7 @@ class Result:
             "status": self.status,
             "divergence": self.divergence,
             "metrics": self.metrics(),
+            "certificate": self.certificate(),
             "settings": settings,
             "timing": self.timing,
         }
