@@ -94,12 +94,14 @@ nav:
       - Simulation:
           - smcpin.simulate: api/simulate.md
           - smcpin.result: api/result.md
+          - smcpin.certificate: api/certificate.md
           - smcpin.plant: api/plant.md
           - smcpin.nominal: api/nominal.md
           - smcpin.columns: api/columns.md
       - Arms and uncertainty:
           - smcpin.robots: api/robots.md
           - smcpin.chain: api/chain.md
+          - smcpin.random_arms: api/random_arms.md
           - smcpin.uncertainty: api/uncertainty.md
           - smcpin.bounds: api/bounds.md
           - smcpin.actuators: api/actuators.md

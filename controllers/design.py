@@ -89,14 +89,29 @@ def reference_states(nominal: NominalModel, reference: ReferenceSamples, samples
     return States(q=[nominal.q_start], v=zero, a=zero, jerk=zero, time=np.zeros(1), joint=False, step=zero)
 
 
+def declared_bounds(nominal: NominalModel) -> Any:
+    """The bounds a design assumes: those declared (``nominal.bounds``), else the default
+    set of :func:`smcpin.bounds.default_bounds` (nothing declared is not an exact model:
+    ``Bounds()`` declares one)."""
+    from dataclasses import replace
+
+    from smcpin.bounds import default_bounds
+    from smcpin.robots import default_end_effector
+
+    if nominal.bounds is not None:
+        return nominal.bounds
+    bounds = default_bounds(nominal.model)
+    # a nominal model made without an end effector: the payload at the frame farthest down the arm
+    return bounds if nominal.end_effector else replace(bounds, frame=default_end_effector(nominal.model))
+
+
 def true_arms(nominal: NominalModel, model: Any) -> list[tuple[Any, float]]:
     """The corners of the declared set of true arms for one nominal model: ``(model, k)``
     pairs whose rigid-body terms times ``k`` bound the truth (the nominal model and, with a
     payload bound, the nominal model carrying it; each scaled by the least and the most of
     :meth:`Bounds.inertia_range`)."""
-    from smcpin.bounds import Bounds
 
-    bounds = nominal.bounds or Bounds()
+    bounds = declared_bounds(nominal)
     shrink, grow = bounds.inertia_range()
     models = [model]
     if bounds.payload > 0:
@@ -112,10 +127,9 @@ def _inertias(
     payload bound (the same where no payload is declared)."""
     import pinocchio as pin
 
-    from smcpin.bounds import Bounds
     from smcpin.columns import symmetric
 
-    bounds = nominal.bounds or Bounds()
+    bounds = declared_bounds(nominal)
     Ms = [symmetric(pin.crba(model, data, q)) for q in configurations]
     if bounds.payload <= 0:
         return Ms, Ms
@@ -124,33 +138,65 @@ def _inertias(
     return Ms, [symmetric(pin.crba(loaded, loaded_data, q)) for q in configurations]
 
 
-def _pencil(J: FloatArray, Ms: list[Any], heavy: list[Any], shrink: float, grow: float) -> tuple[float, float]:
+def _pencil(J: Any, Ms: list[Any], heavy: list[Any], shrink: float, grow: float) -> tuple[float, float]:
     """The least and the largest eigenvalue of ``M_true^-1 J`` over the configurations and
     the declared set: ``lambda(J, M_true) = lambda(J, M_nominal) / (M_true / M_nominal)``,
-    the lightest arm (no payload, inertia ``shrink`` times) giving the largest."""
+    the lightest arm (no payload, inertia ``shrink`` times) giving the largest. ``J``: one
+    constant ``(n, n)``, or one per configuration ``(k, n, n)`` (a configuration-dependent
+    inertia, evaluated where ``Ms`` is)."""
     from scipy.linalg import eigh
 
-    hi = max(float(eigh(J, M, eigvals_only=True)[-1]) for M in Ms) / shrink
-    lo = min(float(eigh(J, M, eigvals_only=True)[0]) for M in heavy) / grow
+    Js = J if np.ndim(J) == 3 else [J] * len(Ms)
+    hi = max(float(eigh(Jk, M, eigvals_only=True)[-1]) for Jk, M in zip(Js, Ms, strict=True)) / shrink
+    lo = min(float(eigh(Jk, M, eigvals_only=True)[0]) for Jk, M in zip(Js, heavy, strict=True)) / grow
     return lo, hi
 
 
 def gain_range(
-    nominal: NominalModel, model: Any, data: Any, J: FloatArray, configurations: list[FloatArray]
+    nominal: NominalModel, model: Any, data: Any, J: Any, configurations: list[FloatArray]
 ) -> tuple[float, float]:
     """The range ``[lo, hi]`` of the eigenvalues of ``M^-1 J`` over ``configurations`` and the
-    declared set of true arms about one nominal ``model``, for a constant inertia ``J``: how
-    much of an acceleration a law commands through ``J`` the plant gives, at least and at most."""
-    from smcpin.bounds import Bounds
+    declared set of true arms about one nominal ``model``, for a constant inertia ``J`` (or a
+    :class:`ConfigurationInertia`): how much of an acceleration a law commands through ``J``
+    the plant gives, at least and at most."""
 
-    shrink, grow = (nominal.bounds or Bounds()).inertia_range()
+    shrink, grow = declared_bounds(nominal).inertia_range()
     Ms, heavy = _inertias(nominal, model, data, configurations)
+    if isinstance(J, ConfigurationInertia):
+        J = np.array([J.scale_of(model) * M for M in Ms])
     return _pencil(J, Ms, heavy, shrink, grow)
 
 
+@dataclass(frozen=True, eq=False)
+class ConfigurationInertia:
+    """An inertia that follows the configuration: ``J(q) = c M_hat(q)``, the nominal model's
+    mass matrix at the measured ``q`` times a designed scale ``c`` (one per distinct nominal
+    model, in the order :meth:`NominalModel.per_model` visits them). A time-delay estimate
+    through it contracts by ``||I - c M^-1 M_hat||``, which the declared mass and length
+    bounds and the payload bound bound on any arm, however its inertia varies along the
+    motion (where no constant one can)."""
+
+    scales: tuple[float, ...]
+    models: tuple[Any, ...]
+
+    def scale_of(self, model: Any) -> float:
+        """The scale of one of the nominal models."""
+        return self.scales[next(i for i, m in enumerate(self.models) if m is model)]
+
+    def at(self, nominal: NominalModel, q: FloatArray) -> FloatArray:
+        """``J(q)`` of each column of ``q`` ``(nq, B)``: ``(B, nv, nv)``."""
+        M = nominal.mass_matrix(q)
+        if len(self.scales) == 1:
+            return self.scales[0] * M  # type: ignore[no-any-return]
+        scale = np.empty(nominal.size)
+        for c, group in zip(self.scales, nominal.groups, strict=True):
+            scale[group] = c
+        return scale[:, None, None] * M  # type: ignore[no-any-return]
+
+
 def design_inertia(
-    nominal: NominalModel, reference: ReferenceSamples, what: str = "J_N"
-) -> tuple[FloatArray, dict[str, Any]]:
+    nominal: NominalModel, reference: ReferenceSamples, what: str = "J_N", *, configuration: bool = False
+) -> tuple[Any, dict[str, Any]]:
     """A constant inertia ``J`` for a law that divides the plant's answer by it (Lee's
     time-delay estimate (19), Ferrara & Magnani's ``B0``), designed for the arm, its
     reference and the declared bounds (``nominal.bounds``).
@@ -177,23 +223,42 @@ def design_inertia(
     the true M lies between the scaled nominal ones); the length errors' shift of the
     centres of mass makes their part an approximation.
 
-    Returns ``J`` (``(n, n)``, or ``(B, n, n)`` with a nominal model per rollout) and the
-    design's record: the candidate, the scale, the contraction and ``[lo, hi] * c``.
+    With ``configuration`` (a law that can take it), where neither constant candidate
+    contracts within ``SLOW_CONTRACTION`` (an arm whose inertia varies along the motion
+    more than one constant can follow), the inertia follows the configuration,
+    ``J(q) = c M_hat(q)`` (:class:`ConfigurationInertia`, ours): its pencil with the true M
+    is bounded by the declared set alone, ``[1 / grow, 1 / shrink]`` and the payload's share,
+    on any arm; it is kept where its contraction is the smaller.
+
+    Returns ``J`` (``(n, n)``, ``(B, n, n)`` with a nominal model per rollout, or a
+    :class:`ConfigurationInertia`) and the design's record: the candidate, the scale, the
+    contraction and ``[lo, hi] * c``.
     """
     import pinocchio as pin
 
-    from smcpin.bounds import Bounds
     from smcpin.columns import symmetric
 
-    bounds = nominal.bounds or Bounds()
+    bounds = declared_bounds(nominal)
     shrink, grow = bounds.inertia_range()  # the least and the most a true inertia may be, over the nominal
     configurations = reference_states(nominal, reference).q
 
-    def design(model: Any, data: Any) -> tuple[FloatArray, dict[str, Any]]:
+    said = {
+        "start": "at the start",
+        "mean": "averaged along the reference",
+        "configuration": "at the measured configuration, each sample (ours: no constant one contracts "
+        f"within {SLOW_CONTRACTION} here)",
+    }
+
+    def design(model: Any, data: Any, bases: tuple[str, ...]) -> tuple[Any, dict[str, Any]]:
         Ms, heavy = _inertias(nominal, model, data, configurations)
-        start = symmetric(pin.crba(model, data, nominal.q_start))
-        best: tuple[float, str, float, float, float, FloatArray] | None = None
-        for base, J in (("start", start), ("mean", np.mean(Ms, axis=0))):
+        candidates = {
+            "start": lambda: symmetric(pin.crba(model, data, nominal.q_start)),
+            "mean": lambda: np.mean(Ms, axis=0),
+            "configuration": lambda: np.array(Ms),  # J(q_k) = M_hat(q_k) where the pencil is taken
+        }
+        best: tuple[float, str, float, float, float, Any] | None = None
+        for base in bases:
+            J = candidates[base]()
             lo, hi = _pencil(J, Ms, heavy, shrink, grow)
             c = min(2.0 / (lo + hi), EIGENVALUE_CAP / hi)
             rho = max(1.0 - c * lo, c * hi - 1.0)
@@ -202,7 +267,7 @@ def design_inertia(
         assert best is not None
         rho, base, c, lo, hi, J = best
         record = {
-            what: f"{c:.4g} x the nominal M {'at the start' if base == 'start' else 'averaged along the reference'}",
+            what: f"{c:.4g} x the nominal M {said[base]}",
             "base": base,
             "scale": c,
             "contraction": rho,
@@ -210,26 +275,43 @@ def design_inertia(
             "configurations": len(configurations),
             "condition": f"eigenvalues of M^-1 {what} in (0, {EIGENVALUE_CAP:g}] along the reference and the bounds",
         }
-        return c * J, record
+        return (None if base == "configuration" else c * J), record
 
-    per_rollout = nominal.per_model(design)
+    per_rollout = nominal.per_model(lambda m, d: design(m, d, ("start", "mean")))
     worst = max(rec["contraction"] for _, rec in per_rollout)
+    inertia: Any = None
+    if configuration and worst > SLOW_CONTRACTION:  # no constant one contracts well: J(q) = c M_hat(q)
+        following = nominal.per_model(lambda m, d: design(m, d, ("configuration",)))
+        if max(rec["contraction"] for _, rec in following) < worst:
+            per_rollout = following
+            scales = tuple(float(per_rollout[g[0]][1]["scale"]) for g in nominal.groups)
+            inertia = ConfigurationInertia(scales, tuple(nominal.models[g[0]] for g in nominal.groups))
+            worst = max(rec["contraction"] for _, rec in per_rollout)
     if worst > SLOW_CONTRACTION:
         warnings.warn(
             f"the {what} design: the worst contraction of I - M^-1 {what} is {worst:.3f} over the reference and "
-            f"the declared bounds (it must stay below 1, and converges slowly above {SLOW_CONTRACTION}): the "
-            f"inertia varies too much along this motion for one constant {what}",
+            f"the declared bounds (it must stay below 1, and converges slowly above {SLOW_CONTRACTION}): "
+            + (
+                f"the declared bounds are too wide even for a {what} that follows the nominal M(q)"
+                if inertia is not None
+                else f"the inertia varies too much along this motion for one constant {what}"
+            ),
             DesignWarning,
             stacklevel=3,
         )
-    if nominal.shared:
-        return per_rollout[0][0], per_rollout[0][1]
-    return np.array([J for J, _ in per_rollout]), {"rollouts": [rec for _, rec in per_rollout]}
+    records = [rec for _, rec in per_rollout]
+    if inertia is None:
+        inertia = per_rollout[0][0] if nominal.shared else np.array([J for J, _ in per_rollout])
+    return inertia, (records[0] if nominal.shared else {"rollouts": records})
 
 
-def per_model_inertia(J: FloatArray, nominal: NominalModel) -> list[FloatArray]:
+def per_model_inertia(J: Any, nominal: NominalModel) -> list[Any]:
     """A constant inertia ``(n, n)`` or ``(B, n, n)`` as one matrix per distinct nominal
-    model, in the order :meth:`NominalModel.per_model` visits them."""
+    model, in the order :meth:`NominalModel.per_model` visits them (a
+    :class:`ConfigurationInertia` as itself for each)."""
+    if isinstance(J, ConfigurationInertia):
+        return [J] * len(nominal.groups)
+    J = np.asarray(J, dtype=float)
     if J.ndim == 2:
         return [J] * len(nominal.groups)
     return [J[g[0]] for g in nominal.groups]

@@ -36,6 +36,7 @@ from smcpin._validate import check_gain, floats, gain_matrix, nonnegative_gain, 
 from smcpin.columns import dot, matvec
 from smcpin.controllers.base import Controller, ControllerParams
 from smcpin.controllers.design import (
+    ConfigurationInertia,
     certify,
     design_inertia,
     designed_pole,
@@ -144,7 +145,7 @@ def _free_response(T1: float, T2: float, T3: float, int_e0: float, e0: float) ->
 
 
 def _disturbance(
-    law: Any, nominal: NominalModel, model: Any, data: Any, B0: FloatArray, states: Any
+    law: Any, nominal: NominalModel, model: Any, data: Any, B0: Any, states: Any
 ) -> tuple[float, float, float]:
     """What the declared set of true arms about one nominal ``model`` leaves of the
     disturbance ``L1 B0^-1 dM`` of (12)-(14) along the reference's ``states``, with
@@ -158,7 +159,12 @@ def _disturbance(
     p = law.params
     zero = np.zeros(nominal.nv)
     T3 = np.asarray(vector("T3", p.T3 if p.T3 is not None else 1.0, law.r), dtype=float)
-    B0_inv = np.linalg.inv(B0)
+    if isinstance(B0, ConfigurationInertia):  # B0(q) = c M_hat(q) at each state
+        c = B0.scale_of(model)
+        B0s = np.array([c * symmetric(pin.crba(model, data, q)) for q in states.q])
+    else:
+        B0s = np.array([B0] * len(states.q))
+    B0_invs = np.linalg.inv(B0s)
     L1 = [law.output.jacobian(model, data, q) for q in states.q]
     constant = _known_vector(p.M, law.n)
 
@@ -175,9 +181,9 @@ def _disturbance(
         for j, (q, v, acc) in enumerate(zip(states.q, states.v, states.a, strict=True)):
             B = k * symmetric(pin.crba(true_model, d, q))
             h = k * pin.rnea(true_model, d, q, v, zero)
-            dM = (B0 - B) @ acc - h - known[j]
+            dM = (B0s[j] - B) @ acc - h - known[j]
             dM_bar = max(dM_bar, float(np.linalg.norm(dM)))
-            dist.append(T3 * (L1[j] @ (B0_inv @ dM)))
+            dist.append(T3 * (L1[j] @ (B0_invs[j] @ dM)))
         D = np.array(dist)
         a_bar = max(a_bar, float(np.linalg.norm(D, axis=1).max()))
         if len(D) > 1 and states.joint:
@@ -274,7 +280,7 @@ def design_gains(
         e0, ed0 = Z - reference.position[0][:, None], matvec(L1, v0) - reference.velocity[0][:, None]
         S0 = np.linalg.norm(T2[:, None] * e0 + T3[:, None] * ed0, axis=0)  # ||S(0)|| per rollout
         states = reference_states(nominal, reference)
-        B0s = iter(per_model_inertia(np.asarray(law.B0, dtype=float), nominal))
+        B0s = iter(per_model_inertia(law.B0 if law._following is None else law._following, nominal))
         groups = iter(nominal.groups)
         shared = dict(lam=lam, c_T=c_T, S_tol=S_tol, gamma=gamma, k=k, aligned=aligned, fo=fo, so=so)
 
@@ -533,9 +539,15 @@ class CompensatedInverseDynamics(Controller):
             )
             B0 = nominal.constant_inertia(q_B0)
         else:
-            B0, record = design_inertia(nominal, reference, "B0")
+            B0, record = design_inertia(nominal, reference, "B0", configuration=True)
             self.design = record
-        #: the constant nominal inertia: (n, n), or (B, n, n) with one nominal model per rollout
+        #: where no constant B0 contracts, one that follows the configuration (B0(q) = c M_hat(q),
+        #: ours), set each sample; else None
+        self._following = B0 if isinstance(B0, ConfigurationInertia) else None
+        if self._following is not None:
+            B0 = self._following.at(nominal, q0)
+        #: the nominal inertia: (n, n), or (B, n, n) with one nominal model per rollout (with a
+        #: configuration-dependent one, its value at the last sample)
         self.B0 = B0
         self._B0_inv = np.linalg.inv(B0)
         #: the gains this run uses: the given ones, the rest designed (design_gains)
@@ -556,6 +568,7 @@ class CompensatedInverseDynamics(Controller):
         self._fast: str | None = None  # a constant map on plain joint coordinates: no output calls per step
         if self._constant_map:
             L1 = self.output.jacobian(nominal.model, self._data, q0[:, 0])  # the same at every q
+            self._L1_map = L1
             self._G_pinv, self._null = self._pseudo_inverse(L1)
             if nominal.nq == nominal.nv:
                 self._L1_const, self._no_drift = L1, np.zeros((r, 1))
@@ -662,6 +675,11 @@ class CompensatedInverseDynamics(Controller):
         self, t: float, q: FloatArray, v: FloatArray, r: FloatArray, rd: FloatArray, rdd: FloatArray
     ) -> FloatArray:
         self._q, self._v = q, v  # for the laws' known-part compensation
+        if self._following is not None:  # B0(q) = c M_hat(q) at this sample, and G^+ of (9) with it
+            self.B0 = self._following.at(self.nominal, q)  # type: ignore[arg-type]
+            self._B0_inv = np.linalg.inv(self.B0)
+            if self._constant_map:
+                self._G_pinv, self._null = self._pseudo_inverse(self._L1_map)
         fast = self._fast
         if fast is not None:  # Z = L q: L1 = L constant, L2 qd = 0 (eqs. 6-7)
             L1, L2qd = self._L1_const, self._no_drift
@@ -826,6 +844,7 @@ class FirstOrderSMC(CompensatedInverseDynamics):
         self._rho_T3, self._Gamma_T3 = g["rho"] / T3, self._Gamma / T3
         # a constant M on a constant map: its cancellation -L1 B0^-1 M of (16) once
         constant = self._M is not None and self._fast and type(self).known_part is CompensatedInverseDynamics.known_part
+        constant = constant and self._following is None  # B0^-1 M changes with q where B0 follows it
         self._cancel = (
             -matvec(self._L1_const, matvec(self._B0_inv, self._M)) if constant and self._M is not None else None
         )

@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from smcpin._validate import check_gain, gain_matrix, nonnegative_gain, positive_gain
 from smcpin.columns import matvec, norm
 from smcpin.controllers.base import Controller, ControllerParams
-from smcpin.controllers.design import certify, design_inertia, designed_pole, effort_check
+from smcpin.controllers.design import ConfigurationInertia, certify, design_inertia, designed_pole, effort_check
 from smcpin.errors import GainError, InputError, ShapeError
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
@@ -115,8 +115,10 @@ class LeeSMC(Controller):
     def setup(self, nominal: NominalModel, q0: FloatArray, v0: FloatArray, reference: ReferenceSamples) -> None:
         n = nominal.nv
         p = self.params
-        #: the constant nominal inertia: (n, n), or (B, n, n) with one nominal model per rollout
+        #: the nominal inertia: a constant (n, n), (B, n, n) with one nominal model per rollout,
+        #: or a ConfigurationInertia (J(q) = c M_hat(q), where no constant one contracts)
         self.J_N = self.nominal_inertia(nominal, reference)
+        self._following = self.J_N if isinstance(self.J_N, ConfigurationInertia) else None
         gains = {k: getattr(p, k) for k in ("Kp", "Kv", "kx1", "kx2", "delta")}
         if any(v is None for v in gains.values()):
             gains, records = design_gains(nominal, reference, self.dt, self.J_N, self.theorem, p)
@@ -248,7 +250,7 @@ class LeeSMC(Controller):
                 raise ShapeError("J_N", f"({n}, {n})", J.shape)
             return J.copy()
         if p.inertia == "designed":
-            J_N, record = design_inertia(nominal, reference)
+            J_N, record = design_inertia(nominal, reference, configuration=True)
             self.design = record
             return J_N
         if p.inertia == "mean":
@@ -279,7 +281,8 @@ class LeeSMC(Controller):
         # eq. (19): the acceleration estimate by Euler, from the measured speed, and the
         # disturbance estimate tau_D = tau(t - h) - J_N qdd_hat (logged)
         dv = v - self._v_prev
-        tau_D = self._tau_prev - matvec(self.J_N, dv * self._inv_h)
+        J = self.J_N if self._following is None else self._following.at(self.nominal, q)  # type: ignore[arg-type]
+        tau_D = self._tau_prev - matvec(J, dv * self._inv_h)
         if self._viscous is not None:  # the nominal friction's change since the last sample, viscous
             tau_D = tau_D + self._viscous * dv
         elif self._friction is not None:  # ... with Coulomb friction
@@ -287,7 +290,7 @@ class LeeSMC(Controller):
             tau_D = tau_D + (F - self._F_prev)
             self._F_prev = F
         # eqs. (18)-(22): tau = tau_D + J_N (qdd_r + Kv ed + Kp e + kx1 s + kx2 phi)
-        tau = tau_D + matvec(self.J_N, rdd + feedback + self._kx1 * s + self._kx2 * phi)
+        tau = tau_D + matvec(J, rdd + feedback + self._kx1 * s + self._kx2 * phi)
         self._tau_D[:] = tau_D
         if t == 0.0 and self._s_prev is not None:  # the run's first sample after a settling phase
             self._before_start = (self._s_prev, self._phi_prev)
@@ -380,7 +383,7 @@ CERTIFIED_N = 1.5
 
 
 def estimate_residual(
-    nominal: NominalModel, model: Any, data: Any, J_N: FloatArray, states: Any, dt: float
+    nominal: NominalModel, model: Any, data: Any, J_N: Any, states: Any, dt: float
 ) -> tuple[float, float]:
     """An a-priori estimate of the residual ``n`` of (24)-(25), whose maxima ``N`` (26) and
     ``N_inf`` (37) conditions (28) and (39) need, along the reference's ``states``
@@ -407,9 +410,17 @@ def estimate_residual(
     import pinocchio as pin
 
     from smcpin.columns import symmetric
-    from smcpin.controllers.design import true_arms
+    from smcpin.controllers.design import ConfigurationInertia, true_arms
 
-    J_inv = np.linalg.inv(J_N)
+    if isinstance(J_N, ConfigurationInertia):  # J(q) = c M_hat(q) at each state, and its change
+        c = J_N.scale_of(model)
+        Js = np.array([c * symmetric(pin.crba(model, data, q)) for q in states.q])
+    else:
+        Js = np.array([J_N] * len(states.q))
+    J_invs = np.linalg.inv(Js)
+    # a configuration-dependent J changes by dJ over one sample: the estimate keeps the last
+    # sample's J (qdd_r), which adds dJ qdd_r to the residual (zero for a constant J)
+    dJ = np.gradient(Js, states.time, axis=0) * dt if len(Js) > 1 else np.zeros_like(Js)
     eye = np.eye(nominal.nv)
     N2 = Ninf = 0.0
     du = states.jerk * dt
@@ -421,8 +432,9 @@ def estimate_residual(
         dD = np.gradient(D, states.time, axis=0) * dt if len(D) > 1 else np.zeros_like(D)
         for j, q in enumerate(states.q):
             M = k * symmetric(pin.crba(true_model, d, q))
-            smooth = (J_inv @ M - eye) @ du[j] - J_inv @ dD[j]
-            step = states.step[j] - np.linalg.solve(M, J_N @ states.step[j])
+            J_inv = J_invs[j]
+            smooth = (J_inv @ M - eye) @ du[j] - J_inv @ (dD[j] + dJ[j] @ states.a[j])
+            step = states.step[j] - np.linalg.solve(M, Js[j] @ states.step[j])
             for n in (smooth, step):
                 N2, Ninf = max(N2, float(np.linalg.norm(n))), max(Ninf, float(np.abs(n).max()))
     return N2, Ninf
@@ -444,7 +456,7 @@ def design_gains(
     nominal: NominalModel,
     reference: ReferenceSamples,
     dt: float,
-    J_N: FloatArray,
+    J_N: Any,
     theorem: int,
     given: LeeSMCParams,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -480,7 +492,7 @@ def design_gains(
     lemma = lemma1(Kp, Kv, LEMMA_LAMBDA * slowest_pole(Kp, Kv, m), m)
     condition = "kx2 > N - kx1 delta (28)" if theorem == 1 else "kx2 >= N_inf - delta kx1 (39)"
     states = reference_states(nominal, reference)
-    J_list = iter(per_model_inertia(np.asarray(J_N, dtype=float), nominal))
+    J_list = iter(per_model_inertia(J_N, nominal))
 
     def one(model: Any, data: Any) -> tuple[float, float, dict[str, Any]]:
         J = next(J_list)

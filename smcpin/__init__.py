@@ -12,7 +12,7 @@ __version__ = "0.1.0"
 
 from smcpin import _checkout  # noqa: F401  (in a source checkout: finds smcpin.controllers)
 from smcpin.actuators import DCMotor, DCMotors, IdealTorque, load_motor_table, size_motors
-from smcpin.bounds import Bounds
+from smcpin.bounds import Bounds, default_bounds
 from smcpin.errors import (
     GainError,
     InputError,
@@ -26,6 +26,7 @@ from smcpin.errors import (
 from smcpin.loads import RampLoad, StepLoad
 from smcpin.nominal import NominalModel
 from smcpin.plant import Plant, PlantOptions
+from smcpin.random_arms import random_arm
 from smcpin.references import (
     Constant,
     CosineRiseHold,
@@ -76,6 +77,7 @@ __all__ = [
     "Uncertainty",
     "UnknownNameError",
     "__version__",
+    "default_bounds",
     "list_robots",
     "load_motor_table",
     "load_reference",
@@ -85,6 +87,7 @@ __all__ = [
     "make_chain",
     "nominal_model",
     "parse_reference",
+    "random_arm",
     "robot_from_model",
     "simulate",
     "simulate_many",

@@ -8,6 +8,13 @@ from typing import Any
 from smcpin._validate import finite_float
 from smcpin.errors import InputError
 
+#: the uncertainty the designs assume where the user declares none (ours: the standard
+#: scenario of ``smcpin matrix``): an unknown payload of this share of the arm's mass at its
+#: end effector, and per-link relative mass and length errors up to these
+DEFAULT_PAYLOAD_FRACTION = 0.2
+DEFAULT_MASS_ERROR = 0.1
+DEFAULT_LENGTH_ERROR = 0.05
+
 
 @dataclass(frozen=True)
 class Bounds:
@@ -50,3 +57,16 @@ class Bounds:
             "mass_error": self.mass_error,
             "length_error": self.length_error,
         }
+
+
+def default_bounds(model: Any) -> Bounds:
+    """The default set for an arm (a ``pinocchio.Model``), which the designs assume where the
+    user declares no bounds: a payload of ``DEFAULT_PAYLOAD_FRACTION`` of its mass at the end
+    effector, mass errors up to ``DEFAULT_MASS_ERROR`` and length errors up to
+    ``DEFAULT_LENGTH_ERROR`` per link. ``Bounds()`` (all zero) declares an exact model."""
+    import pinocchio as pin
+
+    mass = float(pin.computeTotalMass(model))
+    return Bounds(
+        payload=DEFAULT_PAYLOAD_FRACTION * mass, mass_error=DEFAULT_MASS_ERROR, length_error=DEFAULT_LENGTH_ERROR
+    )

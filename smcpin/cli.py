@@ -539,7 +539,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
 
     mx = sub.add_parser("matrix", help="every law on every arm under a standard scenario: pass/fail table")
-    mx.add_argument("--robot", action="append", default=None, metavar="R", help="an arm (repeat; default: 13 arms)")
+    mx.add_argument(
+        "--robot",
+        action="append",
+        default=None,
+        metavar="R",
+        help="an arm (repeat; default: the papers' arms, example-robot-data arms and generated chains, "
+        "plus the random arms of --random)",
+    )
+    mx.add_argument(
+        "--random",
+        type=int,
+        default=None,
+        metavar="N",
+        help="add N random arms, random-K to random-(K+N-1) (default: 20 when no --robot is named, else 0)",
+    )
+    mx.add_argument("--seed", type=int, default=0, metavar="K", help="the first random arm's seed (default: 0)")
+    mx.add_argument(
+        "--arms",
+        default=None,
+        metavar="DIR",
+        help="write the random arms' URDFs here (default: a folder beside --json, NAME-arms, when --json names a file)",
+    )
     mx.add_argument(
         "--controller", action="append", default=None, metavar="C", help="a law (repeat; default: every registered law)"
     )
@@ -1037,7 +1058,13 @@ def _matrix(args: argparse.Namespace) -> int:
 
     controllers = args.controller or list(REGISTRY)
     gains = _sweep_gains(args.gain, controllers, "matrix", gain_set=args.gains)
-    robots = args.robot or matrix.DEFAULT_ROBOTS
+    count = args.random if args.random is not None else (0 if args.robot else matrix.DEFAULT_RANDOM)
+    robots = [*(args.robot or matrix.DEFAULT_ROBOTS), *matrix.random_robots(count, args.seed)]
+    arms = args.arms
+    if arms is None and args.json and args.json != "-" and count:
+        arms = str(Path(args.json).with_name(Path(args.json).stem + "-arms"))
+    if arms is not None and count:
+        _writable_folder(Path(arms), "--arms")
     with CONSOLE.bar(len(robots) * len(controllers), "cell", "matrix") as bar:
         report = matrix.run(
             robots,
@@ -1048,6 +1075,9 @@ def _matrix(args: argparse.Namespace) -> int:
             progress=bar.done,
         )
     say(matrix.table(report))
+    if arms is not None and count:
+        written = matrix.write_arms(robots, arms)
+        say(f"wrote {len(written)} random arms' URDFs to {arms} (replay a cell: smcpin simulate --robot random-SEED)")
     if args.json:
         path = matrix.write_json(report, args.json)
         _wrote(args.json, None if args.json == "-" else path.stat().st_size)

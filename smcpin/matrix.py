@@ -38,27 +38,60 @@ from typing import Any
 import numpy as np
 
 from smcpin._io import shown_file, strict_json, write_text_atomic
+from smcpin.bounds import DEFAULT_LENGTH_ERROR, DEFAULT_MASS_ERROR, DEFAULT_PAYLOAD_FRACTION
 from smcpin.errors import InputError, failure
 
 #: [rad] (output unit) the largest tracking error a passing cell may have
 ERROR_LIMIT = 1e-2
-#: the arms of the matrix when none are named: the papers' arms, example-robot-data
-#: arms and generated chains
+#: the arms of the matrix when none are named: the papers' arms, the example-robot-data
+#: arms of up to 12 joints (one of each family: the ``_limited`` and ``_gripper`` variants of
+#: an arm share its links) and generated chains; :data:`DEFAULT_RANDOM` random arms join them
 DEFAULT_ROBOTS = (
     "lee1991",
     "ferrara2007",
     "jezernik1994",
     "panda",
+    "ur3",
     "ur5",
     "ur10",
     "kinova",
     "z1",
     "xarm7",
+    "talos_arm",
+    "bravo7_no_ee",
+    "finger_edu",
     "double_pendulum",
+    "double_pendulum_simple",
     "asr_twodof",
     "chain-5",
     "chain-7-spatial",
+    "chain-12-spatial",
 )
+
+
+#: random arms (:func:`smcpin.random_arm`) the matrix adds when no arms are named
+DEFAULT_RANDOM = 20
+
+
+def random_robots(count: int, seed: int = 0) -> list[str]:
+    """The names of ``count`` random arms, ``random-SEED`` for the seeds ``seed`` to
+    ``seed + count - 1`` (each is drawn again from its name: ``smcpin simulate --robot
+    random-SEED`` replays its cells)."""
+
+    for what, value in (("--random", count), ("--seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise InputError(f"{what} must be a non-negative integer, got {value!r}")
+    return [f"random-{seed + i}" for i in range(count)]
+
+
+def write_arms(robots: Sequence[str], folder: str | os.PathLike[str]) -> list[Path]:
+    """Write the URDF of every random arm among ``robots`` into ``folder``
+    (``random-SEED.urdf``), so that its cells can be replayed from the file."""
+    from smcpin.random_arms import write_random_arm
+    from smcpin.robots import RANDOM_NAME
+
+    seeds = [int(m.group(1)) for m in map(RANDOM_NAME.match, robots) if m is not None]
+    return [write_random_arm(seed, folder) for seed in seeds]
 
 
 @dataclass(frozen=True)
@@ -67,9 +100,9 @@ class Scenario:
 
     name: str
     description: str
-    payload_fraction: float = 0.2
-    mass_error: float = 0.1
-    length_error: float = 0.05
+    payload_fraction: float = DEFAULT_PAYLOAD_FRACTION
+    mass_error: float = DEFAULT_MASS_ERROR
+    length_error: float = DEFAULT_LENGTH_ERROR
     friction_rate: float = 1.0  # [1/s]
     rollouts: int = 3
     duration: float = 1.0  # [s] of the default reference

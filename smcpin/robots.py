@@ -442,6 +442,7 @@ def list_robots() -> dict[str, str]:
     (with the DOF it loads with, or why it cannot be used)."""
     out = {name: info.description for name, info in BUNDLED.items()}
     out["chain-N"] = "generated planar N-link chain (e.g. chain-5); chain-N-spatial for 3-D axes"
+    out["random-SEED"] = "a random spatial arm of 2 to 12 joints drawn from the seed (e.g. random-7), smcpin.random_arm"
     for name in erd_names():
         try:
             model, loader, _, _ = _erd_model(name)
@@ -852,6 +853,11 @@ def _load_by_name(
     chain_spec = _chain.spec_from_name(text)
     if chain_spec is not None:
         return make_chain(chain_spec, name=text)
+    drawn = RANDOM_NAME.match(text)
+    if drawn is not None and chain is None:
+        from smcpin.random_arms import random_arm  # it builds on this module
+
+        return random_arm(int(drawn.group(1)))
     if text in erd_names():
         if mimic:
             raise InputError(
@@ -878,9 +884,12 @@ def _load_by_name(
             lock_joints=locks,  # None: the file's gripper joints, found on the model load_urdf builds
             end_effector=ee,
         )
-    choices = [*BUNDLED, "chain-N", "chain-N-spatial", *ERD_ARMS, "<path>.urdf"]
+    choices = [*BUNDLED, "chain-N", "chain-N-spatial", "random-SEED", *ERD_ARMS, "<path>.urdf"]
     raise UnknownNameError("robot", text, choices)
 
+
+#: the name of a random arm (:func:`smcpin.random_arms.random_arm`): ``random-SEED``
+RANDOM_NAME = re.compile(r"^random-(\d+)$")
 
 #: robots built from Pinocchio models in this process, by their spec's id (the latest
 #: IN_MEMORY_KEPT): a result of one can be shown in the same session, the model is not in
@@ -1013,6 +1022,17 @@ def _robot_from_spec(spec: dict[str, Any]) -> Robot:
     if kind == "erd":
         chain = spec.get("chain")
         return load_robot(spec["name"], lock_joints=spec.get("lock_joints"), chain=tuple(chain) if chain else None)
+    if kind == "chain" and isinstance(spec.get("random"), dict):  # a random arm: drawn again from its seed
+        from smcpin.random_arms import random_arm
+
+        drawn = spec["random"]
+        try:
+            joints = drawn["joints"]
+            return random_arm(
+                drawn["seed"], joints=tuple(joints) if isinstance(joints, list) else joints, margin=drawn["margin"]
+            )
+        except (KeyError, TypeError):
+            raise InputError(f"cannot rebuild a random arm from {str(drawn)[:80]}: not a random arm's spec") from None
     if kind == "chain":
         try:
             chain_spec = _chain.ChainSpec(**spec["chain"])
@@ -1334,12 +1354,19 @@ def _captured_stderr() -> Iterator[list[str]]:
             out.append(tmp.read().decode(errors="replace").strip())
 
 
+def default_end_effector(model: pin.Model) -> str:
+    """The frame a robot loaded from ``model`` takes as its end effector (the one farthest
+    down the arm, not on a finger)."""
+    return _tool_frame(model)
+
+
 def _tool_frame(model: pin.Model, locked: Sequence[str] = ()) -> str:
     """The default end effector: the frame farthest down the arm, and not on a finger.
 
-    Frames past a gripper or finger joint (a moving one of :func:`gripper_joints`, a locked
-    one whose name has a word of :data:`GRIPPER_WORDS`, or a fixed one whose name has a word
-    of :data:`FINGER_WORDS`) are passed over, unless nothing else is left (a hand). Among
+    Frames fixed to the world are passed over where a joint moves one; frames past a
+    gripper or finger joint (a moving one of :func:`gripper_joints`, a locked one whose name
+    has a word of :data:`GRIPPER_WORDS`, or a fixed one whose name has a word of
+    :data:`FINGER_WORDS`) too, unless nothing else is left (a hand). Among
     the rest wins the deepest by joints, then by frames (a tool frame fixed past the last
     link beats the link), the last on ties."""
     frames = model.frames
@@ -1365,5 +1392,8 @@ def _tool_frame(model: pin.Model, locked: Sequence[str] = ()) -> str:
     def key(f: int) -> tuple[int, int, int]:
         return joint_depth[frames[f].parentJoint], depth[f][0], f
 
-    arm = [f for f in range(1, len(frames)) if not (on_finger_joint[frames[f].parentJoint] or depth[f][1])]
-    return str(frames[max(arm or range(len(frames)), key=key)].name)
+    # a frame fixed to the world moves with no joint: never the end effector where one moves
+    # (a one-finger robot, whose every link lies past a fixed "finger" joint, keeps its tip)
+    moving = [f for f in range(1, len(frames)) if frames[f].parentJoint != 0]
+    arm = [f for f in moving if not (on_finger_joint[frames[f].parentJoint] or depth[f][1])]
+    return str(frames[max(arm or moving or range(len(frames)), key=key)].name)

@@ -33,7 +33,7 @@ from smcpin import __version__
 from smcpin._console import Bar
 from smcpin._validate import finite_float, multiple, vector
 from smcpin.actuators import Actuator, DCMotors, make_actuator
-from smcpin.bounds import Bounds
+from smcpin.bounds import Bounds, default_bounds
 from smcpin.columns import broadcast, on_columns
 from smcpin.errors import (
     InputError,
@@ -182,7 +182,10 @@ def simulate_many(
             :mod:`smcpin.loads`), logged as the signal ``load``.
         bounds: the uncertainty the designer declares (:class:`smcpin.Bounds`: a payload bound
             at a frame, mass and length error bounds), from which a law's design rule chooses
-            the gains it is not given (Lee's ``J_N``); default: nothing declared.
+            the gains it is not given (Lee's ``J_N``); default (None): the default set of
+            :func:`smcpin.bounds.default_bounds` (a payload of 20 % of the arm's mass, 10 %
+            mass and 5 % length errors), recorded in the settings with ``declared`` false;
+            ``Bounds()`` declares an exact model.
         threads: the threads Pinocchio splits each batched call's columns over (rollouts
             that share a model); the results do not depend on it. Keep ``threads`` times
             the processes running at once (a sweep's workers) within the machine's cores.
@@ -388,7 +391,7 @@ def _build(
         nominal.motors = list(the_actuator.motors)  # the catalogue data the designer has
     if bounds is not None and not isinstance(bounds, Bounds):
         raise InputError(f"bounds must be smcpin.Bounds, got {type(bounds).__name__}")
-    nominal.bounds = bounds or Bounds()
+    nominal.bounds = default_bounds(robot.model) if bounds is None else bounds
     if not the_plant.saturates:  # the actuators give any torque asked (--no-saturation)
         nominal.effort_limit = np.full((robot.nv, 1), np.inf)
     qi, vi = _initial_state(robot, controller.output, reference, samples, q0, v0)
@@ -400,7 +403,8 @@ def _build(
     _check_memory({**size, "nu": controller.command_dim, "channels": channels}, duration, control_dt)
     base = _settings(robot, controller, reference, duration, control_dt, the_plant, delay, qi, vi)
     base.update(settle=n_settle * control_dt, actuator=the_actuator.to_dict(), load=describe_load(load))
-    base.update(bounds=nominal.bounds.to_dict())
+    # what the designs assumed, and whether the user declared it or it is the default set
+    base.update(bounds={**nominal.bounds.to_dict(), "declared": bounds is not None})
     design = controller.design  # one record, or one per rollout (a nominal model each)
     designs = design["rollouts"] if "rollouts" in design else [design] * B
     settings = [

@@ -112,3 +112,59 @@ def test_the_matrix_reports_each_cells_certificate_and_no_certified_cell_is_abov
         elif c["certificate"] == "void":
             assert c["error_bound"] is None and c["certificate_why"].startswith("not met: ")
     assert "certified cells above their bound" in matrix.table(report)
+
+
+def test_nothing_declared_designs_for_the_default_set_and_says_so(lee):
+    """No bounds: the designs assume the default set (a payload of 20 % of the arm's mass at
+    its end effector, 10 % mass and 5 % length errors), recorded as not declared; Bounds()
+    declares an exact model, and the designs differ accordingly (a heavier worst case needs a
+    larger switching gain)."""
+    import pinocchio as pin
+
+    from smcpin.bounds import default_bounds
+
+    default = _run(lee, "smc-thm1", duration=0.2)
+    exact = _run(lee, "smc-thm1", duration=0.2, bounds=smcpin.Bounds())
+    mass = pin.computeTotalMass(lee.model)
+    assert default.settings["bounds"] == {
+        "payload": pytest.approx(0.2 * mass),
+        "frame": None,
+        "mass_error": 0.1,
+        "length_error": 0.05,
+        "declared": False,
+    }
+    assert default_bounds(lee.model).to_dict() | {"declared": False} == default.settings["bounds"]
+    assert exact.settings["bounds"] == {**smcpin.Bounds().to_dict(), "declared": True}
+    d, e = default.settings["design"], exact.settings["design"]
+    assert d["gains"]["kx2"] > e["gains"]["kx2"] and d["contraction"] > e["contraction"]
+
+
+@pytest.mark.parametrize("law", ["smc-thm1", "fosmc"])
+def test_where_no_constant_inertia_contracts_the_design_follows_the_nominal_mass_matrix(law):
+    """A 12-link spatial chain under the standard scenario: its inertia varies along the motion
+    more than one constant J_N (B0) can follow (contraction above 0.95), so the design takes
+    J(q) = c M_hat(q), whose contraction the declared set bounds; the law then uses, at each
+    sample, c times the nominal model's mass matrix at the measured q (Lee's eq. (19) checked
+    on the logs), and tracks."""
+    import pinocchio as pin
+
+    robot = smcpin.load_robot("chain-12-spatial")
+    sc = matrix.scenario("standard")
+    (u,), (p,) = (x[:1] for x in matrix.rollouts(robot, sc))
+    result = smcpin.simulate(
+        robot, law, uncertainty=u, plant=p, duration=1.0, settle=0.5, bounds=matrix.declared(robot, sc)
+    )
+    d = result.settings["design"]
+    assert d["base"] == "configuration" and "ours" in d["J_N" if law == "smc-thm1" else "B0"]
+    assert d["contraction"] < 0.95
+    assert max(result.metrics()["error_max"]) < 1e-2
+    if law == "smc-thm1":
+        nominal = smcpin.nominal_model(robot.model, u.model_error)
+        data = nominal.createData()
+        h = result.settings["control_dt"]
+        k = np.arange(1, len(result.time))
+        J = np.array([d["scale"] * pin.crba(nominal, data, q) for q in result.q[k]])
+        J = np.triu(J) + np.swapaxes(np.triu(J, 1), 1, 2)
+        dv = (result.v[k] - result.v[k - 1]) / h
+        expected = result.torque[k - 1] - np.einsum("kij,kj->ki", J, dv)
+        np.testing.assert_allclose(result.signals["tau_D"][k], expected, rtol=1e-7, atol=1e-7 * np.abs(expected).max())

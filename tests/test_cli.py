@@ -228,7 +228,8 @@ def test_simulate_declares_bounds_for_the_design(tmp_path, capsys):
     import json
 
     run = json.loads(out.read_text())["runs"][0]
-    assert run["settings"]["bounds"] == {"payload": 0.5, "frame": None, "mass_error": 0.1, "length_error": 0.0}
+    declared = {"payload": 0.5, "frame": None, "mass_error": 0.1, "length_error": 0.0, "declared": True}
+    assert run["settings"]["bounds"] == declared
     assert run["settings"]["design"]["base"] in ("start", "mean") and 0 < run["settings"]["design"]["contraction"] < 1
     capsys.readouterr()
     assert main([*argv, "--bound", "mass=0.1"]) == 2

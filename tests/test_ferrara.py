@@ -284,7 +284,8 @@ def test_exact_known_part_gives_the_designed_third_order_error_dynamics():
     ref = smcpin.Quintic(start=[0.2], end=[0.8], duration=2.0)
     e0 = 0.05
     dt = 1e-4
-    res = smcpin.simulate(robot, law, ref, duration=2.0, control_dt=dt, q0=[0.2 + e0], v0=[0.0])
+    exact = smcpin.Bounds()  # declared: B0 designed for the exact model is B itself
+    res = smcpin.simulate(robot, law, ref, duration=2.0, control_dt=dt, q0=[0.2 + e0], v0=[0.0], bounds=exact)
     A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-Ki, -Kp, -Kv]])
     x0 = np.array([0.0, e0, 0.0])
     designed = np.array([(expm(A * t) @ x0)[1] for t in res.time])

@@ -406,7 +406,7 @@ def test_the_observer_remembers_the_torque_the_arm_received_under_saturation(mon
     robot = smcpin.make_chain(2, effort=4.0)
     law = make_controller("smc-thm1")
     with pytest.warns(smcpin.errors.DesignWarning):
-        run = smcpin.simulate(robot, law, duration=1.0)
+        run = smcpin.simulate(robot, law, duration=1.0, bounds=smcpin.Bounds())  # an exact model declared
     h = run.settings["control_dt"]
     assert (np.abs(run.command) > 4.0 + 1e-9).mean() > 0.3  # it saturates
     expected = run.torque[:-1] - (np.diff(run.v, axis=0) / h) @ law.J_N.T
@@ -421,5 +421,5 @@ def test_the_observer_remembers_the_torque_the_arm_received_under_saturation(mon
 
     monkeypatch.setattr(simulation, "_reset", unaware)
     with pytest.warns(smcpin.errors.DesignWarning):
-        wound = smcpin.simulate(robot, "smc-thm1", duration=1.0)
+        wound = smcpin.simulate(robot, "smc-thm1", duration=1.0, bounds=smcpin.Bounds())
     assert np.abs(wound.signals["tau_D"]).max() > 1e5

@@ -121,7 +121,8 @@ def test_the_command_line_writes_table_json_and_heat_map(tmp_path, capsys):
         assert a["error_max"] == pytest.approx(b["error_max"], rel=1e-12) and a["pass"] == b["pass"]
     # gains over the defaults, for one law or for all
     tuned = matrix.run(["lee1991"], ["ctm", "smc-thm1"], "nominal", gains={"smc-thm1": {"kx1": 20.0}})
-    alone = smcpin.simulate("lee1991", make_controller("smc-thm1", kx1=20.0), duration=1.0, settle=0.5)
+    exact = smcpin.Bounds()  # what the nominal scenario declares
+    alone = smcpin.simulate("lee1991", make_controller("smc-thm1", kx1=20.0), duration=1.0, settle=0.5, bounds=exact)
     assert tuned["cells"][1]["error_max"] == pytest.approx(max(alone.metrics()["error_max"]), rel=1e-12)
     assert tuned["gains"] == {"smc-thm1": {"kx1": 20.0}}
     assert (
