@@ -105,50 +105,72 @@ def declared_bounds(nominal: NominalModel) -> Any:
     return bounds if nominal.end_effector else replace(bounds, frame=default_end_effector(nominal.model))
 
 
+#: per-link corners of the declared set a design draws beside the uniform ones (ours): the
+#: length errors move the links' centres of mass and the joints they carry, so a true arm
+#: whose links err each its own way can lie outside the uniformly scaled ones
+CORNER_DRAWS = 6
+
+
 def true_arms(nominal: NominalModel, model: Any) -> list[tuple[Any, float]]:
     """The corners of the declared set of true arms for one nominal model: ``(model, k)``
-    pairs whose rigid-body terms times ``k`` bound the truth (the nominal model and, with a
-    payload bound, the nominal model carrying it; each scaled by the least and the most of
-    :meth:`Bounds.inertia_range`)."""
+    pairs whose rigid-body terms times ``k`` are true arms of the set: the nominal model
+    scaled by the least and the most of :meth:`Bounds.inertia_range` (exact for mass errors),
+    and ``CORNER_DRAWS`` arms whose links each take a corner of their mass and length bounds
+    (``true = nominal / (1 - error)`` per link, signs drawn with a fixed seed); each also
+    carrying the payload bound where one is declared."""
+    from smcpin.robots import link_joints
+    from smcpin.uncertainty import ModelError, nominal_model
 
     bounds = declared_bounds(nominal)
     shrink, grow = bounds.inertia_range()
-    models = [model]
+    models = [(model, k) for k in sorted({shrink, grow})]
+    if bounds.mass_error > 0 or bounds.length_error > 0:
+        links = len(link_joints(model))
+        rng = np.random.default_rng(0)
+        for _ in range(CORNER_DRAWS):
+            e_m = bounds.mass_error * rng.choice((-1.0, 1.0), links)
+            e_l = bounds.length_error * rng.choice((-1.0, 1.0), links)
+            # nominal_model gives (1 - x) times its model: x = 1 - 1 / (1 - e) undoes nominal = (1 - e) true
+            error = ModelError(mass=1.0 - 1.0 / (1.0 - e_m), length=1.0 - 1.0 / (1.0 - e_l))
+            models.append((nominal_model(model, error), 1.0))
     if bounds.payload > 0:
-        models.append(nominal.with_payload(model, bounds.payload, bounds.frame))
-    scales = sorted({shrink, grow})
-    return [(m, k) for m in models for k in scales]
+        models += [(nominal.with_payload(m, bounds.payload, bounds.frame), k) for m, k in models]
+    return models
 
 
 def _inertias(
     nominal: NominalModel, model: Any, data: Any, configurations: list[FloatArray]
-) -> tuple[list[Any], list[Any]]:
-    """The nominal M at each configuration, and that of the nominal model carrying the
-    payload bound (the same where no payload is declared)."""
+) -> tuple[list[Any], list[list[Any]]]:
+    """The nominal M at each configuration, and the true M there on each corner of the
+    declared set (:func:`true_arms`)."""
     import pinocchio as pin
 
     from smcpin.columns import symmetric
 
-    bounds = declared_bounds(nominal)
     Ms = [symmetric(pin.crba(model, data, q)) for q in configurations]
-    if bounds.payload <= 0:
-        return Ms, Ms
-    loaded = nominal.with_payload(model, bounds.payload, bounds.frame)
-    loaded_data = loaded.createData()
-    return Ms, [symmetric(pin.crba(loaded, loaded_data, q)) for q in configurations]
+    corners = []
+    for true_model, k in true_arms(nominal, model):
+        if true_model is model:
+            corners.append([k * M for M in Ms])
+            continue
+        d = true_model.createData()
+        corners.append([k * symmetric(pin.crba(true_model, d, q)) for q in configurations])
+    return Ms, corners
 
 
-def _pencil(J: Any, Ms: list[Any], heavy: list[Any], shrink: float, grow: float) -> tuple[float, float]:
+def _pencil(J: Any, corners: list[list[Any]]) -> tuple[float, float]:
     """The least and the largest eigenvalue of ``M_true^-1 J`` over the configurations and
-    the declared set: ``lambda(J, M_true) = lambda(J, M_nominal) / (M_true / M_nominal)``,
-    the lightest arm (no payload, inertia ``shrink`` times) giving the largest. ``J``: one
-    constant ``(n, n)``, or one per configuration ``(k, n, n)`` (a configuration-dependent
-    inertia, evaluated where ``Ms`` is)."""
+    the corners of the declared set (``corners``: the true M at each configuration, per
+    corner). ``J``: one constant ``(n, n)``, or one per configuration ``(k, n, n)`` (a
+    configuration-dependent inertia)."""
     from scipy.linalg import eigh
 
-    Js = J if np.ndim(J) == 3 else [J] * len(Ms)
-    hi = max(float(eigh(Jk, M, eigvals_only=True)[-1]) for Jk, M in zip(Js, Ms, strict=True)) / shrink
-    lo = min(float(eigh(Jk, M, eigvals_only=True)[0]) for Jk, M in zip(Js, heavy, strict=True)) / grow
+    lo, hi = math.inf, -math.inf
+    for Ms in corners:
+        Js = J if np.ndim(J) == 3 else [J] * len(Ms)
+        for Jk, M in zip(Js, Ms, strict=True):
+            w = eigh(Jk, M, eigvals_only=True)
+            lo, hi = min(lo, float(w[0])), max(hi, float(w[-1]))
     return lo, hi
 
 
@@ -160,11 +182,10 @@ def gain_range(
     :class:`ConfigurationInertia`): how much of an acceleration a law commands through ``J``
     the plant gives, at least and at most."""
 
-    shrink, grow = declared_bounds(nominal).inertia_range()
-    Ms, heavy = _inertias(nominal, model, data, configurations)
+    _, corners = _inertias(nominal, model, data, configurations)
     if isinstance(J, ConfigurationInertia):
-        J = np.array([J.scale_of(model) * M for M in Ms])
-    return _pencil(J, Ms, heavy, shrink, grow)
+        J = J.matrices(model, configurations)
+    return _pencil(J, corners)
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,11 +198,17 @@ class ConfigurationInertia:
     motion (where no constant one can)."""
 
     scales: tuple[float, ...]
-    models: tuple[Any, ...]
+    models: tuple[Any, ...]  # the nominal models, by which the design's helpers find theirs
 
-    def scale_of(self, model: Any) -> float:
-        """The scale of one of the nominal models."""
-        return self.scales[next(i for i, m in enumerate(self.models) if m is model)]
+    def matrices(self, model: Any, configurations: list[FloatArray]) -> FloatArray:
+        """``J(q)`` at each of ``configurations`` for one of the nominal models: ``(k, n, n)``."""
+        import pinocchio as pin
+
+        from smcpin.columns import symmetric
+
+        c = self.scales[next(i for i, m in enumerate(self.models) if m is model)]
+        data = model.createData()
+        return np.array([c * symmetric(pin.crba(model, data, q)) for q in configurations])
 
     def at(self, nominal: NominalModel, q: FloatArray) -> FloatArray:
         """``J(q)`` of each column of ``q`` ``(nq, B)``: ``(B, nv, nv)``."""
@@ -238,8 +265,6 @@ def design_inertia(
 
     from smcpin.columns import symmetric
 
-    bounds = declared_bounds(nominal)
-    shrink, grow = bounds.inertia_range()  # the least and the most a true inertia may be, over the nominal
     configurations = reference_states(nominal, reference).q
 
     said = {
@@ -250,7 +275,7 @@ def design_inertia(
     }
 
     def design(model: Any, data: Any, bases: tuple[str, ...]) -> tuple[Any, dict[str, Any]]:
-        Ms, heavy = _inertias(nominal, model, data, configurations)
+        Ms, corners = _inertias(nominal, model, data, configurations)
         candidates = {
             "start": lambda: symmetric(pin.crba(model, data, nominal.q_start)),
             "mean": lambda: np.mean(Ms, axis=0),
@@ -259,7 +284,7 @@ def design_inertia(
         best: tuple[float, str, float, float, float, Any] | None = None
         for base in bases:
             J = candidates[base]()
-            lo, hi = _pencil(J, Ms, heavy, shrink, grow)
+            lo, hi = _pencil(J, corners)
             c = min(2.0 / (lo + hi), EIGENVALUE_CAP / hi)
             rho = max(1.0 - c * lo, c * hi - 1.0)
             if best is None or rho < best[0]:

@@ -160,8 +160,7 @@ def _disturbance(
     zero = np.zeros(nominal.nv)
     T3 = np.asarray(vector("T3", p.T3 if p.T3 is not None else 1.0, law.r), dtype=float)
     if isinstance(B0, ConfigurationInertia):  # B0(q) = c M_hat(q) at each state
-        c = B0.scale_of(model)
-        B0s = np.array([c * symmetric(pin.crba(model, data, q)) for q in states.q])
+        B0s = B0.matrices(model, states.q)
     else:
         B0s = np.array([B0] * len(states.q))
     B0_invs = np.linalg.inv(B0s)

@@ -413,8 +413,7 @@ def estimate_residual(
     from smcpin.controllers.design import ConfigurationInertia, true_arms
 
     if isinstance(J_N, ConfigurationInertia):  # J(q) = c M_hat(q) at each state, and its change
-        c = J_N.scale_of(model)
-        Js = np.array([c * symmetric(pin.crba(model, data, q)) for q in states.q])
+        Js = J_N.matrices(model, states.q)
     else:
         Js = np.array([J_N] * len(states.q))
     J_invs = np.linalg.inv(Js)
@@ -486,7 +485,6 @@ def design_gains(
     p = designed_pole(h)
     Kp = p * p if given.Kp is None else given.Kp
     Kv = 2.0 * p if given.Kv is None else given.Kv
-    kx1 = (SWITCH_GAIN_X_DT / h) / (1.0 + SLOPE_RATIO) if given.kx1 is None else float(given.kx1)
     # scalar gains (K I) give the 2 x 2 system's K and norms on every joint: Lemma 1 on it
     m = 1 if np.ndim(Kp) == 0 and np.ndim(Kv) == 0 else n
     lemma = lemma1(Kp, Kv, LEMMA_LAMBDA * slowest_pole(Kp, Kv, m), m)
@@ -494,10 +492,11 @@ def design_gains(
     states = reference_states(nominal, reference)
     J_list = iter(per_model_inertia(J_N, nominal))
 
-    def one(model: Any, data: Any) -> tuple[float, float, dict[str, Any]]:
+    def one(model: Any, data: Any) -> tuple[float, float, float, dict[str, Any]]:
         J = next(J_list)
         N, N_inf = estimate_residual(nominal, model, data, J, states, h)
         lo, hi = gain_range(nominal, model, data, J, states.q)
+        kx1 = (SWITCH_GAIN_X_DT / h) / (1.0 + SLOPE_RATIO) if given.kx1 is None else float(given.kx1)
         need = N if theorem == 1 else N_inf
         if given.kx2 is not None:
             kx2 = float(given.kx2)
@@ -543,20 +542,19 @@ def design_gains(
                 "delta": delta,
             },
         }
-        return kx2, delta, record
+        return kx1, kx2, delta, record
 
     per_rollout = nominal.per_model(one)
-    kx2s = np.array([v[0] for v in per_rollout])
-    deltas = np.array([v[1] for v in per_rollout])
-    same = bool(np.all(kx2s == kx2s[0]) and np.all(deltas == deltas[0]))
+    kx1s, kx2s, deltas = (np.array([v[i] for v in per_rollout]) for i in range(3))
+    same = bool(np.all(kx1s == kx1s[0]) and np.all(kx2s == kx2s[0]) and np.all(deltas == deltas[0]))
     gains = {
         "Kp": Kp,
         "Kv": Kv,
-        "kx1": kx1,
+        "kx1": float(kx1s[0]) if same else kx1s.reshape(1, -1),
         "kx2": float(kx2s[0]) if same else kx2s.reshape(1, -1),
         "delta": float(deltas[0]) if same else deltas.reshape(1, -1),
     }
-    return gains, [v[2] for v in per_rollout]
+    return gains, [v[3] for v in per_rollout]
 
 
 def _row(x: Any) -> Any:

@@ -564,7 +564,12 @@ def build_parser() -> argparse.ArgumentParser:
     mx.add_argument(
         "--controller", action="append", default=None, metavar="C", help="a law (repeat; default: every registered law)"
     )
-    mx.add_argument("--scenario", default="standard", metavar="NAME", help="standard (default), nominal or heavy")
+    mx.add_argument("--scenario", default="standard", metavar="NAME", help="standard (default), nominal, cold or heavy")
+    mx.add_argument(
+        "--undeclared",
+        action="store_true",
+        help="declare no bounds to the designs: they assume the default set, whatever the scenario draws",
+    )
     mx.add_argument(
         "--gains",
         default=None,
@@ -1053,6 +1058,8 @@ def _matrix(args: argparse.Namespace) -> int:
     _writable(args.png, "--png")
     _distinct_outputs(("--json", args.json), ("--png", args.png))
     scenario = matrix.scenario(args.scenario)
+    if args.undeclared:
+        scenario = dataclasses.replace(scenario, declare=False)
 
     from smcpin.controllers import REGISTRY
 

@@ -108,6 +108,9 @@ class Scenario:
     duration: float = 1.0  # [s] of the default reference
     settle: float = 0.5  # [s] holding the start before t = 0
     seed: int = 0
+    #: whether the designs are told the scenario's bounds; False: nothing is declared, and
+    #: they assume the default set (:func:`smcpin.bounds.default_bounds`)
+    declare: bool = True
 
 
 SCENARIOS = {
@@ -125,6 +128,12 @@ SCENARIOS = {
         friction_rate=0.0,
         rollouts=1,
     ),
+    "cold": Scenario(
+        "cold",
+        "the standard scenario started cold: no settling before t = 0 (the laws' estimates and integrals start "
+        "from zero with the reference's first sample)",
+        settle=0.0,
+    ),
     "heavy": Scenario(
         "heavy",
         "payload 50 % of the arm's mass, mass errors within 20 % and length errors within 5 %, extra "
@@ -136,8 +145,8 @@ SCENARIOS = {
 
 
 def scenario(name: str) -> Scenario:
-    """The scenario named ``name`` (``standard``, ``nominal`` or ``heavy``); an unknown name is
-    an :class:`InputError` listing them."""
+    """The scenario named ``name`` (``standard``, ``nominal``, ``cold`` or ``heavy``); an
+    unknown name is an :class:`InputError` listing them."""
     try:
         return SCENARIOS[name]
     except KeyError:
@@ -183,7 +192,8 @@ def run_cell(robot_name: str, controller: str, sc: Scenario, gains: dict[str, An
         uncertainties, plants = rollouts(robot, sc)
         warned: list[str] = []
         failed: list[str] = []
-        results = _simulate(robot, law, uncertainties, plants, sc, declared(robot, sc), warned, failed)
+        bounds = declared(robot, sc) if sc.declare else None
+        results = _simulate(robot, law, uncertainties, plants, sc, bounds, warned, failed)
         if warned:  # the law's design could not meet its condition here: what it said, once
             cell["design_warning"] = warned[0]
         reduced = _reduce(robot, law, results)  # (the law's own metrics too: they may fail)
@@ -409,8 +419,15 @@ def table(report: dict[str, Any]) -> str:
     cells = report["cells"]
     width = max([len(c["controller"]) for c in cells] + [10])
     rwidth = max([len(c["robot"]) for c in cells] + [15]) + 2
+    declare = report["scenario"].get("declare", True)
     lines = [
         f"scenario {report['scenario']['name']}: {report['scenario']['description']}",
+        "bounds: "
+        + (
+            "the scenario's, declared to the designs"
+            if declare
+            else "none declared: the designs assume the default set (20 % payload, 10 % mass, 5 % length errors)"
+        ),
         f"pass: every rollout completes, error_max < {report['error_limit']:g} (rad for joint outputs, m for a "
         "prismatic joint), commanded torque within the URDF effort limits",
         *(

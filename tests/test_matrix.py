@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ import pinocchio as pin
 import pytest
 
 import smcpin
+import smcpin.random_arms
 from smcpin import matrix
 from smcpin.cli import main
 from smcpin.controllers import REGISTRY, Controller, make_controller, register
@@ -46,7 +48,8 @@ def test_the_scenario_is_scaled_to_the_arm_and_the_same_for_every_law():
             np.testing.assert_array_equal(u.model_error.mass, v.model_error.mass)  # seeded by the rollout alone
             assert np.all(np.asarray(p.damping) <= inertia) and np.all(np.asarray(p.damping) >= 0)
         assert not np.array_equal(uncs[0].model_error.mass, uncs[1].model_error.mass)
-    with pytest.raises(smcpin.InputError, match="unknown scenario 'mild'; expected one of standard, nominal, heavy"):
+    expected = "unknown scenario 'mild'; expected one of standard, nominal, cold, heavy"
+    with pytest.raises(smcpin.InputError, match=expected):
         matrix.scenario("mild")
 
 
@@ -140,3 +143,30 @@ def test_the_command_line_writes_table_json_and_heat_map(tmp_path, capsys):
         assert main(["matrix", *bad]) == 2
         err = capsys.readouterr().err
         assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_random_arms_join_the_matrix_by_seed_and_are_written_for_replay(tmp_path, capsys):
+    """--random N --seed K adds random-K .. random-(K+N-1), drawn again from their names in
+    the workers, with their URDFs written beside the JSON; a cell replays from its name."""
+    out = tmp_path / "m.json"
+    argv = ["matrix", "--random", "2", "--seed", "5", "--robot", "lee1991", "--controller", "smc-thm1"]
+    assert main([*argv, "--json", str(out), "--workers", "2"]) == 0
+    report = json.loads(out.read_text())
+    assert [c["robot"] for c in report["cells"]] == ["lee1991", "random-5", "random-6"]
+    written = sorted(p.name for p in (tmp_path / "m-arms").iterdir())
+    assert written == ["random-5.urdf", "random-6.urdf"]
+    assert (tmp_path / "m-arms" / "random-5.urdf").read_text() == smcpin.random_arms.random_arm_urdf(5)
+    cell = report["cells"][1]
+    again = matrix.run_cell("random-5", "smc-thm1", matrix.scenario("standard"))
+    assert again["error_max"] == pytest.approx(cell["error_max"], rel=1e-12)
+    capsys.readouterr()
+    assert main(["matrix", "--random", "-1", "--robot", "lee1991"]) == 2
+    assert "--random must be a non-negative integer, got -1" in capsys.readouterr().err
+
+
+def test_undeclared_bounds_are_the_default_set_and_the_standard_scenario_declares_that_set():
+    """The standard scenario's bounds are the default set: declared or not, a cell is the same."""
+    sc = matrix.scenario("standard")
+    declared = matrix.run_cell("lee1991", "fosmc", sc)
+    undeclared = matrix.run_cell("lee1991", "fosmc", replace(sc, declare=False))
+    assert declared["error_max"] == undeclared["error_max"] and declared["certificate"] == undeclared["certificate"]
