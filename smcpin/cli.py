@@ -1148,6 +1148,16 @@ def _print_table(result: Any) -> None:
                 for v in values
             )
             say(f"{label:<{width}}{cells}")
+    say(_certificate_line(result.certificate()))
+
+
+def _certificate_line(certificate: dict[str, Any]) -> str:
+    """The run's certificate in one line: its bound, why it is void, or that there is none."""
+    if certificate["status"] == "certified":
+        return f"certificate: certified, error within {certificate['error_bound']:.3g} (every premise held)"
+    if certificate["status"] == "void":
+        return f"certificate: void, no error bound ({certificate['why']})"
+    return "certificate: none (the law's design gives no error bound)"
 
 
 if __name__ == "__main__":  # pragma: no cover

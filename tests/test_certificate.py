@@ -168,3 +168,16 @@ def test_where_no_constant_inertia_contracts_the_design_follows_the_nominal_mass
         dv = (result.v[k] - result.v[k - 1]) / h
         expected = result.torque[k - 1] - np.einsum("kij,kj->ki", J, dv)
         np.testing.assert_allclose(result.signals["tau_D"][k], expected, rtol=1e-7, atol=1e-7 * np.abs(expected).max())
+
+
+def test_the_command_line_says_each_runs_certificate_in_one_line(capsys):
+    from smcpin.cli import main
+
+    base = ["simulate", "--robot", "lee1991", "--duration", "0.3"]
+    assert main([*base, "--controller", "smc-thm1", "--settle", "0.5"]) == 0
+    assert "certificate: certified, error within " in capsys.readouterr().out
+    assert main([*base, "--controller", "smc-thm1"]) == 0  # a cold start: the residual jumps
+    line = [x for x in capsys.readouterr().out.splitlines() if x.startswith("certificate:")]
+    assert len(line) == 1 and line[0].startswith("certificate: void, no error bound (not met: ")
+    assert main([*base, "--controller", "ctm"]) == 0
+    assert "certificate: none (the law's design gives no error bound)" in capsys.readouterr().out
