@@ -119,7 +119,6 @@ def true_arms(nominal: NominalModel, model: Any) -> list[tuple[Any, float]]:
     (``true = nominal / (1 - error)`` per link, signs drawn with a fixed seed); each also
     carrying the payload bound where one is declared."""
     from smcpin.robots import link_joints
-    from smcpin.uncertainty import ModelError, nominal_model
 
     bounds = declared_bounds(nominal)
     shrink, grow = bounds.inertia_range()
@@ -131,8 +130,7 @@ def true_arms(nominal: NominalModel, model: Any) -> list[tuple[Any, float]]:
             e_m = bounds.mass_error * rng.choice((-1.0, 1.0), links)
             e_l = bounds.length_error * rng.choice((-1.0, 1.0), links)
             # nominal_model gives (1 - x) times its model: x = 1 - 1 / (1 - e) undoes nominal = (1 - e) true
-            error = ModelError(mass=1.0 - 1.0 / (1.0 - e_m), length=1.0 - 1.0 / (1.0 - e_l))
-            models.append((nominal_model(model, error), 1.0))
+            models.append((nominal.with_link_errors(model, 1.0 - 1.0 / (1.0 - e_m), 1.0 - 1.0 / (1.0 - e_l)), 1.0))
     if bounds.payload > 0:
         models += [(nominal.with_payload(m, bounds.payload, bounds.frame), k) for m, k in models]
     return models

@@ -288,6 +288,7 @@ def design_gains(
             dM_bar, a, F = _disturbance(law, nominal, model, data, B0, states)
             G = gain_range(nominal, model, data, B0, states.q)
             values, record = _design_sliding(p, out, dt, shared, dM_bar, a, F, G, float(S0[group].max()))
+            record["joint_reference"] = states.joint
             if not states.joint:  # the disturbance at the start at rest only: no bound follows
                 record["error_bound"] = None
                 record["note"] = (

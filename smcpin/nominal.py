@@ -175,6 +175,14 @@ class NominalModel:
             raise InputError("a payload bound needs a frame: the robot has no end effector")
         return attach_inertia(model.copy(), name, pin.Inertia(float(mass), np.zeros(3), np.zeros((3, 3))))
 
+    def with_link_errors(self, model: pin.Model, mass: ArrayLike, length: ArrayLike) -> pin.Model:
+        """A copy of one of the nominal models whose links are scaled as
+        :func:`smcpin.uncertainty.nominal_model` scales a true arm (mass by ``1 - mass``, length
+        by ``1 - length``, per link): what a design rule checks declared error bounds on."""
+        from smcpin.uncertainty import ModelError, nominal_model  # it builds on the robot's model, as this does
+
+        return nominal_model(model, ModelError(mass=mass, length=length))
+
     def per_model(self, fn: Callable[[pin.Model, pin.Data], Any]) -> list[Any]:
         """``fn(model, data)`` once per distinct nominal model, as a value per rollout (the
         same object for rollouts that share the model)."""

@@ -379,7 +379,9 @@ def test_a_task_space_runs_table_puts_each_row_under_its_own_names(capsys):
         "0.02",
     ]
     assert main(argv) == 0
-    lines = [line for line in capsys.readouterr().out.splitlines() if line and not line.startswith("robot ")]
+    out = capsys.readouterr().out.splitlines()
+    assert out[-1].startswith("certificate: void, no error bound (not met: the reference is in joint coordinates")
+    lines = [line for line in out[:-1] if line and not line.startswith("robot ")]
     headers = [k for k, line in enumerate(lines) if line.startswith("metric")]
     assert len(headers) == 2 and "panda_hand.z" in lines[headers[0]] and "panda_joint7" in lines[headers[1]]
     for start, end in zip(headers, [*headers[1:], len(lines)], strict=True):
