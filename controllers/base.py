@@ -296,9 +296,9 @@ class Controller(ABC):
         """The premises of the design's certificate (its error bound) that a run can measure,
         checked by :func:`smcpin.certificate.evaluate` after the run: ``(what it says,
         whether it held, the figures)`` each, from one rollout's design record and result.
-        Default: none beyond those every certificate checks (the run completed, the command
-        within the effort limits)."""
-        return []
+        A law whose design certifies a bound (:func:`smcpin.controllers.design.certify`)
+        overrides it; the default says its run checks nothing, so its certificate is void."""
+        return [(f"the law {cls.name!r} checks its design's premises on the run", False, "it defines no run_premises")]
 
     def evaluation_signals(self, result: Any, rollout: int = 0) -> dict[str, tuple[FloatArray, str]]:
         """Signals computed after a run from the plant's logs of one rollout's ``result``, for

@@ -24,7 +24,6 @@ from smcpin.certificate import unmet
 from smcpin.errors import DesignWarning
 from smcpin.nominal import NominalModel
 from smcpin.references import ReferenceSamples
-from smcpin.robots import effort_limits
 
 FloatArray = NDArray[np.float64]
 
@@ -65,11 +64,14 @@ class States:
     step: FloatArray
 
 
-def reference_states(nominal: NominalModel, reference: ReferenceSamples, samples: int = DESIGN_SAMPLES) -> States:
+def reference_states(
+    nominal: NominalModel, reference: ReferenceSamples, samples: int = DESIGN_SAMPLES, *, joint: bool = True
+) -> States:
     """``samples`` states evenly spaced along a joint-space reference (continuous joints
-    converted), or the start configuration at rest for any other output."""
+    converted), or the start configuration at rest for any other output (``joint`` false: a
+    law tracking a task-space output, whose reference may have as many channels as joints)."""
     position = reference.position
-    if position.ndim == 2 and position.shape[1] == nominal.nv and len(position):
+    if joint and position.ndim == 2 and position.shape[1] == nominal.nv and len(position):
         index = np.unique(np.linspace(0, len(position) - 1, min(samples, len(position))).round().astype(int))
         acc = np.asarray(reference.acceleration, dtype=float)
         steps = np.diff(acc, axis=0, prepend=np.zeros((1, acc.shape[1])))
@@ -220,7 +222,12 @@ class ConfigurationInertia:
 
 
 def design_inertia(
-    nominal: NominalModel, reference: ReferenceSamples, what: str = "J_N", *, configuration: bool = False
+    nominal: NominalModel,
+    reference: ReferenceSamples,
+    what: str = "J_N",
+    *,
+    configuration: bool = False,
+    joint: bool = True,
 ) -> tuple[Any, dict[str, Any]]:
     """A constant inertia ``J`` for a law that divides the plant's answer by it (Lee's
     time-delay estimate (19), Ferrara & Magnani's ``B0``), designed for the arm, its
@@ -263,7 +270,7 @@ def design_inertia(
 
     from smcpin.columns import symmetric
 
-    configurations = reference_states(nominal, reference).q
+    configurations = reference_states(nominal, reference, joint=joint).q
 
     said = {
         "start": "at the start",
@@ -344,14 +351,14 @@ def per_model_inertia(J: Any, nominal: NominalModel) -> list[Any]:
 Need = tuple[FloatArray, FloatArray, FloatArray]
 
 
-def needed_torques(nominal: NominalModel, reference: ReferenceSamples) -> list[Need]:
+def needed_torques(nominal: NominalModel, reference: ReferenceSamples, *, joint: bool = True) -> list[Need]:
     """The torques a joint-space reference needs on every arm the declared bounds allow: for
     each state of the reference and each corner of the declared set (the payload bound, the
     mass and length error bounds), ``(qd, tau_rigid, tau_friction)``: the inverse dynamics and
     the nominal friction at that speed. Empty for a reference not in joint coordinates."""
     import pinocchio as pin
 
-    states = reference_states(nominal, reference)
+    states = reference_states(nominal, reference, joint=joint)
     if not states.joint:
         return []
     out: list[Need] = []
@@ -368,17 +375,22 @@ def needed_torques(nominal: NominalModel, reference: ReferenceSamples) -> list[N
 
 
 def effort_check(
-    nominal: NominalModel, reference: ReferenceSamples, law: str = "", needed: list[Need] | None = None
+    nominal: NominalModel,
+    reference: ReferenceSamples,
+    law: str = "",
+    needed: list[Need] | None = None,
+    *,
+    joint: bool = True,
 ) -> dict[str, Any]:
     """Whether the URDF's effort limits can drive the reference on every arm the declared
     bounds allow (:func:`needed_torques`, friction included) against each joint's limit. No
     gain can track where the torque it needs is not there. Returns the record (the smallest
     margin, limit over need, per joint; nothing for a reference not in joint coordinates) and
     warns (DesignWarning) where a margin is below 1, naming the joint."""
-    needed = needed_torques(nominal, reference) if needed is None else needed
+    needed = needed_torques(nominal, reference, joint=joint) if needed is None else needed
     if not needed:
         return {}
-    limit = effort_limits(nominal.model)
+    limit = nominal.effort_limit[:, 0]  # the URDF's, or none where the plant does not saturate
     margins = np.full(nominal.nv, np.inf)
     needs = np.zeros(nominal.nv)
     for _, tau, friction in needed:
@@ -413,7 +425,7 @@ def design_premises(record: dict[str, Any]) -> list[Premise]:
     declared set (:func:`effort_check`'s margins), and a constant inertia's time-delay
     estimate contracts (:func:`design_inertia`'s contraction below 1)."""
     out: list[Premise] = []
-    joint = record.get("joint_reference", True)
+    joint = record.get("joint_reference", False)  # a design that does not say saw no joint reference
     out.append(("the reference is in joint coordinates", bool(joint), "" if joint else "a task-space reference"))
     margins = record.get("effort_margin")
     if margins is not None:

@@ -138,7 +138,9 @@ def _free_response(T1: float, T2: float, T3: float, int_e0: float, e0: float) ->
     slowest = float(-np.linalg.eigvals(A).real.max())
     if slowest <= 0:
         return math.inf
-    t = np.linspace(0.0, 40.0 / slowest, 801)
+    fastest = float(np.abs(np.linalg.eigvals(A)).max())
+    # samples fine enough for the fastest mode's oscillation, over 40 time constants of the slowest
+    t = np.linspace(0.0, 40.0 / slowest, int(min(200001, max(801, 800.0 * fastest / slowest))))
     E = expm(t[:, None, None] * A)  # (k, 2, 2)
     e = E[:, 1, :] @ np.array([int_e0, e0])
     return float(np.abs(e).max())
@@ -278,7 +280,7 @@ def design_gains(
         Z, L1, _ = nominal.output_terms(law.output, q0, v0)
         e0, ed0 = Z - reference.position[0][:, None], matvec(L1, v0) - reference.velocity[0][:, None]
         S0 = np.linalg.norm(T2[:, None] * e0 + T3[:, None] * ed0, axis=0)  # ||S(0)|| per rollout
-        states = reference_states(nominal, reference)
+        states = reference_states(nominal, reference, joint=law.output.kind == "joints")
         B0s = iter(per_model_inertia(law.B0 if law._following is None else law._following, nominal))
         groups = iter(nominal.groups)
         shared = dict(lam=lam, c_T=c_T, S_tol=S_tol, gamma=gamma, k=k, aligned=aligned, fo=fo, so=so)
@@ -309,7 +311,7 @@ def design_gains(
     }
     if designed or open_:
         records = records or [{"pole": lam}] * nominal.size
-        effort = effort_check(nominal, reference, law.name)
+        effort = effort_check(nominal, reference, law.name, joint=law.output.kind == "joints")
         records = [{**rec, **effort, "gains": gain_record} for rec in records]
         law.add_design(records)
         if fo or so:
@@ -539,7 +541,9 @@ class CompensatedInverseDynamics(Controller):
             )
             B0 = nominal.constant_inertia(q_B0)
         else:
-            B0, record = design_inertia(nominal, reference, "B0", configuration=True)
+            B0, record = design_inertia(
+                nominal, reference, "B0", configuration=True, joint=self.output.kind == "joints"
+            )
             self.design = record
         #: where no constant B0 contracts, one that follows the configuration (B0(q) = c M_hat(q),
         #: ours), set each sample; else None

@@ -393,10 +393,12 @@ def estimate_residual(
     ``n`` is the acceleration the law asks for minus the one the plant gives,
     ``n = u - qdd`` (``u = qdd_r + Kv ed + Kp e + kx1 s + kx2 phi``). The estimate (19) carries
     the last sample's torque, so with the true ``M`` and ``D`` changing by ``dD`` and the
-    asked acceleration by ``du`` over one sample, ``n_k = (I - M^-1 J_N)(n_{k-1} + du) -
-    M^-1 dD``: while the motion changes smoothly its value is the fixed point
-    ``n = (J_N^-1 M - I) du - J_N^-1 dD``, with ``du = h dddq_r`` (the reference's jerk, at
-    small error) and ``dD = h dD/dt`` along the reference; where the reference's
+    asked acceleration by ``du`` over one sample, ``n_k = (I - M^-1 J_N)(n_{k-1} + du) +
+    M^-1 (dD + dM qdd)``: while the motion changes smoothly its value is the fixed point
+    ``n = (J_N^-1 M - I) du + J_N^-1 (dD + dM qdd)``, with ``du = h dddq_r`` (the reference's
+    jerk, at small error), ``dD = h dD/dt`` and ``dM = h dM/dt`` along the reference (``J_N``
+    is the present sample's in both the estimate and the command, so a configuration-dependent
+    one adds no term of its own); where the reference's
     acceleration steps (at the start from rest, or where a reference joins pieces) a single
     step ``du`` gives ``n = (I - M^-1 J_N) du`` (the largest step near each state). Evaluated at the reference's
     states on each corner of the declared set (:func:`~smcpin.controllers.design.true_arms`).
@@ -417,9 +419,6 @@ def estimate_residual(
     else:
         Js = np.array([J_N] * len(states.q))
     J_invs = np.linalg.inv(Js)
-    # a configuration-dependent J changes by dJ over one sample: the estimate keeps the last
-    # sample's J (qdd_r), which adds dJ qdd_r to the residual (zero for a constant J)
-    dJ = np.gradient(Js, states.time, axis=0) * dt if len(Js) > 1 else np.zeros_like(Js)
     eye = np.eye(nominal.nv)
     N2 = Ninf = 0.0
     du = states.jerk * dt
@@ -428,11 +427,12 @@ def estimate_residual(
         D = np.array(
             [k * pin.rnea(true_model, d, q, v, np.zeros(nominal.nv)) for q, v in zip(states.q, states.v, strict=True)]
         )
+        Ms = np.array([k * symmetric(pin.crba(true_model, d, q)) for q in states.q])
         dD = np.gradient(D, states.time, axis=0) * dt if len(D) > 1 else np.zeros_like(D)
-        for j, q in enumerate(states.q):
-            M = k * symmetric(pin.crba(true_model, d, q))
-            J_inv = J_invs[j]
-            smooth = (J_inv @ M - eye) @ du[j] - J_inv @ (dD[j] + dJ[j] @ states.a[j])
+        dM = np.gradient(Ms, states.time, axis=0) * dt if len(Ms) > 1 else np.zeros_like(Ms)
+        for j in range(len(states.q)):
+            M, J_inv = Ms[j], J_invs[j]
+            smooth = (J_inv @ M - eye) @ du[j] + J_inv @ (dD[j] + dM[j] @ states.a[j])
             step = states.step[j] - np.linalg.solve(M, Js[j] @ states.step[j])
             for n in (smooth, step):
                 N2, Ninf = max(N2, float(np.linalg.norm(n))), max(Ninf, float(np.abs(n).max()))

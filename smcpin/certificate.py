@@ -43,6 +43,15 @@ def evaluate(result: Any, law: Any = None) -> dict[str, Any]:
     checks: list[tuple[str, bool, str]] = [
         ("the run completed", result.status == "completed", f"status {result.status}")
     ]
+    plant = result.settings.get("plant") or {}
+    noise = max(float(plant.get("noise_q") or 0.0), float(plant.get("noise_v") or 0.0))
+    checks.append(
+        (
+            "the measurements are exact (the bound is on the measured error)",
+            noise == 0.0,
+            f"measurement noise of {noise:g}" if noise else "",
+        )
+    )
     limits = design.get("effort_limit")
     law = law if law is not None else result._law_class()
     if limits is not None and getattr(law, "command_kind", "torque") == "torque" and len(result.command):
@@ -59,7 +68,9 @@ def evaluate(result: Any, law: Any = None) -> dict[str, Any]:
                 f"{joint}: peak {peak[j]:.3g} N m, limit {limit[j]:.3g} N m",
             )
         )
-    if law is not None and result.status == "completed":
+    if law is None:  # a saved run whose law this session cannot find: its own premises go unchecked
+        checks.append(("the run's law is at hand to check its measured premises", False, "its class is not loaded"))
+    elif result.status == "completed":
         checks.extend(law.run_premises(design, result))
     premises += [{"premise": p, "held": bool(held), "figures": fig, "measured": True} for p, held, fig in checks]
     broken = next((c for c in checks if not c[1]), None)

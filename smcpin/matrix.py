@@ -295,6 +295,7 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
 
     limit = effort_limits(robot.model)
     error, tail, use, tv, bounds, held, certificates = [], [], [], [], [], [], []
+    within: list[bool] = []  # each certified rollout against its own bound
     for r in results:
         certificate = r.certificate()
         certificates.append(certificate)
@@ -304,6 +305,7 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
         design = r.settings.get("design") or {}
         if certificate["status"] == "certified":
             bounds.append(float(certificate["error_bound"]))
+            within.append(max(m["error_max"]) <= bounds[-1])
         verdict = law.check_design(design, m)
         if verdict is not None:
             held.append(verdict)
@@ -325,7 +327,7 @@ def _reduce(robot: Any, law: Any, results: list[Any]) -> dict[str, Any]:
         "certificate": _certificate(certificates),
         "certificate_why": next((c["why"] for c in certificates if c["status"] == "void"), None),
         "error_bound": max(bounds) if bounds and len(bounds) == len(results) else None,
-        "within_bound": (max(error) <= max(bounds)) if bounds and error and len(bounds) == len(results) else None,
+        "within_bound": all(within) if bounds and len(bounds) == len(results) else None,
         "condition_held": all(held) if held else None,
     }
     diverged = [r.divergence for r in results if r.divergence is not None]

@@ -420,6 +420,5 @@ def test_the_observer_remembers_the_torque_the_arm_received_under_saturation(mon
         return reset(controller, nominal, *args)
 
     monkeypatch.setattr(simulation, "_reset", unaware)
-    with pytest.warns(smcpin.errors.DesignWarning):
-        wound = smcpin.simulate(robot, "smc-thm1", duration=1.0, bounds=smcpin.Bounds())
+    wound = smcpin.simulate(robot, "smc-thm1", duration=1.0, bounds=smcpin.Bounds())  # (no limit known: no warning)
     assert np.abs(wound.signals["tau_D"]).max() > 1e5
