@@ -421,7 +421,7 @@ Premise = tuple[str, bool, str]
 def design_premises(record: dict[str, Any]) -> list[Premise]:
     """The premises every designed error bound rests on, checked on the declared set before
     the run, from a rollout's design ``record``: the reference is in joint coordinates (the
-    design saw its states), each joint's effort limit can drive it on every corner of the
+    design saw its states), each joint's effort limit can drive it on every sampled corner of the
     declared set (:func:`effort_check`'s margins), and a constant inertia's time-delay
     estimate contracts (:func:`design_inertia`'s contraction below 1)."""
     out: list[Premise] = []
@@ -433,7 +433,7 @@ def design_premises(record: dict[str, Any]) -> list[Premise]:
         worst = min(finite) if finite else math.inf
         out.append(
             (
-                "the effort limits drive the reference on every corner of the declared set",
+                "the effort limits drive the reference on the declared set's corners (2 uniform, 6 drawn per link)",
                 worst >= 1.0,
                 f"the smallest margin (limit over need) is {worst:.3g}",
             )
@@ -442,7 +442,8 @@ def design_premises(record: dict[str, Any]) -> list[Premise]:
     if rho is not None:
         out.append(
             (
-                "the disturbance estimate contracts (||I - M^-1 J|| < 1) over the reference and the declared set",
+                "the disturbance estimate contracts (spectral radius of I - M^-1 J below 1) over the reference "
+                "and the declared set's corners",
                 float(rho) < 1.0,
                 f"contraction {float(rho):.3g}",
             )

@@ -1,6 +1,7 @@
 """Lee (1991): sliding mode control with a time-delay disturbance observer.
 
-The controller knows only a constant nominal inertia ``J_N``. Everything else (Coriolis,
+The controller knows only a constant nominal inertia ``J_N`` (or, where the design finds
+that no constant one contracts along the motion, ``c M_hat(q)`` of the nominal model: ours). Everything else (Coriolis,
 gravity, friction, the inertia error, the payload) is lumped into a disturbance and
 estimated every sample from its own last torque and the Euler-differenced velocity:
 
@@ -240,9 +241,11 @@ class LeeSMC(Controller):
         )
         return out
 
-    def nominal_inertia(self, nominal: NominalModel, reference: ReferenceSamples) -> FloatArray:
-        """The constant ``J_N`` chosen by the parameters (validated against the model):
-        ``(n, n)``, or ``(B, n, n)`` when each rollout has its own nominal model."""
+    def nominal_inertia(self, nominal: NominalModel, reference: ReferenceSamples) -> Any:
+        """The ``J_N`` chosen by the parameters (validated against the model): a constant
+        ``(n, n)``, ``(B, n, n)`` when each rollout has its own nominal model, or (designed,
+        where no constant one contracts) a
+        :class:`~smcpin.controllers.design.ConfigurationInertia`."""
         p, n = self.params, nominal.nv
         if p.J_N is not None:
             J = np.asarray(p.J_N, dtype=float)

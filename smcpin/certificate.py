@@ -1,13 +1,14 @@
 """A run's certificate: the error bound its law's design promises, and whether it holds.
 
 A design records an error bound (``settings["design"]["certificate"]``) only where every
-premise it rests on holds on the declared set before the run (:func:`smcpin.controllers.
-design.certify`): the reference can be driven within the effort limits on every corner of
-the set, the disturbance estimate contracts, the paper's condition holds. After the run,
+premise it rests on holds on the declared set before the run
+(:func:`smcpin.controllers.design.certify`): the reference can be driven within the effort
+limits on the set's corners (the uniform ones and six drawn per link: a sample, not every
+corner), the disturbance estimate contracts, the paper's condition holds. After the run,
 :func:`evaluate` checks what the run itself shows of those premises: it completed, its
-command stayed within the effort limits, and the law's own measured premises
-(:meth:`smcpin.controllers.Controller.run_premises`: Lee's measured residual and surface,
-Ferrara & Magnani's surface). The answer is one of
+measurements were exact, its command stayed within the effort limits, and the law's own
+measured premises (:meth:`smcpin.controllers.Controller.run_premises`: Lee's measured
+residual and surface, Ferrara & Magnani's surface). The answer is one of
 
 - ``certified``: every premise held; ``error_bound`` is the promise (``error_max`` above it
   is a defect of ours, and ``smcpin matrix`` counts it as such);

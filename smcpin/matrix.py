@@ -2,16 +2,19 @@
 
 A cell is one law on one arm: a few rollouts of the scenario (:data:`SCENARIOS`), scaled
 to the arm, stepped together by :func:`smcpin.simulate_many` with the law's default gains
-(designed by its rule from the bounds the scenario declares, :func:`declared`, or a named
-set such as ``paper``) on the robot's default reference. A cell passes when every rollout
-completes, tracks within ``ERROR_LIMIT`` (the largest joint error over the run, in the
-output's unit: rad for joint outputs, m for a prismatic joint) and commands torques within the URDF effort limits;
-its chattering is reported as the total variation of the command (``control_tv``), beside
-the peak. Where the design guarantees an error (its paper's bound, recorded in the run's
-settings) the cell reports it (``error_bound``) and whether the run stayed within it
-(``within_bound``); a law whose design checks a measured figure (Lee's N against (28)/(39))
-reports ``condition_held``; a design that could not meet its condition says so
-(``design_warning``).
+(designed by its rule from the bounds the scenario declares, :func:`declared`, or, with
+``declare`` false, from the default set; or a named set such as ``paper``) on the robot's
+default reference. The arms: :data:`DEFAULT_ROBOTS` and :data:`DEFAULT_RANDOM` random arms
+(:func:`random_robots`, each drawn again from its name ``random-SEED``). A cell passes when
+every rollout completes, tracks within ``ERROR_LIMIT`` (the largest joint error over the
+run, in the output's unit: rad for joint outputs, m for a prismatic joint) and commands
+torques within the URDF effort limits; its chattering is reported as the total variation of
+the command (``control_tv``), beside the peak. Each cell reports its certificate
+(:mod:`smcpin.certificate`: ``certified`` where every rollout's is, ``void`` with the
+premise that broke, ``none``), the bound it certifies (``error_bound``) and whether every
+rollout stayed within its own (``within_bound``: False is a defect of ours); a law whose
+design checks a measured figure (Lee's N against (28)/(39)) reports ``condition_held``; a
+design that could not meet its condition says so (``design_warning``).
 
 The scenario, for rollout ``b`` of a cell (seeded by the scenario's seed and ``b`` alone,
 so every law meets the same draws on an arm):

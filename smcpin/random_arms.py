@@ -29,7 +29,7 @@ friction), at least :data:`EFFORT_FLOOR_FRACTION` of the arm's largest limit and
 :data:`EFFORT_FLOOR`, rounded up to 3 significant digits.
 
 The arm is a :class:`smcpin.chain.ChainSpec` and its :attr:`~smcpin.Robot.spec` a chain's:
-a saved run rebuilds the same model and start (as ``chain-N-spatial``).
+a saved run rebuilds it, name and all, by drawing it again from the seed its spec records.
 """
 
 from __future__ import annotations
@@ -77,8 +77,8 @@ LENGTH_RANGE = (0.05, 0.5)
 RADIUS = 0.02
 #: [m/s^2] gravity along -z, as :func:`smcpin.make_chain` loads a chain
 GRAVITY = 9.81
-#: [s] the run durations whose default reference the limits cover: 1 s, the shortest run
-#: whose move is taken in full (:data:`smcpin.robots.GENTLE_MOVE`), asks the most (a shorter
+#: [s] the run durations whose default reference the limits cover: 1 s (2 x GENTLE_MOVE), the
+#: shortest run whose move is taken in full (:data:`smcpin.robots.GENTLE_MOVE`), asks the most (a shorter
 #: run keeps its peak acceleration over a smaller move, a longer one is slower); 2 s is the
 #: default run (:data:`smcpin.simulate.DEFAULT_DURATION`), 0.5 s a shortened one
 REFERENCE_DURATIONS = (GENTLE_MOVE, 2 * GENTLE_MOVE, DEFAULT_DURATION)

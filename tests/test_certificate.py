@@ -181,3 +181,25 @@ def test_the_command_line_says_each_runs_certificate_in_one_line(capsys):
     assert len(line) == 1 and line[0].startswith("certificate: void, no error bound (not met: ")
     assert main([*base, "--controller", "ctm"]) == 0
     assert "certificate: none (the law's design gives no error bound)" in capsys.readouterr().out
+
+
+def test_a_certificate_is_void_where_its_premises_cannot_be_checked(lee, ferrara):
+    """No certificate on trust: a saved run whose law this session cannot find, a run with
+    measurement noise (the bound is on the measured error), and a task-space output whose
+    reference has as many channels as the arm has joints (the design saw no joint states)."""
+    from smcpin.plant import PlantOptions
+
+    result = _run(lee, "smc-thm1", bounds=CASE3)
+    assert result.certificate()["status"] == "certified"
+    result.law = None
+    result.settings = {**result.settings, "controller": {"name": "a-law-of-another-session"}}
+    c = result.certificate()
+    assert c["status"] == "void" and "law is at hand" in c["why"]
+    noisy = _run(lee, "smc-thm1", bounds=CASE3, plant=PlantOptions(noise_q=1e-6, seed=1))
+    assert noisy.certificate()["status"] == "void" and "measurements are exact" in noisy.certificate()["why"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        task = smcpin.simulate(ferrara, make_controller("fosmc", output="frame:tip:xz"), duration=0.2)
+    assert task.reference.shape[1] == ferrara.nv  # as many channels as joints
+    d = task.settings["design"]
+    assert d["certificate"]["status"] == "void" and "joint coordinates" in d["certificate"]["why"]
