@@ -47,8 +47,9 @@ from smcpin.errors import InputError, failure
 #: [rad] (output unit) the largest tracking error a passing cell may have
 ERROR_LIMIT = 1e-2
 #: the arms of the matrix when none are named: the papers' arms, the example-robot-data
-#: arms of up to 12 joints (one of each family: the ``_limited`` and ``_gripper`` variants of
-#: an arm share its links) and generated chains; :data:`DEFAULT_RANDOM` random arms join them
+#: arms of up to 12 joints (one of each family: the ``_limited``, ``_gripper`` and
+#: ``_collision`` variants of an arm share its links) and generated chains;
+#: :data:`DEFAULT_RANDOM` random arms join them
 DEFAULT_ROBOTS = (
     "lee1991",
     "ferrara2007",
@@ -63,8 +64,10 @@ DEFAULT_ROBOTS = (
     "talos_arm",
     "bravo7_no_ee",
     "finger_edu",
+    "tiago",
     "double_pendulum",
     "double_pendulum_simple",
+    "double_pendulum_continuous",
     "asr_twodof",
     "chain-5",
     "chain-7-spatial",
