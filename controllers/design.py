@@ -199,6 +199,18 @@ class ConfigurationInertia:
 
     scales: tuple[float, ...]
     models: tuple[Any, ...]  # the nominal models, by which the design's helpers find theirs
+    #: the scale of each rollout, ``(B, 1, 1)``, where the nominal models' scales differ (else None)
+    per_rollout: FloatArray | None = None
+
+    @classmethod
+    def of(cls, nominal: NominalModel, scales: tuple[float, ...]) -> ConfigurationInertia:
+        """The inertia of ``scales``, one per distinct nominal model of ``nominal``."""
+        per_rollout = None
+        if len(scales) > 1:
+            per_rollout = np.empty((nominal.size, 1, 1))
+            for c, group in zip(scales, nominal.groups, strict=True):
+                per_rollout[group] = c
+        return cls(scales, tuple(nominal.models[g[0]] for g in nominal.groups), per_rollout)
 
     def matrices(self, model: Any, configurations: list[FloatArray]) -> FloatArray:
         """``J(q)`` at each of ``configurations`` for one of the nominal models: ``(k, n, n)``."""
@@ -213,12 +225,7 @@ class ConfigurationInertia:
     def at(self, nominal: NominalModel, q: FloatArray) -> FloatArray:
         """``J(q)`` of each column of ``q`` ``(nq, B)``: ``(B, nv, nv)``."""
         M = nominal.mass_matrix(q)
-        if len(self.scales) == 1:
-            return self.scales[0] * M  # type: ignore[no-any-return]
-        scale = np.empty(nominal.size)
-        for c, group in zip(self.scales, nominal.groups, strict=True):
-            scale[group] = c
-        return scale[:, None, None] * M  # type: ignore[no-any-return]
+        return (self.scales[0] if self.per_rollout is None else self.per_rollout) * M  # type: ignore[no-any-return]
 
 
 def design_inertia(
@@ -279,8 +286,12 @@ def design_inertia(
         f"within {SLOW_CONTRACTION} here)",
     }
 
+    seen: dict[int, tuple[list[Any], list[list[Any]]]] = {}  # each model's inertias, for both passes
+
     def design(model: Any, data: Any, bases: tuple[str, ...]) -> tuple[Any, dict[str, Any]]:
-        Ms, corners = _inertias(nominal, model, data, configurations)
+        if id(model) not in seen:
+            seen[id(model)] = _inertias(nominal, model, data, configurations)
+        Ms, corners = seen[id(model)]
         candidates = {
             "start": lambda: symmetric(pin.crba(model, data, nominal.q_start)),
             "mean": lambda: np.mean(Ms, axis=0),
@@ -314,8 +325,9 @@ def design_inertia(
         following = nominal.per_model(lambda m, d: design(m, d, ("configuration",)))
         if max(rec["contraction"] for _, rec in following) < worst:
             per_rollout = following
-            scales = tuple(float(per_rollout[g[0]][1]["scale"]) for g in nominal.groups)
-            inertia = ConfigurationInertia(scales, tuple(nominal.models[g[0]] for g in nominal.groups))
+            inertia = ConfigurationInertia.of(
+                nominal, tuple(float(per_rollout[g[0]][1]["scale"]) for g in nominal.groups)
+            )
             worst = max(rec["contraction"] for _, rec in per_rollout)
     if worst > SLOW_CONTRACTION:
         warnings.warn(

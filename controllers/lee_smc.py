@@ -195,7 +195,8 @@ class LeeSMC(Controller):
     def run_premises(cls, design: dict[str, Any], result: Any) -> list[tuple[str, bool, str]]:
         """What the run itself shows of the certificate's premises: the measured residual
         within the one the bound allows, the surface within its ball over the whole run, and
-        a start on the reference (Lemma 1's ``K ||x(0)||`` a small share of the bound)."""
+        a start on the reference (Lemma 1's ``K ||x(0)|| + K max||s|| / lambda`` within the
+        bound, so the bound follows from Lemma 1 on this run)."""
         s = result.signals.get("s")
         gains = design.get("gains") or {}
         if s is None or not len(s) or "gamma" not in design:
@@ -488,6 +489,7 @@ def design_gains(
     p = designed_pole(h)
     Kp = p * p if given.Kp is None else given.Kp
     Kv = 2.0 * p if given.Kv is None else given.Kv
+    kx1 = (SWITCH_GAIN_X_DT / h) / (1.0 + SLOPE_RATIO) if given.kx1 is None else float(given.kx1)
     # scalar gains (K I) give the 2 x 2 system's K and norms on every joint: Lemma 1 on it
     m = 1 if np.ndim(Kp) == 0 and np.ndim(Kv) == 0 else n
     lemma = lemma1(Kp, Kv, LEMMA_LAMBDA * slowest_pole(Kp, Kv, m), m)
@@ -495,11 +497,12 @@ def design_gains(
     states = reference_states(nominal, reference)
     J_list = iter(per_model_inertia(J_N, nominal))
 
-    def one(model: Any, data: Any) -> tuple[float, float, float, dict[str, Any]]:
+    # a designed J_N's record has its contraction (design_inertia); a chosen one's is taken here
+    chosen = given.J_N is not None or given.inertia != "designed"
+
+    def one(model: Any, data: Any) -> tuple[float, float, dict[str, Any]]:
         J = next(J_list)
         N, N_inf = estimate_residual(nominal, model, data, J, states, h)
-        lo, hi = gain_range(nominal, model, data, J, states.q)
-        kx1 = (SWITCH_GAIN_X_DT / h) / (1.0 + SLOPE_RATIO) if given.kx1 is None else float(given.kx1)
         need = N if theorem == 1 else N_inf
         if given.kx2 is not None:
             kx2 = float(given.kx2)
@@ -526,7 +529,6 @@ def design_gains(
             "N_estimate": N,
             "N_inf_estimate": N_inf,
             "N_certified": N_cert,
-            "contraction": max(1.0 - lo, hi - 1.0),
             "samples": len(states.q),
             "joint_reference": states.joint,
             "pole": p,
@@ -545,19 +547,23 @@ def design_gains(
                 "delta": delta,
             },
         }
-        return kx1, kx2, delta, record
+        if chosen:
+            lo, hi = gain_range(nominal, model, data, J, states.q)
+            record["contraction"] = max(1.0 - lo, hi - 1.0)
+        return kx2, delta, record
 
     per_rollout = nominal.per_model(one)
-    kx1s, kx2s, deltas = (np.array([v[i] for v in per_rollout]) for i in range(3))
-    same = bool(np.all(kx1s == kx1s[0]) and np.all(kx2s == kx2s[0]) and np.all(deltas == deltas[0]))
+    kx2s = np.array([v[0] for v in per_rollout])
+    deltas = np.array([v[1] for v in per_rollout])
+    same = bool(np.all(kx2s == kx2s[0]) and np.all(deltas == deltas[0]))
     gains = {
         "Kp": Kp,
         "Kv": Kv,
-        "kx1": float(kx1s[0]) if same else kx1s.reshape(1, -1),
+        "kx1": kx1,
         "kx2": float(kx2s[0]) if same else kx2s.reshape(1, -1),
         "delta": float(deltas[0]) if same else deltas.reshape(1, -1),
     }
-    return gains, [v[3] for v in per_rollout]
+    return gains, [v[2] for v in per_rollout]
 
 
 def _row(x: Any) -> Any:

@@ -44,10 +44,11 @@ def finite_float(name: str, value: Any, *, positive: bool = False, nonnegative: 
     return x
 
 
-def check_seed(seed: Any) -> int:
-    """A seed for ``numpy.random.default_rng``: a non-negative integer."""
+def check_seed(seed: Any, what: str = "seed") -> int:
+    """A seed for ``numpy.random.default_rng`` (or another count, named ``what``): a
+    non-negative integer."""
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"seed must be a non-negative integer, got {seed!r}")
+        raise InputError(f"{what} must be a non-negative integer, got {seed!r}")
     return int(seed)
 
 

@@ -165,6 +165,14 @@ def chain_urdf(spec: ChainSpec) -> str:
     return text.decode() if isinstance(text, bytes) else str(text)
 
 
+def cache_folder() -> Path:
+    """The per-user folder generated arms are written to when no folder is given (made)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(tempfile.gettempdir(), f"smcpin-{os.getuid()}")
+    folder = Path(base) / "smcpin-chains"
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
 def write_chain(spec: ChainSpec, folder: str | os.PathLike[str] | None = None) -> Path:
     """Write the chain's URDF (atomically) and return its path.
 
@@ -174,11 +182,10 @@ def write_chain(spec: ChainSpec, folder: str | os.PathLike[str] | None = None) -
     text = chain_urdf(spec)
     key = hashlib.sha256(text.encode()).hexdigest()[:16]
     if folder is None:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(tempfile.gettempdir(), f"smcpin-{os.getuid()}")
-        target_dir = Path(base) / "smcpin-chains"
+        target_dir = cache_folder()
     else:
         target_dir = Path(folder)
-    target_dir.mkdir(parents=True, exist_ok=True)
+        target_dir.mkdir(parents=True, exist_ok=True)
     path = target_dir / f"chain{spec.n}_{'planar' if spec.planar else 'spatial'}_{key}.urdf"
     if not path.exists():
         write_text_atomic(path, text)

@@ -83,10 +83,9 @@ def random_robots(count: int, seed: int = 0) -> list[str]:
     """The names of ``count`` random arms, ``random-SEED`` for the seeds ``seed`` to
     ``seed + count - 1`` (each is drawn again from its name: ``smcpin simulate --robot
     random-SEED`` replays its cells)."""
+    from smcpin._validate import check_seed
 
-    for what, value in (("--random", count), ("--seed", seed)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise InputError(f"{what} must be a non-negative integer, got {value!r}")
+    count, seed = check_seed(count, "--random"), check_seed(seed, "--seed")
     return [f"random-{seed + i}" for i in range(count)]
 
 
@@ -434,7 +433,8 @@ def table(report: dict[str, Any]) -> str:
         + (
             "the scenario's, declared to the designs"
             if declare
-            else "none declared: the designs assume the default set (20 % payload, 10 % mass, 5 % length errors)"
+            else f"none declared: the designs assume the default set ({100 * DEFAULT_PAYLOAD_FRACTION:g} % payload, "
+            f"{100 * DEFAULT_MASS_ERROR:g} % mass, {100 * DEFAULT_LENGTH_ERROR:g} % length errors)"
         ),
         f"pass: every rollout completes, error_max < {report['error_limit']:g} (rad for joint outputs, m for a "
         "prismatic joint), commanded torque within the URDF effort limits",

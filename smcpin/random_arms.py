@@ -39,7 +39,6 @@ import hashlib
 import math
 import numbers
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -276,10 +275,7 @@ def _urdf(spec: _chain.ChainSpec, info: dict[str, Any]) -> str:
 def _write(seed: int, text: str, folder: str | os.PathLike[str] | None) -> Path:
     """Write ``text`` (when the file does not hold it already) and return its path."""
     if folder is None:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(tempfile.gettempdir(), f"smcpin-{os.getuid()}")
-        target = Path(base) / "smcpin-chains"
-        target.mkdir(parents=True, exist_ok=True)
-        path = target / f"random-{seed}_{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf"
+        path = _chain.cache_folder() / f"random-{seed}_{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf"
     else:
         if not isinstance(folder, str | os.PathLike):
             raise InputError(f"folder must be a path (or None: the cache), got {type(folder).__name__}")
